@@ -1,0 +1,67 @@
+"""Registry of contact sub-models: user-facing names -> integer codes the compiled pair function reads.
+
+The pair function (`dem.contact.pair`) is one compiled function that combines the chosen normal,
+tangential and rolling sub-models; each sub-model is a pure ``@kernel`` function of overlap,
+relative velocities and parameters in its own module (hertz.py, mindlin.py, rolling.py). Choosing
+by integer code keeps every combination in one cached binary (numba cannot cache closures built at
+run time); the branch costs nothing measurable because it is the same for every pair. Adding a
+sub-model = one kernel module + one entry here + one branch in pair.py.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass
+
+from ..errors import ConfigError
+
+NORMAL_MODELS = {"hertz": 0}
+TANGENTIAL_MODELS = {"mindlin": 0, "none": 1}
+ROLLING_MODELS = {"none": 0, "type_a": 1, "cdt": 2}
+
+ROLL_NONE = 0
+ROLL_TYPE_A = 1
+ROLL_CDT = 2
+TANG_MINDLIN = 0
+TANG_NONE = 1
+
+
+@dataclass(frozen=True)
+class ContactModel:
+    """Names of the sub-models a simulation uses.
+
+    Parameters
+    ----------
+    normal : {'hertz'}
+    tangential : {'mindlin', 'none'}
+    rolling : {'type_a', 'cdt', 'none'}
+        'type_a' is EDEM's standard rolling friction (default); 'cdt' is LIGGGHTS-compatible.
+    """
+
+    normal: str = "hertz"
+    tangential: str = "mindlin"
+    rolling: str = "type_a"
+
+    def __post_init__(self):
+        for key, table in (
+            ("normal", NORMAL_MODELS),
+            ("tangential", TANGENTIAL_MODELS),
+            ("rolling", ROLLING_MODELS),
+        ):
+            _check_name(f"contact.{key}", getattr(self, key), table)
+
+    @property
+    def codes(self) -> tuple[int, int, int]:
+        """(normal, tangential, rolling) integer codes for the kernels."""
+        return (
+            NORMAL_MODELS[self.normal],
+            TANGENTIAL_MODELS[self.tangential],
+            ROLLING_MODELS[self.rolling],
+        )
+
+
+def _check_name(key: str, value: str, table: dict[str, int]) -> None:
+    if value not in table:
+        close = difflib.get_close_matches(str(value), list(table), n=1)
+        hint = f" Did you mean {close[0]!r}?" if close else ""
+        raise ConfigError(f"{key}: unknown model {value!r}; allowed: {sorted(table)}.{hint}")

@@ -1,0 +1,358 @@
+"""Contact force kernels: the sphere-pair loop, wall contacts and the gather onto bodies.
+
+Two passes keep the result independent of the thread count (no atomics, no races):
+
+1. `sphere_pair_forces` (parallel over spheres i) evaluates every listed pair (i, j > i) once and
+   writes the force on i, the torques on i and j and the rolling moments into per-pair slots.
+2. `body_forces` (parallel over bodies) sums, for every sphere of a body, its pair slots (as i via
+   the list, as j via the reverse index, both in pair order), evaluates its wall contacts, adds
+   gravity and the capped type A rolling torque, and writes the body force and torque. Wall-contact
+   forces go to per-pair slots too; `wall_totals` sums them per wall in a fixed order.
+
+Sign conventions: n points from j (or the wall) to i; forces are those acting on i.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import prange
+
+from .contact.hertz import hertz_normal
+from .contact.mindlin import mindlin_tangential
+from .contact.models import ROLL_CDT, ROLL_TYPE_A, TANG_MINDLIN
+from .contact.rolling import cdt_torque, type_a_magnitude
+from .jit import kernel, parallel_kernel
+from .materials import P_BETA, P_ESTAR, P_GSTAR, P_MU_R, P_MU_S
+from .walls.elements import TRIANGLE
+from .walls.geometry import FEATURE_EDGE, closest_point
+
+# error codes (bit flags) reported by kernels; the Python side turns them into SimulationError
+ERR_NAN = 1
+ERR_OVERLAP = 2
+ERR_SPEED = 4
+
+
+@parallel_kernel
+def sphere_pair_forces(
+    start, nbr, hist, xs, vs, ws, rs, sbody, smat, salive, xb, bmass, binertia, table,
+    tang_code, roll_code, dt, max_overlap, pf, pti, ptj, pmr, touch, err,
+):
+    """Evaluate all listed sphere pairs; results go to the per-pair slots.
+
+    Parameters (arrays are float64 unless said)
+    ----------
+    start (ns+1,) int64, nbr (np,) int64 : half Verlet list
+    hist (np, 3) : tangential displacement per pair (m), updated in place
+    xs, vs, ws (ns, 3) : sphere centre, velocity (m/s) and angular velocity (rad/s)
+    rs (ns,) : radius (m); sbody, smat (ns,) int64 : owning body, material; salive (ns,) bool
+    xb (nb, 3) : body centres of mass; bmass (nb,) kg; binertia (nb,) scalar moment (kg m2)
+    table (n_mat, n_mat, P) : interaction table (dem.materials)
+    tang_code, roll_code : sub-model codes (dem.contact.models)
+    dt : time step (s); max_overlap : allowed overlap as a fraction of the smaller radius
+    pf (np,3) force on i; pti, ptj (np,3) torques on i and j about their sphere centres;
+    pmr (np,2) type A rolling moments for i and j; touch (np,) uint8 : 1 if in contact
+    err (4,) int64 : [flags, sphere index, -, -]
+    """
+    ns = xs.shape[0]
+    for i in prange(ns):
+        for k in range(start[i], start[i + 1]):
+            touch[k] = 0
+            j = nbr[k]
+            if not (salive[i] and salive[j]):
+                continue
+            dx = xs[i, 0] - xs[j, 0]
+            dy = xs[i, 1] - xs[j, 1]
+            dz = xs[i, 2] - xs[j, 2]
+            d2 = dx * dx + dy * dy + dz * dz
+            ri = rs[i]
+            rj = rs[j]
+            rsum = ri + rj
+            if d2 >= rsum * rsum:
+                hist[k, 0] = 0.0
+                hist[k, 1] = 0.0
+                hist[k, 2] = 0.0
+                continue
+            d = math.sqrt(d2)
+            delta = rsum - d
+            if d > 0.0:
+                nx, ny, nz = dx / d, dy / d, dz / d
+            else:
+                nx, ny, nz = 0.0, 0.0, 1.0
+            if delta > max_overlap * min(ri, rj):
+                err[0] |= ERR_OVERLAP
+                err[1] = i
+            ci = ri - 0.5 * delta
+            cj = rj - 0.5 * delta
+            # relative velocity of the contact points: v_i - v_j - (c_i w_i + c_j w_j) x n
+            wx = ci * ws[i, 0] + cj * ws[j, 0]
+            wy = ci * ws[i, 1] + cj * ws[j, 1]
+            wz = ci * ws[i, 2] + cj * ws[j, 2]
+            vrx = vs[i, 0] - vs[j, 0] - (wy * nz - wz * ny)
+            vry = vs[i, 1] - vs[j, 1] - (wz * nx - wx * nz)
+            vrz = vs[i, 2] - vs[j, 2] - (wx * ny - wy * nx)
+            vn = vrx * nx + vry * ny + vrz * nz
+            vtx, vty, vtz = vrx - vn * nx, vry - vn * ny, vrz - vn * nz
+            bi = sbody[i]
+            bj = sbody[j]
+            mstar = bmass[bi] * bmass[bj] / (bmass[bi] + bmass[bj])
+            rstar = ri * rj / rsum
+            p = table[smat[i], smat[j]]
+            fn, fel, a = hertz_normal(delta, vn, p[P_ESTAR], rstar, mstar, p[P_BETA])
+            ftx = fty = ftz = 0.0
+            if tang_code == TANG_MINDLIN:
+                ftx, fty, ftz, hist[k, 0], hist[k, 1], hist[k, 2] = mindlin_tangential(
+                    hist[k, 0], hist[k, 1], hist[k, 2], vtx, vty, vtz, nx, ny, nz, dt,
+                    p[P_GSTAR], a, mstar, p[P_BETA], p[P_MU_S], fn,
+                )
+            pf[k, 0] = fn * nx + ftx
+            pf[k, 1] = fn * ny + fty
+            pf[k, 2] = fn * nz + ftz
+            # torque of the tangential force about each sphere centre: -c (n x F_t)
+            cx = ny * ftz - nz * fty
+            cy = nz * ftx - nx * ftz
+            cz = nx * fty - ny * ftx
+            tix, tiy, tiz = -ci * cx, -ci * cy, -ci * cz
+            tjx, tjy, tjz = -cj * cx, -cj * cy, -cj * cz
+            pmr[k, 0] = 0.0
+            pmr[k, 1] = 0.0
+            if roll_code == ROLL_TYPE_A:
+                # lever: contact point to each body's centre of mass
+                qx = xs[i, 0] - ci * nx
+                qy = xs[i, 1] - ci * ny
+                qz = xs[i, 2] - ci * nz
+                li = math.sqrt((qx - xb[bi, 0]) ** 2 + (qy - xb[bi, 1]) ** 2 + (qz - xb[bi, 2]) ** 2)
+                lj = math.sqrt((qx - xb[bj, 0]) ** 2 + (qy - xb[bj, 1]) ** 2 + (qz - xb[bj, 2]) ** 2)
+                pmr[k, 0] = type_a_magnitude(p[P_MU_R], fel, li)
+                pmr[k, 1] = type_a_magnitude(p[P_MU_R], fel, lj)
+            elif roll_code == ROLL_CDT:
+                ia = binertia[bi]
+                ib = binertia[bj]
+                rx, ry, rz = cdt_torque(
+                    ws[i, 0] - ws[j, 0], ws[i, 1] - ws[j, 1], ws[i, 2] - ws[j, 2], nx, ny, nz,
+                    p[P_MU_R], fel, rstar, ia * ib / (ia + ib), dt,
+                )
+                tix -= rx
+                tiy -= ry
+                tiz -= rz
+                tjx += rx
+                tjy += ry
+                tjz += rz
+            pti[k, 0], pti[k, 1], pti[k, 2] = tix, tiy, tiz
+            ptj[k, 0], ptj[k, 1], ptj[k, 2] = tjx, tjy, tjz
+            touch[k] = 1
+
+
+@kernel
+def _wall_contact(
+    s, b, k, e, cx, cy, cz, nx, ny, nz, dist, xs, vs, ws, rs, smat, xb, bmass, binertia,
+    ewall, wmat, wvel, wom, wpivot, table, whist, tang_code, roll_code, dt, max_overlap, wf, wcp, err,
+):
+    """Force of element e on sphere s (of body b); stores it in wall-pair slot k.
+
+    Returns (fx, fy, fz, tx, ty, tz, m_roll): force, torque about the sphere centre and type A
+    rolling moment.
+    """
+    r = rs[s]
+    delta = r - dist
+    if delta > max_overlap * r:
+        err[0] |= ERR_OVERLAP
+        err[1] = s
+    w = ewall[e]
+    c = r - 0.5 * delta
+    # wall velocity at the contact point
+    ux = cx - wpivot[w, 0]
+    uy = cy - wpivot[w, 1]
+    uz = cz - wpivot[w, 2]
+    vwx = wvel[w, 0] + wom[w, 1] * uz - wom[w, 2] * uy
+    vwy = wvel[w, 1] + wom[w, 2] * ux - wom[w, 0] * uz
+    vwz = wvel[w, 2] + wom[w, 0] * uy - wom[w, 1] * ux
+    vrx = vs[s, 0] - vwx - c * (ws[s, 1] * nz - ws[s, 2] * ny)
+    vry = vs[s, 1] - vwy - c * (ws[s, 2] * nx - ws[s, 0] * nz)
+    vrz = vs[s, 2] - vwz - c * (ws[s, 0] * ny - ws[s, 1] * nx)
+    vn = vrx * nx + vry * ny + vrz * nz
+    vtx, vty, vtz = vrx - vn * nx, vry - vn * ny, vrz - vn * nz
+    mstar = bmass[b]
+    p = table[smat[s], wmat[w]]
+    fn, fel, a = hertz_normal(delta, vn, p[P_ESTAR], r, mstar, p[P_BETA])
+    ftx = fty = ftz = 0.0
+    if tang_code == TANG_MINDLIN:
+        ftx, fty, ftz, whist[k, 0], whist[k, 1], whist[k, 2] = mindlin_tangential(
+            whist[k, 0], whist[k, 1], whist[k, 2], vtx, vty, vtz, nx, ny, nz, dt,
+            p[P_GSTAR], a, mstar, p[P_BETA], p[P_MU_S], fn,
+        )
+    fx = fn * nx + ftx
+    fy = fn * ny + fty
+    fz = fn * nz + ftz
+    tx = -c * (ny * ftz - nz * fty)
+    ty = -c * (nz * ftx - nx * ftz)
+    tz = -c * (nx * fty - ny * ftx)
+    m_roll = 0.0
+    if roll_code == ROLL_TYPE_A:
+        qx = xs[s, 0] - c * nx - xb[b, 0]
+        qy = xs[s, 1] - c * ny - xb[b, 1]
+        qz = xs[s, 2] - c * nz - xb[b, 2]
+        m_roll = type_a_magnitude(p[P_MU_R], fel, math.sqrt(qx * qx + qy * qy + qz * qz))
+    elif roll_code == ROLL_CDT:
+        rx, ry, rz = cdt_torque(
+            ws[s, 0], ws[s, 1], ws[s, 2], nx, ny, nz, p[P_MU_R], fel, r, binertia[b], dt
+        )
+        tx -= rx
+        ty -= ry
+        tz -= rz
+    wf[k, 0] = fx
+    wf[k, 1] = fy
+    wf[k, 2] = fz
+    wcp[k, 0] = cx
+    wcp[k, 1] = cy
+    wcp[k, 2] = cz
+    return fx, fy, fz, tx, ty, tz, m_roll
+
+
+@parallel_kernel
+def body_forces(
+    bstart, balive, xb, lb, wb, bmass, binertia, gravity,
+    start, rstart, rpair, pf, pti, ptj, pmr, touch,
+    wstart, welem, whist, wtouch, wf, wcp, etype, geo, ewall, wmat, wvel, wom, wpivot,
+    xs, vs, ws, rs, smat, salive, table, tang_code, roll_code, dt, max_overlap,
+    fb, tb, err,
+):
+    """Gather pair slots, evaluate wall contacts, add gravity and rolling; write body F and T.
+
+    fb, tb (nb, 3) : force (N) and torque about the centre of mass (N m) on each body.
+    wtouch (n_wall_pairs,) uint8 : 1 where a wall pair is in contact (after mesh de-duplication).
+    """
+    nb = bstart.shape[0] - 1
+    for b in prange(nb):
+        if not balive[b]:
+            for c in range(3):
+                fb[b, c] = 0.0
+                tb[b, c] = 0.0
+            continue
+        fx = fy = fz = 0.0
+        tx = ty = tz = 0.0
+        mroll = 0.0
+        for s in range(bstart[b], bstart[b + 1]):
+            sfx = sfy = sfz = 0.0
+            stx = sty = stz = 0.0
+            for k in range(start[s], start[s + 1]):
+                if touch[k]:
+                    sfx += pf[k, 0]
+                    sfy += pf[k, 1]
+                    sfz += pf[k, 2]
+                    stx += pti[k, 0]
+                    sty += pti[k, 1]
+                    stz += pti[k, 2]
+                    mroll += pmr[k, 0]
+            for kk in range(rstart[s], rstart[s + 1]):
+                k = rpair[kk]
+                if touch[k]:
+                    sfx -= pf[k, 0]
+                    sfy -= pf[k, 1]
+                    sfz -= pf[k, 2]
+                    stx += ptj[k, 0]
+                    sty += ptj[k, 1]
+                    stz += ptj[k, 2]
+                    mroll += pmr[k, 1]
+            # wall contacts: faces and analytic elements first, then mesh edges/vertices that
+            # are not within a sphere radius of an accepted contact on the same wall
+            r = rs[s]
+            for sweep in range(2):
+                for k in range(wstart[s], wstart[s + 1]):
+                    e = welem[k]
+                    if sweep == 0:
+                        wtouch[k] = 0
+                    cx, cy, cz, nx, ny, nz, dist, feature = closest_point(
+                        etype[e], geo[e], xs[s, 0], xs[s, 1], xs[s, 2]
+                    )
+                    is_edge = etype[e] == TRIANGLE and feature == FEATURE_EDGE
+                    if (sweep == 0) == is_edge:
+                        continue
+                    if dist >= r:
+                        whist[k, 0] = 0.0
+                        whist[k, 1] = 0.0
+                        whist[k, 2] = 0.0
+                        continue
+                    if is_edge:
+                        # accepted contacts of this sphere keep their contact point in wcp
+                        dup = False
+                        for k2 in range(wstart[s], wstart[s + 1]):
+                            if wtouch[k2] and ewall[welem[k2]] == ewall[e]:
+                                ddx = wcp[k2, 0] - cx
+                                ddy = wcp[k2, 1] - cy
+                                ddz = wcp[k2, 2] - cz
+                                if ddx * ddx + ddy * ddy + ddz * ddz < r * r:
+                                    dup = True
+                                    break
+                        if dup:
+                            whist[k, 0] = 0.0
+                            whist[k, 1] = 0.0
+                            whist[k, 2] = 0.0
+                            continue
+                    cfx, cfy, cfz, ctx, cty, ctz, cm = _wall_contact(
+                        s, b, k, e, cx, cy, cz, nx, ny, nz, dist, xs, vs, ws, rs, smat, xb,
+                        bmass, binertia, ewall, wmat, wvel, wom, wpivot, table, whist,
+                        tang_code, roll_code, dt, max_overlap, wf, wcp, err,
+                    )
+                    wtouch[k] = 1
+                    sfx += cfx
+                    sfy += cfy
+                    sfz += cfz
+                    stx += ctx
+                    sty += cty
+                    stz += ctz
+                    mroll += cm
+            # torque about the body's centre of mass: lever of the sphere centre plus own torque
+            lx = xs[s, 0] - xb[b, 0]
+            ly = xs[s, 1] - xb[b, 1]
+            lz = xs[s, 2] - xb[b, 2]
+            fx += sfx
+            fy += sfy
+            fz += sfz
+            tx += stx + ly * sfz - lz * sfy
+            ty += sty + lz * sfx - lx * sfz
+            tz += stz + lx * sfy - ly * sfx
+        m = bmass[b]
+        fx += m * gravity[0]
+        fy += m * gravity[1]
+        fz += m * gravity[2]
+        if roll_code == ROLL_TYPE_A and mroll > 0.0:
+            w = math.sqrt(wb[b, 0] ** 2 + wb[b, 1] ** 2 + wb[b, 2] ** 2)
+            if w > 0.0:
+                hx, hy, hz = wb[b, 0] / w, wb[b, 1] / w, wb[b, 2] / w
+                # no reversal within a step: at most the angular momentum along omega_hat per dt
+                cap = (hx * lb[b, 0] + hy * lb[b, 1] + hz * lb[b, 2]) / dt
+                mag = min(mroll, max(cap, 0.0))
+                tx -= mag * hx
+                ty -= mag * hy
+                tz -= mag * hz
+        fb[b, 0] = fx
+        fb[b, 1] = fy
+        fb[b, 2] = fz
+        tb[b, 0] = tx
+        tb[b, 1] = ty
+        tb[b, 2] = tz
+
+
+@kernel
+def wall_totals(wstart, welem, wtouch, wf, wcp, ewall, wref, n_walls, out_f, out_t):
+    """Force (N) and torque (N m, about each wall's reference point) that the particles exert on
+    each wall, summed in a fixed order. out_f, out_t (n_walls, 3) are overwritten."""
+    for w in range(n_walls):
+        for c in range(3):
+            out_f[w, c] = 0.0
+            out_t[w, c] = 0.0
+    for k in range(welem.shape[0]):
+        if wtouch[k]:
+            w = ewall[welem[k]]
+            fx, fy, fz = -wf[k, 0], -wf[k, 1], -wf[k, 2]
+            rx = wcp[k, 0] - wref[w, 0]
+            ry = wcp[k, 1] - wref[w, 1]
+            rz = wcp[k, 2] - wref[w, 2]
+            out_f[w, 0] += fx
+            out_f[w, 1] += fy
+            out_f[w, 2] += fz
+            out_t[w, 0] += ry * fz - rz * fy
+            out_t[w, 1] += rz * fx - rx * fz
+            out_t[w, 2] += rx * fy - ry * fx

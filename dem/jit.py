@@ -1,0 +1,50 @@
+"""The one place where numba compilation flags are set.
+
+Every kernel in `dem/` is decorated with `kernel` (serial) or `parallel_kernel` (may use
+``prange``). ``fastmath`` is restricted so that NaN/Inf checks stay meaningful: the flags allow
+re-association and contraction but not the assumption that no NaN or Inf occurs. Results are
+deterministic for a given binary because no kernel relies on a thread-order-dependent
+reduction of floating-point values (see docs/engine.md, "Determinism").
+
+Environment:
+- ``SURROGATE_CAL_NO_CACHE=1`` disables numba's on-disk cache (default: cache on, next to the
+  sources in ``__pycache__``).
+- ``NUMBA_DISABLE_JIT=1`` runs every kernel as plain Python (slow; for debugging and tests).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numba
+
+# numba's default "workqueue" layer costs ~130 us per parallel region on this machine kind;
+# OpenMP (libgomp) costs ~2 us, which matters with several regions per time step.
+numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
+
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+CACHE = os.environ.get("SURROGATE_CAL_NO_CACHE", "0") != "1"
+
+
+def kernel(fn):
+    """Compile ``fn`` as a serial numba kernel with the project's flags."""
+    return numba.njit(cache=CACHE, fastmath=FASTMATH, nogil=True)(fn)
+
+
+def parallel_kernel(fn):
+    """Compile ``fn`` as a numba kernel whose ``prange`` loops run on numba's thread pool."""
+    return numba.njit(cache=CACHE, fastmath=FASTMATH, nogil=True, parallel=True)(fn)
+
+
+def set_threads(threads: int | None) -> int:
+    """Set numba's thread count (None = all available) and return the count in use."""
+    n = numba.config.NUMBA_NUM_THREADS if threads is None else int(threads)
+    if n < 1 or n > numba.config.NUMBA_NUM_THREADS:
+        from .errors import ConfigError
+
+        raise ConfigError(
+            f"threads: {threads!r} is not allowed; use an integer from 1 to "
+            f"{numba.config.NUMBA_NUM_THREADS} (the cores numba sees) or leave it unset"
+        )
+    numba.set_num_threads(n)
+    return n

@@ -1,0 +1,143 @@
+"""The compiled time loop: runs a segment of steps with neighbour rebuilds inside it.
+
+`run_segment` is one numba function; Python calls it once per segment (between insertion events,
+output snapshots and progress updates, typically thousands of steps) and never inside a step.
+Neighbour lists are rebuilt inside the loop when the skin is used up; because rebuilds allocate
+new arrays, the list state travels as a tuple that the call returns.
+
+The list state tuple ``nl`` holds, in order:
+    start, nbr, hist, rstart, rpair, pf, pti, ptj, pmr, touch       (sphere pairs)
+    wstart, welem, whist, wtouch, wf, wcp                           (sphere-wall pairs)
+    xs_ref (ns, 3), wq_ref (nw, 4), wt_ref (nw, 3)                   (poses at the last build)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .forces import body_forces, sphere_pair_forces, wall_totals
+from .integrate import drift, kick
+from .jit import kernel
+from .neighbors import build_sphere_pairs, build_wall_pairs, reverse_index, transfer_history
+from .walls.motion import advance_walls, max_wall_displacement
+
+# indices into the int64 counters array returned by run_segment
+C_STEPS = 0
+C_REBUILDS = 1
+C_REMOVED = 2
+
+
+@kernel
+def empty_lists(ns, nw):
+    """A neighbour state that forces a build at the first step."""
+    z = np.zeros(ns + 1, dtype=np.int64)
+    e = np.empty(0, dtype=np.int64)
+    h = np.empty((0, 3))
+    return (
+        z, e, h, z.copy(), e.copy(), h.copy(), h.copy(), h.copy(), np.empty((0, 2)),
+        np.empty(0, dtype=np.uint8),
+        z.copy(), e.copy(), h.copy(), np.empty(0, dtype=np.uint8), h.copy(), h.copy(),
+        np.full((ns, 3), np.inf), np.zeros((nw, 4)), np.zeros((nw, 3)),
+    )
+
+
+@kernel
+def rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, dims, r_max, etype, geo, wq, wt):
+    """New sphere and wall lists at the current positions, history carried over."""
+    (start, nbr, hist, _rs, _rp, _pf, _pti, _ptj, _pmr, _touch,
+     wstart, welem, whist, _wt, _wf, _wcp, _xr, _qr, _tr) = nl
+    ns = xs.shape[0]
+    n_start, n_nbr = build_sphere_pairs(xs, rs, sbody, salive, skin, lower, cell_size, dims)
+    n_hist = np.empty((n_nbr.shape[0], 3))
+    transfer_history(start, nbr, hist, n_start, n_nbr, n_hist)
+    rstart, rpair = reverse_index(n_start, n_nbr, ns)
+    np_ = n_nbr.shape[0]
+    w_start, w_elem = build_wall_pairs(xs, rs, salive, skin, etype, geo, lower, upper, cell_size, dims, r_max)
+    w_hist = np.empty((w_elem.shape[0], 3))
+    transfer_history(wstart, welem, whist, w_start, w_elem, w_hist)
+    nw_ = w_elem.shape[0]
+    return (
+        n_start, n_nbr, n_hist, rstart, rpair,
+        np.zeros((np_, 3)), np.zeros((np_, 3)), np.zeros((np_, 3)), np.zeros((np_, 2)),
+        np.zeros(np_, dtype=np.uint8),
+        w_start, w_elem, w_hist, np.zeros(nw_, dtype=np.uint8), np.zeros((nw_, 3)), np.zeros((nw_, 3)),
+        xs.copy(), wq.copy(), wt.copy(),
+    )
+
+
+@kernel
+def run_segment(
+    n_steps, t0, dt, force_rebuild, nl,
+    # bodies
+    xb, vb, lb, wb, bq, bprin, binertia, bmass, bclump, balive, bstart, fb, tb,
+    # spheres
+    boff, xs, vs, ws, rs, sbody, smat, salive, disp2,
+    # walls
+    etype, ewall, geo_local, geo, estart, wmat, wq, wt, wvel, wom, wpivot, wref_local, wref, wradius,
+    mstart, mtimes, mvel, momg, mctr, wall_f, wall_t, wall_f_sum, wall_t_sum,
+    # model and domain
+    table, gravity, tang_code, roll_code, lower, upper, skin, cell_size, dims, r_max,
+    max_overlap, max_speed, err, counters,
+):
+    """Advance ``n_steps`` steps from time t0 (s). Stops early when a kernel sets an error flag.
+
+    wall_f_sum / wall_t_sum accumulate per-wall force and torque over the steps (for means).
+    counters (int64) gets [steps done, neighbour rebuilds, bodies removed] added.
+    Returns the (possibly rebuilt) neighbour state ``nl``.
+    """
+    half = 0.5 * dt
+    max_speed2 = max_speed * max_speed
+    need = force_rebuild
+    n_walls = wq.shape[0]
+    for it in range(n_steps):
+        t = t0 + it * dt
+        (start, nbr, hist, rstart, rpair, pf, pti, ptj, pmr, touch,
+         wstart, welem, whist, wtouch, wf, wcp, xs_ref, wq_ref, wt_ref) = nl
+        kick(vb, lb, wb, fb, tb, bmass, bprin, bq, bclump, balive, half)
+        removed = drift(
+            xb, vb, lb, wb, bq, bprin, bclump, balive, bstart, boff, xs, vs, ws, salive, xs_ref,
+            disp2, dt, lower, upper, max_speed2, err,
+        )
+        if err[0] != 0:
+            err[2] = it
+            break
+        if removed > 0:
+            counters[C_REMOVED] += removed
+            need = True
+        advance_walls(t, dt, mstart, mtimes, mvel, momg, mctr, wq, wt, wvel, wom, wpivot,
+                      wref_local, wref, estart, etype, geo_local, geo)
+        if not need:
+            dmax = np.sqrt(np.max(disp2)) if disp2.shape[0] > 0 else 0.0
+            if 2.0 * dmax > skin:
+                need = True
+            elif n_walls > 0 and dmax + max_wall_displacement(wq, wt, wq_ref, wt_ref, wradius, lower, upper, mstart) > skin:
+                need = True
+        if need:
+            nl = rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, dims, r_max, etype, geo, wq, wt)
+            (start, nbr, hist, rstart, rpair, pf, pti, ptj, pmr, touch,
+             wstart, welem, whist, wtouch, wf, wcp, xs_ref, wq_ref, wt_ref) = nl
+            counters[C_REBUILDS] += 1
+            need = False
+        sphere_pair_forces(
+            start, nbr, hist, xs, vs, ws, rs, sbody, smat, salive, xb, bmass, binertia, table,
+            tang_code, roll_code, dt, max_overlap, pf, pti, ptj, pmr, touch, err,
+        )
+        body_forces(
+            bstart, balive, xb, lb, wb, bmass, binertia, gravity,
+            start, rstart, rpair, pf, pti, ptj, pmr, touch,
+            wstart, welem, whist, wtouch, wf, wcp, etype, geo, ewall, wmat, wvel, wom, wpivot,
+            xs, vs, ws, rs, smat, salive, table, tang_code, roll_code, dt, max_overlap,
+            fb, tb, err,
+        )
+        kick(vb, lb, wb, fb, tb, bmass, bprin, bq, bclump, balive, half)
+        if n_walls > 0:
+            wall_totals(wstart, welem, wtouch, wf, wcp, ewall, wref, n_walls, wall_f, wall_t)
+            for w in range(n_walls):
+                for c in range(3):
+                    wall_f_sum[w, c] += wall_f[w, c]
+                    wall_t_sum[w, c] += wall_t[w, c]
+        counters[C_STEPS] += 1
+        if err[0] != 0:
+            err[2] = it
+            break
+    return nl

@@ -1,0 +1,1418 @@
+"""Scene files: the validated description of one whole DEM simulation, and its loader.
+
+A scene is a YAML file that names everything a run needs: the simulated time, the domain, the
+contact sub-models, the materials and their pairwise interactions, the particle templates, the
+insertions and the walls with their motion, and what to write. It holds names and numbers only;
+the engine builder turns a :class:`Scene` into arrays and compiled kernels.
+
+All quantities are SI: m, s, kg, Pa, rad/s (angles given in degrees end in ``_deg``).
+
+Public API
+----------
+load_scene(path) -> Scene
+    Read and validate a YAML scene file; relative file paths inside it (STL meshes) are resolved
+    against the folder of the scene file and stored absolute.
+parse_scene(data, base_dir=None) -> Scene
+    Validate an already-loaded mapping (not modified).
+Scene.to_dict()
+    A plain, YAML-safe dict that :func:`parse_scene` turns back into an equal scene.
+
+Every problem found is reported at once in a single :class:`~dem.errors.ConfigError`, one line per
+problem in the form ``dotted.key.path: problem (got VALUE); allowed: ...; fix: ...``.
+
+Stored forms the engine can rely on
+-----------------------------------
+- 3-vectors are tuples of 3 finite floats.
+- Wall directions (``normal``, ``axis``) are unit vectors; a rectangle's ``u_axis`` is made
+  orthogonal to its ``normal`` and unit (``RectangleWall.v_axis`` = normal x u_axis).
+- A mesh wall's ``file`` is an absolute path of an existing file.
+- Every material pair that can touch (particle-particle, particle-wall) has exactly one
+  interaction; use :meth:`Scene.interaction` to look one up in either order.
+"""
+
+from __future__ import annotations
+
+import difflib
+import itertools
+import math
+import os
+import types
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any, Literal, Optional, Union, get_args, get_origin
+
+import annotated_types as at
+import numpy as np
+import yaml
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    Strict,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
+
+from .errors import ConfigError
+
+__all__ = [
+    "BUILTIN_TEMPLATES",
+    "BOX_FACES",
+    "WALL_KINDS",
+    "REGION_KINDS",
+    "NORMAL_MODELS",
+    "TANGENTIAL_MODELS",
+    "ROLLING_MODELS",
+    "Domain",
+    "ContactModel",
+    "TimeStepSettings",
+    "NeighborSettings",
+    "SafetySettings",
+    "MaterialSpec",
+    "InteractionSpec",
+    "TemplateSpec",
+    "BoxRegion",
+    "CylinderRegion",
+    "InsertionSpec",
+    "MotionSegment",
+    "PlaneWall",
+    "RectangleWall",
+    "DiscWall",
+    "BoxWall",
+    "CylinderWall",
+    "ConeWall",
+    "MeshWall",
+    "OutputSettings",
+    "Scene",
+    "load_scene",
+    "parse_scene",
+]
+
+# Names the engine provides; the scene only refers to them.
+NORMAL_MODELS = ("hertz",)
+TANGENTIAL_MODELS = ("mindlin", "none")
+ROLLING_MODELS = ("type_a", "cdt", "none")
+BUILTIN_TEMPLATES = ("dual_sphere", "square_four", "straight_four")
+BOX_FACES = ("x_min", "x_max", "y_min", "y_max", "z_min", "z_max")
+WALL_KINDS = ("plane", "rectangle", "disc", "box", "cylinder", "cone", "mesh")
+REGION_KINDS = ("box", "cylinder")
+
+_FRACTION_SUM_TOL = 1e-6
+# A stored unit vector is left as it is, so that to_dict -> parse_scene gives back equal floats.
+_UNIT_TOL = 1e-14
+
+
+# --------------------------------------------------------------------------------------------------
+# Error helpers
+# --------------------------------------------------------------------------------------------------
+
+
+def _fail(problem: str, *, got: Any = "", allowed: str = "", fix: str = "", sub: str = "") -> None:
+    """Raise the one custom pydantic error type this module uses; `sub` extends the key path."""
+    raise PydanticCustomError(
+        "scene_value",
+        "{problem}",
+        {"problem": problem, "got": got, "allowed": allowed, "fix": fix, "sub": sub},
+    )
+
+
+def _show(value: Any, limit: int = 80) -> str:
+    if isinstance(value, tuple):
+        value = list(value)
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _fmt_num(x: float) -> str:
+    return f"{x:g}" if isinstance(x, float) else str(x)
+
+
+# --------------------------------------------------------------------------------------------------
+# Numbers and vectors
+# --------------------------------------------------------------------------------------------------
+
+
+def _to_float(value: Any, *, allow_inf: bool = False) -> float:
+    """Coerce a YAML scalar to float. PyYAML reads ``1e8`` (no dot) as a string, so numeric strings
+    are accepted; booleans and other strings are not."""
+    if isinstance(value, bool):
+        _fail("expected a number, not a boolean", got=value, allowed="a number", fix="write a number")
+    if isinstance(value, (int, float)):
+        x = float(value)
+    elif isinstance(value, str):
+        try:
+            x = float(value.strip())
+        except ValueError:
+            _fail(
+                "expected a number, got text",
+                got=value,
+                allowed="a number such as 0.25, 1.0e8 or 1e8",
+                fix="write a plain number (no units or words)",
+            )
+    else:
+        _fail("expected a number", got=value, allowed="a number", fix="write a single number")
+    if math.isnan(x) or (math.isinf(x) and not (allow_inf and x > 0)):
+        _fail(
+            "must be a finite number",
+            got=value,
+            allowed="a finite number" + (" or .inf" if allow_inf else ""),
+            fix="write a finite number",
+        )
+    return x
+
+
+def _real(value: Any) -> Any:
+    return _to_float(value)
+
+
+def _real_or_inf(value: Any) -> Any:
+    return _to_float(value, allow_inf=True)
+
+
+def _integer(value: Any) -> Any:
+    x = _to_float(value)
+    if x != int(x):
+        _fail("must be a whole number", got=value, allowed="an integer", fix="drop the fractional part")
+    return int(x)
+
+
+def _fixed_numbers(n: int, what: str):
+    def check(value: Any) -> tuple[float, ...]:
+        if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__") or len(value) != n:
+            _fail(
+                f"must be a list of exactly {n} finite numbers {what}",
+                got=value,
+                allowed=f"{what}, e.g. [{', '.join(['0'] * n)}]",
+                fix=f"give {n} numbers in square brackets",
+            )
+        out = []
+        for i, item in enumerate(value):
+            try:
+                out.append(_to_float(item))
+            except PydanticCustomError as err:
+                _fail(
+                    f"must be a list of exactly {n} finite numbers {what}; item {i}: {err.message()}",
+                    got=value,
+                    allowed=what,
+                    fix=f"give {n} numbers in square brackets",
+                )
+        return tuple(out)
+
+    return check
+
+
+def _name_pair(value: Any) -> tuple[str, str]:
+    if (
+        isinstance(value, (str, bytes, Mapping))
+        or not hasattr(value, "__len__")
+        or len(value) != 2
+        or not all(isinstance(v, str) for v in value)
+    ):
+        _fail(
+            "must be a list of exactly 2 material names",
+            got=value,
+            allowed="[name_a, name_b] (the same name twice for a material with itself)",
+            fix="write e.g. [soil, steel]",
+        )
+    return (value[0], value[1])
+
+
+Real = Annotated[float, BeforeValidator(_real)]
+RealOrInf = Annotated[float, BeforeValidator(_real_or_inf)]
+Int = Annotated[int, BeforeValidator(_integer)]
+Bool = Annotated[bool, Strict()]
+Vec3 = Annotated[tuple[float, float, float], BeforeValidator(_fixed_numbers(3, "[x, y, z]"))]
+Vec2 = Annotated[tuple[float, float], BeforeValidator(_fixed_numbers(2, "[a, b]"))]
+Sphere4 = Annotated[tuple[float, float, float, float], BeforeValidator(_fixed_numbers(4, "[x, y, z, radius]"))]
+NamePair = Annotated[tuple[str, str], BeforeValidator(_name_pair)]
+Fraction = Annotated[Real, at.Ge(0)]
+
+
+def _unit(v: tuple[float, float, float], what: str) -> tuple[float, float, float]:
+    n = math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
+    if n == 0.0:
+        _fail(
+            f"{what} must not be the zero vector",
+            got=v,
+            allowed="any non-zero [x, y, z] (normalised on load)",
+            fix="give a direction, e.g. [0, 0, 1]",
+        )
+    if abs(n - 1.0) <= _UNIT_TOL:
+        return v
+    return (v[0] / n, v[1] / n, v[2] / n)
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --------------------------------------------------------------------------------------------------
+# Global settings
+# --------------------------------------------------------------------------------------------------
+
+
+class Domain(_Model):
+    """Axis-aligned simulation box; particles whose centre leaves it are removed."""
+
+    lower: Vec3 = Field(description="lower corner (m)")
+    upper: Vec3 = Field(description="upper corner (m), > lower on every axis")
+
+    @model_validator(mode="after")
+    def _check_order(self) -> Domain:
+        bad = [ax for ax, lo, hi in zip("xyz", self.lower, self.upper) if hi <= lo]
+        if bad:
+            _fail(
+                f"upper must be > lower on every axis; not so on {', '.join(bad)}",
+                got={"lower": list(self.lower), "upper": list(self.upper)},
+                allowed="upper[i] > lower[i] for x, y and z",
+                fix="swap or correct the corner coordinates",
+                sub="upper",
+            )
+        return self
+
+    def contains_box(self, lower: tuple[float, ...], upper: tuple[float, ...]) -> bool:
+        return all(self.lower[i] <= lower[i] and upper[i] <= self.upper[i] for i in range(3))
+
+
+class ContactModel(_Model):
+    """Contact sub-models chosen by name; the engine combines them into one pair function."""
+
+    normal: Literal[NORMAL_MODELS] = Field("hertz", description="normal force law")
+    tangential: Literal[TANGENTIAL_MODELS] = Field("mindlin", description="tangential force law")
+    rolling: Literal[ROLLING_MODELS] = Field(
+        "type_a", description="rolling resistance: type_a = EDEM standard, cdt = LIGGGHTS-compatible"
+    )
+
+
+class TimeStepSettings(_Model):
+    """Time step: an explicit `value` or a fraction of the Rayleigh step."""
+
+    rayleigh_fraction: Real = Field(
+        0.25, gt=0, le=1, description="step as a fraction of the Rayleigh step (-), used when value is null"
+    )
+    value: Optional[Real] = Field(None, gt=0, description="explicit time step (s)")
+    max_rayleigh_fraction: Real = Field(
+        0.4, gt=0, le=1, description="largest accepted step as a fraction of the Rayleigh step (-)"
+    )
+
+    @model_validator(mode="after")
+    def _check_fraction(self) -> TimeStepSettings:
+        if self.value is None and self.rayleigh_fraction > self.max_rayleigh_fraction:
+            _fail(
+                "must not exceed max_rayleigh_fraction "
+                f"({_fmt_num(self.max_rayleigh_fraction)}): the engine would refuse that step",
+                got=self.rayleigh_fraction,
+                allowed=f"0 < rayleigh_fraction <= {_fmt_num(self.max_rayleigh_fraction)}",
+                fix="lower rayleigh_fraction (0.2-0.3 is usual) or raise max_rayleigh_fraction",
+                sub="rayleigh_fraction",
+            )
+        return self
+
+
+class NeighborSettings(_Model):
+    skin: Optional[Real] = Field(None, gt=0, description="neighbour-list skin distance (m); null = engine default")
+
+
+class SafetySettings(_Model):
+    """Limits beyond which a run is stopped as unstable."""
+
+    max_overlap_fraction: Real = Field(
+        0.25, gt=0, lt=1, description="largest overlap as a fraction of the smaller radius (-)"
+    )
+    max_speed: Real = Field(50.0, gt=0, description="largest particle speed (m/s)")
+
+
+class OutputSettings(_Model):
+    interval: Optional[Real] = Field(
+        None, gt=0, description="time between particle-state snapshots (s); null = final state only"
+    )
+    format: Literal["csv", "parquet"] = Field("csv", description="particle-state file format")
+    vtk: Bool = Field(True, description="also write VTK files (particles and walls) at each snapshot")
+    wall_force_interval: Optional[Real] = Field(
+        None, gt=0, description="time between wall force samples (s); null = every 1e-3 s"
+    )
+
+
+# --------------------------------------------------------------------------------------------------
+# Materials, interactions, templates
+# --------------------------------------------------------------------------------------------------
+
+
+class MaterialSpec(_Model):
+    density: Real = Field(gt=0, description="density (kg/m3)")
+    shear_modulus: Real = Field(gt=0, description="shear modulus G (Pa)")
+    poisson_ratio: Real = Field(gt=-1, lt=0.5, description="Poisson's ratio (-)")
+
+
+class InteractionSpec(_Model):
+    """Contact coefficients of one unordered material pair."""
+
+    materials: NamePair = Field(description="the two material names (order does not matter)")
+    restitution: Real = Field(gt=0, le=1, description="coefficient of restitution (-)")
+    static_friction: Real = Field(ge=0, description="coefficient of static (sliding) friction (-)")
+    rolling_friction: Real = Field(ge=0, description="coefficient of rolling friction (-)")
+
+    def key(self) -> frozenset[str]:
+        return frozenset(self.materials)
+
+
+class TemplateSpec(_Model):
+    """A rigid multi-sphere particle shape: explicit spheres or a builtin, times `scale`.
+
+    Positions and radii are both multiplied by `scale`.
+    """
+
+    spheres: Optional[list[Sphere4]] = Field(
+        None, min_length=1, description="spheres as [x, y, z, radius] in the body frame (m), radius > 0"
+    )
+    builtin: Optional[Literal[BUILTIN_TEMPLATES]] = Field(None, description="name of a builtin shape")
+    scale: Real = Field(1.0, gt=0, description="length scale factor (-)")
+
+    @field_validator("spheres")
+    @classmethod
+    def _radii_positive(cls, spheres):
+        for i, s in enumerate(spheres or ()):
+            if s[3] <= 0:
+                _fail(
+                    "radius (4th number) must be > 0",
+                    got=list(s),
+                    allowed="[x, y, z, radius] with radius > 0 (m)",
+                    fix="give a positive radius in m",
+                    sub=f"[{i}]",
+                )
+        return spheres
+
+    @model_validator(mode="after")
+    def _one_source(self) -> TemplateSpec:
+        if (self.spheres is None) == (self.builtin is None):
+            _fail(
+                "give exactly one of spheres and builtin",
+                got={"spheres": self.spheres, "builtin": self.builtin},
+                allowed=f"spheres: [[x, y, z, r], ...] or builtin: one of {', '.join(BUILTIN_TEMPLATES)}",
+                fix="keep one of the two keys",
+            )
+        return self
+
+
+# --------------------------------------------------------------------------------------------------
+# Insertions
+# --------------------------------------------------------------------------------------------------
+
+
+class BoxRegion(_Model):
+    kind: Literal["box"]
+    lower: Vec3 = Field(description="lower corner (m)")
+    upper: Vec3 = Field(description="upper corner (m)")
+
+    @model_validator(mode="after")
+    def _check_order(self) -> BoxRegion:
+        bad = [ax for ax, lo, hi in zip("xyz", self.lower, self.upper) if hi <= lo]
+        if bad:
+            _fail(
+                f"upper must be > lower on every axis; not so on {', '.join(bad)}",
+                got={"lower": list(self.lower), "upper": list(self.upper)},
+                allowed="upper[i] > lower[i] for x, y and z",
+                fix="correct the corner coordinates",
+                sub="upper",
+            )
+        return self
+
+    def bounds(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        return self.lower, self.upper
+
+
+class CylinderRegion(_Model):
+    """Vertical cylinder (axis along z) from center[2] up to center[2] + height."""
+
+    kind: Literal["cylinder"]
+    center: Vec3 = Field(description="centre of the bottom face (m)")
+    radius: Real = Field(gt=0, description="radius (m)")
+    height: Real = Field(gt=0, description="height along z (m)")
+
+    def bounds(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        c, r = self.center, self.radius
+        return (c[0] - r, c[1] - r, c[2]), (c[0] + r, c[1] + r, c[2] + self.height)
+
+
+Region = Annotated[Union[BoxRegion, CylinderRegion], Field(discriminator="kind")]
+
+
+class InsertionSpec(_Model):
+    """Particles placed at random, non-overlapping, inside a region (particle centres in it)."""
+
+    name: str = Field(description="unique insertion name")
+    material: str = Field(description="material name")
+    mixture: dict[str, Fraction] = Field(
+        min_length=1, description="template name -> mass fraction (-), summing to 1"
+    )
+    count: Optional[Int] = Field(None, gt=0, description="number of particles")
+    mass: Optional[Real] = Field(None, gt=0, description="total particle mass (kg)")
+    region: Region = Field(description="where particle centres are placed")
+    rate: Optional[Real] = Field(None, gt=0, description="particles per second (1/s); null = all at once")
+    start: Real = Field(0.0, ge=0, description="time of the first batch (s)")
+    interval: Real = Field(0.01, gt=0, description="time between batches when rate is given (s)")
+    velocity: Vec3 = Field((0.0, 0.0, 0.0), description="initial velocity (m/s)")
+    random_orientation: Bool = Field(True, description="random initial orientation of each particle")
+    max_attempts: Int = Field(1000, gt=0, description="placement attempts per particle")
+
+    @field_validator("mixture")
+    @classmethod
+    def _sums_to_one(cls, mixture):
+        total = sum(mixture.values())
+        if abs(total - 1.0) > _FRACTION_SUM_TOL:
+            _fail(
+                f"mass fractions must sum to 1 (they sum to {total:.9g})",
+                got=mixture,
+                allowed=f"fractions >= 0 with sum 1 (within {_FRACTION_SUM_TOL:g})",
+                fix="rescale the fractions so that they add up to 1",
+            )
+        return mixture
+
+    @model_validator(mode="after")
+    def _count_or_mass(self) -> InsertionSpec:
+        if (self.count is None) == (self.mass is None):
+            _fail(
+                "give exactly one of count and mass",
+                got={"count": self.count, "mass": self.mass},
+                allowed="count: number of particles (> 0), or mass: total mass in kg (> 0)",
+                fix="keep one of the two keys (or set the other to null)",
+            )
+        return self
+
+
+# --------------------------------------------------------------------------------------------------
+# Walls
+# --------------------------------------------------------------------------------------------------
+
+
+class MotionSegment(_Model):
+    """Rigid motion during [start, end): translation plus rotation about an axis through `center`.
+
+    The axis point is `center` at time `start` and moves with `velocity`; the wall turns at
+    `angular_velocity` (rad/s, the vector is the axis, right-hand rule).
+    """
+
+    start: Real = Field(ge=0, description="segment start (s)")
+    end: RealOrInf = Field(description="segment end (s), > start; .inf = until the end of the run")
+    velocity: Vec3 = Field((0.0, 0.0, 0.0), description="translation velocity (m/s)")
+    angular_velocity: Vec3 = Field((0.0, 0.0, 0.0), description="angular velocity (rad/s)")
+    center: Vec3 = Field((0.0, 0.0, 0.0), description="a point on the rotation axis at time start (m)")
+
+    @model_validator(mode="after")
+    def _end_after_start(self) -> MotionSegment:
+        if not self.end > self.start:
+            _fail(
+                f"must be > start ({_fmt_num(self.start)} s)",
+                got=self.end,
+                allowed="end > start (s), or .inf",
+                fix="correct start or end",
+                sub="end",
+            )
+        return self
+
+
+class _WallBase(_Model):
+    name: str = Field(description="unique wall name")
+    material: str = Field(description="material name")
+    reference_point: Vec3 = Field(
+        (0.0, 0.0, 0.0), description="point the recorded wall torque is taken about (m); moves with the wall"
+    )
+    motion: list[MotionSegment] = Field(
+        default_factory=list, description="motion segments in time order, non-overlapping"
+    )
+
+    @field_validator("motion")
+    @classmethod
+    def _in_order(cls, motion):
+        for i in range(1, len(motion)):
+            prev, seg = motion[i - 1], motion[i]
+            if seg.start < prev.end:
+                _fail(
+                    f"motion[{i}] ({_fmt_num(seg.start)}-{_fmt_num(seg.end)} s) overlaps or precedes "
+                    f"motion[{i - 1}] ({_fmt_num(prev.start)}-{_fmt_num(prev.end)} s)",
+                    got=seg.start,
+                    allowed=f"motion[{i}].start >= motion[{i - 1}].end = {_fmt_num(prev.end)} s "
+                    "(segments in time order, not overlapping)",
+                    fix=f"start motion[{i}] at or after {_fmt_num(prev.end)} s, or reorder the segments",
+                    sub=f"[{i}].start",
+                )
+        return motion
+
+
+class PlaneWall(_WallBase):
+    """Infinite one-sided plane; particles on the side `normal` points to are pushed out."""
+
+    kind: Literal["plane"]
+    point: Vec3 = Field(description="a point on the plane (m)")
+    normal: Vec3 = Field(description="normal (-), stored as a unit vector")
+
+    @field_validator("normal")
+    @classmethod
+    def _unit_normal(cls, v):
+        return _unit(v, "normal")
+
+
+class RectangleWall(_WallBase):
+    """Two-sided rectangle of size[0] along u_axis and size[1] along v_axis = normal x u_axis."""
+
+    kind: Literal["rectangle"]
+    center: Vec3 = Field(description="centre (m)")
+    normal: Vec3 = Field(description="normal (-), stored as a unit vector")
+    u_axis: Vec3 = Field(description="first in-plane axis (-), stored orthogonalised and unit")
+    size: Vec2 = Field(description="side lengths [a, b] along u_axis and v_axis (m), > 0")
+
+    @field_validator("normal")
+    @classmethod
+    def _unit_normal(cls, v):
+        return _unit(v, "normal")
+
+    @field_validator("u_axis")
+    @classmethod
+    def _orthonormal(cls, u, info: ValidationInfo):
+        u = _unit(u, "u_axis")
+        n = info.data.get("normal")
+        if n is None:  # normal itself is invalid and reported
+            return u
+        d = u[0] * n[0] + u[1] * n[1] + u[2] * n[2]
+        if abs(d) <= _UNIT_TOL:
+            return u
+        w = (u[0] - d * n[0], u[1] - d * n[1], u[2] - d * n[2])
+        if math.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2) < 1e-6:
+            _fail(
+                "must not be parallel to normal",
+                got=u,
+                allowed="a direction in the plane of the rectangle",
+                fix="give a u_axis perpendicular (or at least not parallel) to normal",
+            )
+        return _unit(w, "u_axis")
+
+    @field_validator("size")
+    @classmethod
+    def _positive_size(cls, size):
+        if min(size) <= 0:
+            _fail("both sides must be > 0", got=size, allowed="[a, b] with a, b > 0 (m)", fix="give positive lengths")
+        return size
+
+    @property
+    def v_axis(self) -> tuple[float, float, float]:
+        n, u = self.normal, self.u_axis
+        return (n[1] * u[2] - n[2] * u[1], n[2] * u[0] - n[0] * u[2], n[0] * u[1] - n[1] * u[0])
+
+
+class DiscWall(_WallBase):
+    kind: Literal["disc"]
+    center: Vec3 = Field(description="centre (m)")
+    normal: Vec3 = Field(description="normal (-), stored as a unit vector")
+    radius: Real = Field(gt=0, description="radius (m)")
+
+    @field_validator("normal")
+    @classmethod
+    def _unit_normal(cls, v):
+        return _unit(v, "normal")
+
+
+class BoxWall(_WallBase):
+    """Axis-aligned box made of the listed faces (rectangles); particles are kept inside."""
+
+    kind: Literal["box"]
+    lower: Vec3 = Field(description="lower corner (m)")
+    upper: Vec3 = Field(description="upper corner (m)")
+    faces: list[Literal[BOX_FACES]] = Field(
+        default_factory=lambda: list(BOX_FACES), min_length=1, description="faces to build"
+    )
+
+    @field_validator("faces")
+    @classmethod
+    def _unique_faces(cls, faces):
+        dup = sorted({f for f in faces if faces.count(f) > 1})
+        if dup:
+            _fail(
+                f"faces listed more than once: {', '.join(dup)}",
+                got=faces,
+                allowed=f"each of {', '.join(BOX_FACES)} at most once",
+                fix="remove the repeated names",
+            )
+        return faces
+
+    @model_validator(mode="after")
+    def _check_order(self) -> BoxWall:
+        bad = [ax for ax, lo, hi in zip("xyz", self.lower, self.upper) if hi <= lo]
+        if bad:
+            _fail(
+                f"upper must be > lower on every axis; not so on {', '.join(bad)}",
+                got={"lower": list(self.lower), "upper": list(self.upper)},
+                allowed="upper[i] > lower[i] for x, y and z",
+                fix="correct the corner coordinates",
+                sub="upper",
+            )
+        return self
+
+
+class CylinderWall(_WallBase):
+    """Lateral surface of a cylinder from base_center along axis, optionally closed at the base."""
+
+    kind: Literal["cylinder"]
+    base_center: Vec3 = Field(description="centre of the base circle (m)")
+    axis: Vec3 = Field(description="axis direction (-), stored as a unit vector")
+    radius: Real = Field(gt=0, description="radius (m)")
+    height: Real = Field(gt=0, description="length along axis (m)")
+    bottom: Bool = Field(False, description="add a closing disc at the base")
+
+    @field_validator("axis")
+    @classmethod
+    def _unit_axis(cls, v):
+        return _unit(v, "axis")
+
+
+class ConeWall(_WallBase):
+    """Lateral surface of a truncated cone (a funnel when radius_bottom is the outlet)."""
+
+    kind: Literal["cone"]
+    base_center: Vec3 = Field(description="centre of the bottom circle (m)")
+    axis: Vec3 = Field(description="axis direction from bottom to top (-), stored as a unit vector")
+    height: Real = Field(gt=0, description="length along axis (m)")
+    radius_bottom: Real = Field(ge=0, description="radius at base_center (m)")
+    radius_top: Real = Field(ge=0, description="radius at base_center + height * axis (m)")
+
+    @field_validator("axis")
+    @classmethod
+    def _unit_axis(cls, v):
+        return _unit(v, "axis")
+
+    @model_validator(mode="after")
+    def _not_degenerate(self) -> ConeWall:
+        if self.radius_bottom == 0 and self.radius_top == 0:
+            _fail(
+                "radius_bottom and radius_top must not both be 0",
+                got={"radius_bottom": self.radius_bottom, "radius_top": self.radius_top},
+                allowed="radii >= 0 (m), at least one > 0",
+                fix="give the outlet and inlet radii",
+            )
+        return self
+
+
+class MeshWall(_WallBase):
+    """Triangle mesh from an STL file, placed by x_world = R(rotate_deg) (scale * x_file) + translate."""
+
+    kind: Literal["mesh"]
+    file: str = Field(description="STL file; stored as an absolute path")
+    scale: Real = Field(1.0, gt=0, description="factor from file units to m (0.001 for mm)")
+    translate: Vec3 = Field((0.0, 0.0, 0.0), description="translation applied last (m)")
+    rotate_deg: Vec3 = Field(
+        (0.0, 0.0, 0.0), description="intrinsic x-y-z Euler angles (degrees), applied before translate"
+    )
+
+    @field_validator("file")
+    @classmethod
+    def _resolve(cls, file, info: ValidationInfo):
+        base = (info.context or {}).get("base_dir")
+        p = Path(file).expanduser()
+        if not p.is_absolute():
+            p = Path(base if base is not None else os.getcwd()) / p
+        p = Path(os.path.normpath(p.absolute()))
+        if not p.is_file():
+            _fail(
+                f"STL file not found: {p}",
+                got=file,
+                allowed="a path to an existing STL file, absolute or relative to the scene file's folder",
+                fix=f"create {p} or correct the path",
+            )
+        return str(p)
+
+    def rotation_matrix(self) -> np.ndarray:
+        """R, shape (3, 3): intrinsic rotations about x, then the new y, then the new z.
+
+        Equal to Rx(a) @ Ry(b) @ Rz(c) acting on column vectors.
+        """
+        a, b, c = (math.radians(t) for t in self.rotate_deg)
+        ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), math.sin(c)
+        rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
+        ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
+        rz = np.array([[cc, -sc, 0], [sc, cc, 0], [0, 0, 1]])
+        return rx @ ry @ rz
+
+
+Wall = Annotated[
+    Union[PlaneWall, RectangleWall, DiscWall, BoxWall, CylinderWall, ConeWall, MeshWall],
+    Field(discriminator="kind"),
+]
+
+
+# --------------------------------------------------------------------------------------------------
+# Scene
+# --------------------------------------------------------------------------------------------------
+
+
+class Scene(_Model):
+    """A whole DEM simulation. See the module docstring and ``scenes/demo_pile.yaml``."""
+
+    name: str = Field("scene", description="scene name, used for output folders")
+    seed: Int = Field(0, ge=0, description="random seed")
+    threads: Optional[Int] = Field(None, ge=1, description="worker threads; null = all cores")
+    duration: Real = Field(gt=0, description="simulated time (s)")
+    gravity: Vec3 = Field((0.0, 0.0, -9.81), description="gravitational acceleration (m/s2)")
+    domain: Domain = Field(description="simulation box (m)")
+    contact: ContactModel = Field(default_factory=ContactModel, description="contact sub-models")
+    time_step: TimeStepSettings = Field(default_factory=TimeStepSettings, description="time step")
+    neighbor: NeighborSettings = Field(default_factory=NeighborSettings, description="neighbour list")
+    safety: SafetySettings = Field(default_factory=SafetySettings, description="stability limits")
+    materials: dict[str, MaterialSpec] = Field(min_length=1, description="material name -> properties")
+    interactions: list[InteractionSpec] = Field(
+        default_factory=list, description="one entry per unordered material pair that can touch"
+    )
+    templates: dict[str, TemplateSpec] = Field(default_factory=dict, description="template name -> shape")
+    insertions: list[InsertionSpec] = Field(default_factory=list, description="particle insertions")
+    walls: list[Wall] = Field(default_factory=list, description="walls")
+    outputs: OutputSettings = Field(default_factory=OutputSettings, description="what to write")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Scene:
+        problems = _cross_check(_View.from_scene(self)) + _placement_check(self)
+        if problems:
+            raise PydanticCustomError(
+                "scene_consistency",
+                "{summary}",
+                {"summary": "; ".join(problems), "problems": problems},
+            )
+        return self
+
+    # ---- convenience -----------------------------------------------------------------------
+
+    def particle_materials(self) -> tuple[str, ...]:
+        """Materials of inserted particles, in order of first use."""
+        return tuple(dict.fromkeys(ins.material for ins in self.insertions))
+
+    def wall_materials(self) -> tuple[str, ...]:
+        """Materials of walls, in order of first use."""
+        return tuple(dict.fromkeys(w.material for w in self.walls))
+
+    def materials_used(self) -> tuple[str, ...]:
+        """Materials used by insertions or walls, in order of first use (insertions first)."""
+        return tuple(dict.fromkeys(self.particle_materials() + self.wall_materials()))
+
+    def required_pairs(self) -> tuple[tuple[str, str], ...]:
+        """Unordered material pairs that can touch: particle-particle and particle-wall."""
+        return _required_pairs(self.particle_materials(), self.wall_materials())
+
+    def interaction(self, a: str, b: str) -> InteractionSpec:
+        """The interaction of materials `a` and `b`, in either order."""
+        key = frozenset((a, b))
+        for it in self.interactions:
+            if it.key() == key:
+                return it
+        raise ConfigError(
+            f"interactions: no entry for the material pair ({a}, {b}); "
+            f"fix: add {{materials: [{a}, {b}], restitution: ..., static_friction: ..., rolling_friction: ...}}"
+        )
+
+    def template(self, name: str) -> TemplateSpec:
+        """The template called `name`; a builtin that is not listed under templates has scale 1."""
+        if name in self.templates:
+            return self.templates[name]
+        if name in BUILTIN_TEMPLATES:
+            return TemplateSpec(builtin=name)
+        raise ConfigError(
+            f"templates: no template {name!r}; allowed: {', '.join(list(self.templates) + list(BUILTIN_TEMPLATES))}"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict of lists, str, float, int, bool and None that parse_scene reads back."""
+        return _plain(self.model_dump(mode="python"))
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    return obj
+
+
+# --------------------------------------------------------------------------------------------------
+# Cross-reference checks. They run on the raw mapping too, so that they are reported together with
+# the per-field problems instead of only after those are fixed.
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _View:
+    materials: Optional[list[str]]  # None: materials section unusable (reported elsewhere)
+    templates: list[str]
+    interactions: list[tuple[int, tuple[str, str]]]
+    insertions: list[tuple[int, Optional[str], Optional[str], list[str]]]  # index, name, material, mixture
+    walls: list[tuple[int, Optional[str], Optional[str]]]  # index, name, material
+
+    @classmethod
+    def from_scene(cls, s: Scene) -> _View:
+        return cls(
+            materials=list(s.materials),
+            templates=list(s.templates),
+            interactions=[(i, it.materials) for i, it in enumerate(s.interactions)],
+            insertions=[(i, x.name, x.material, list(x.mixture)) for i, x in enumerate(s.insertions)],
+            walls=[(i, w.name, w.material) for i, w in enumerate(s.walls)],
+        )
+
+    @classmethod
+    def from_raw(cls, data: Mapping) -> _View:
+        def seq(key):
+            v = data.get(key)
+            return list(enumerate(v)) if isinstance(v, list) else []
+
+        def text(entry, key):
+            v = entry.get(key) if isinstance(entry, Mapping) else None
+            return v if isinstance(v, str) else None
+
+        mats = data.get("materials")
+        tmpl = data.get("templates")
+        interactions = []
+        for i, e in seq("interactions"):
+            pair = e.get("materials") if isinstance(e, Mapping) else None
+            if isinstance(pair, (list, tuple)) and len(pair) == 2 and all(isinstance(m, str) for m in pair):
+                interactions.append((i, (pair[0], pair[1])))
+        insertions = []
+        for i, e in seq("insertions"):
+            mix = e.get("mixture") if isinstance(e, Mapping) else None
+            names = [k for k in mix if isinstance(k, str)] if isinstance(mix, Mapping) else []
+            insertions.append((i, text(e, "name"), text(e, "material"), names))
+        return cls(
+            materials=[k for k in mats if isinstance(k, str)] if isinstance(mats, Mapping) else None,
+            templates=[k for k in tmpl if isinstance(k, str)] if isinstance(tmpl, Mapping) else [],
+            interactions=interactions,
+            insertions=insertions,
+            walls=[(i, text(e, "name"), text(e, "material")) for i, e in seq("walls")],
+        )
+
+
+def _problem(path: str, problem: str, got: Any, allowed: str, fix: str) -> str:
+    got_text = "nothing" if got is _MISSING else _show(got)
+    return f"{path}: {problem} (got {got_text}); allowed: {allowed}; fix: {fix}"
+
+
+_MISSING = object()
+
+
+def _did_you_mean(name: str, options) -> str:
+    close = difflib.get_close_matches(name, list(options), n=1, cutoff=0.6)
+    return f"did you mean {close[0]!r}? " if close else ""
+
+
+def _required_pairs(particle: tuple[str, ...], wall: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
+    pairs: dict[frozenset, tuple[str, str]] = {}
+    p_sorted = sorted(set(particle))
+    for a, b in itertools.combinations_with_replacement(p_sorted, 2):
+        pairs.setdefault(frozenset((a, b)), (a, b))
+    for a in p_sorted:
+        for w in sorted(set(wall)):
+            pairs.setdefault(frozenset((a, w)), tuple(sorted((a, w))))
+    return tuple(pairs.values())
+
+
+def _cross_check(v: _View) -> list[str]:
+    out: list[str] = []
+
+    def unique(items, section):
+        seen: dict[str, int] = {}
+        for i, name in items:
+            if name is None:
+                continue
+            if name in seen:
+                out.append(
+                    _problem(
+                        f"{section}[{i}].name",
+                        f"duplicate name, already used by {section}[{seen[name]}]",
+                        name,
+                        f"a name not used by another entry of {section}",
+                        "rename one of them",
+                    )
+                )
+            else:
+                seen[name] = i
+
+    unique([(i, n) for i, n, _, _ in v.insertions], "insertions")
+    unique([(i, n) for i, n, _ in v.walls], "walls")
+
+    for name in v.templates:
+        if name in BUILTIN_TEMPLATES:
+            out.append(
+                _problem(
+                    f"templates.{name}",
+                    "this name is a builtin template",
+                    name,
+                    f"any name except {', '.join(BUILTIN_TEMPLATES)}",
+                    "rename the template (a builtin can be used without listing it)",
+                )
+            )
+
+    known_templates = list(BUILTIN_TEMPLATES) + [t for t in v.templates if t not in BUILTIN_TEMPLATES]
+    for i, _, _, mixture in v.insertions:
+        for t in mixture:
+            if t not in known_templates:
+                out.append(
+                    _problem(
+                        f"insertions[{i}].mixture.{t}",
+                        "unknown template",
+                        t,
+                        ", ".join(known_templates),
+                        _did_you_mean(t, known_templates) + "define it under templates or use a builtin",
+                    )
+                )
+
+    if not v.materials:  # missing, malformed or empty: reported by the field checks
+        return out
+    mats = v.materials
+    allowed_mats = ", ".join(mats)
+
+    def known(name, path):
+        if name is None:
+            return False
+        if name in mats:
+            return True
+        out.append(
+            _problem(
+                path,
+                f"unknown material {name!r}",
+                name,
+                f"a material defined under materials: {allowed_mats}",
+                _did_you_mean(name, mats) + "define it under materials or correct the name",
+            )
+        )
+        return False
+
+    particle = tuple(m for i, _, m, _ in v.insertions if known(m, f"insertions[{i}].material"))
+    wall = tuple(m for i, _, m in v.walls if known(m, f"walls[{i}].material"))
+
+    given: dict[frozenset, int] = {}
+    for i, pair in v.interactions:
+        ok = [known(m, f"interactions[{i}].materials") for m in dict.fromkeys(pair)]
+        if not all(ok):
+            continue
+        key = frozenset(pair)
+        if key in given:
+            out.append(
+                _problem(
+                    f"interactions[{i}].materials",
+                    f"duplicate pair ({pair[0]}, {pair[1]}), already given by interactions[{given[key]}] "
+                    "(pairs are unordered)",
+                    list(pair),
+                    "one entry per unordered material pair",
+                    "delete one of the two entries",
+                )
+            )
+        else:
+            given[key] = i
+
+    for a, b in _required_pairs(particle, wall):
+        if frozenset((a, b)) not in given:
+            out.append(
+                _problem(
+                    "interactions",
+                    f"missing interaction for the material pair ({a}, {b}), which can touch",
+                    [sorted(k) if len(k) == 2 else sorted(k) * 2 for k in given],
+                    "one entry for every particle-particle and particle-wall material pair",
+                    f"add - {{materials: [{a}, {b}], restitution: ..., static_friction: ..., "
+                    "rolling_friction: ...}",
+                )
+            )
+    return out
+
+
+def _placement_check(s: Scene) -> list[str]:
+    out = []
+    for i, ins in enumerate(s.insertions):
+        lo, hi = ins.region.bounds()
+        if not s.domain.contains_box(lo, hi):
+            out.append(
+                _problem(
+                    f"insertions[{i}].region",
+                    "reaches outside the domain, so particles placed there would be removed at once",
+                    {"lower": list(lo), "upper": list(hi)},
+                    f"a region inside domain lower {list(s.domain.lower)}, upper {list(s.domain.upper)}",
+                    "move or shrink the region, or enlarge the domain",
+                )
+            )
+        if ins.start >= s.duration:
+            out.append(
+                _problem(
+                    f"insertions[{i}].start",
+                    f"is not before the end of the run (duration = {_fmt_num(s.duration)} s)",
+                    ins.start,
+                    f"0 <= start < {_fmt_num(s.duration)} s",
+                    "start earlier or raise duration",
+                )
+            )
+    return out
+
+
+# --------------------------------------------------------------------------------------------------
+# Converting pydantic errors
+# --------------------------------------------------------------------------------------------------
+
+
+def _strip(ann: Any) -> Any:
+    """Remove Annotated and Optional wrappers."""
+    while True:
+        origin = get_origin(ann)
+        if origin is Annotated:
+            ann = get_args(ann)[0]
+            continue
+        if origin in (Union, types.UnionType):
+            args = [a for a in get_args(ann) if a is not type(None)]
+            if len(args) == 1:
+                ann = args[0]
+                continue
+        return ann
+
+
+def _is_model(ann: Any) -> bool:
+    return isinstance(ann, type) and issubclass(ann, BaseModel)
+
+
+def _variants(ann: Any) -> dict[str, type]:
+    """Tag -> model for a discriminated union of models with a Literal `kind`."""
+    if get_origin(ann) not in (Union, types.UnionType):
+        return {}
+    out = {}
+    for m in get_args(ann):
+        if _is_model(m) and "kind" in m.model_fields:
+            for tag in get_args(_strip(m.model_fields["kind"].annotation)):
+                out[tag] = m
+    return out
+
+
+@dataclass
+class _Where:
+    path: str
+    node: Any  # the annotation at the end of loc (None if unknown)
+    parent: Any  # the annotation one step above
+    field: Any  # FieldInfo when loc ends at a model field
+
+
+def _walk(loc: tuple) -> _Where:
+    path = ""
+    node: Any = Scene
+    parent: Any = None
+    field = None
+    for part in loc:
+        parent, field = node, None
+        if _is_model(node) and isinstance(part, str):
+            path += f".{part}" if path else part
+            if part in node.model_fields:
+                field = node.model_fields[part]
+                node = _strip(field.annotation)
+            else:
+                node = None
+            continue
+        variants = _variants(node)
+        if variants and isinstance(part, str) and part in variants:
+            node = variants[part]  # the tag pydantic puts in loc is not a key of the file
+            continue
+        origin = get_origin(node)
+        if isinstance(part, int):
+            path += f"[{part}]"
+            args = get_args(node)
+            if origin is list and args:
+                node = _strip(args[0])
+            elif origin is tuple and args:
+                node = _strip(args[min(part, len(args) - 1)])
+            else:
+                node = None
+        else:
+            part = str(part)
+            path += (f".{part}" if path else part) if part.isidentifier() else f"[{part!r}]"
+            node = _strip(get_args(node)[1]) if origin is dict else None
+    return _Where(path or "scene", node, parent, field)
+
+
+def _bounds_text(field, name: str) -> str:
+    """'0 < restitution <= 1' from a field's Gt/Ge/Lt/Le metadata, or ''."""
+    lo = hi = ""
+    for m in getattr(field, "metadata", ()):
+        if isinstance(m, at.Gt):
+            lo = f"{_fmt_num(m.gt)} < "
+        elif isinstance(m, at.Ge):
+            lo = f"{_fmt_num(m.ge)} <= "
+        elif isinstance(m, at.Lt):
+            hi = f" < {_fmt_num(m.lt)}"
+        elif isinstance(m, at.Le):
+            hi = f" <= {_fmt_num(m.le)}"
+    return f"{lo}{name}{hi}" if (lo or hi) else ""
+
+
+def _describe(field, name: str) -> str:
+    if field is None:
+        return ""
+    parts = [p for p in (_bounds_text(field, name), field.description or "") if p]
+    return ", ".join(parts)
+
+
+_BOUND_WORDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
+
+
+def _convert(err: dict) -> list[str]:
+    etype = err["type"]
+    ctx = err.get("ctx") or {}
+    if etype == "scene_consistency":
+        return list(ctx["problems"])
+    loc = tuple(err["loc"])
+    where = _walk(loc)
+    path = where.path
+    leaf = path.rsplit(".", 1)[-1]
+    value = err.get("input", _MISSING)
+    field_text = _describe(where.field, leaf)
+
+    if etype == "scene_value":
+        if ctx.get("sub"):
+            sub = ctx["sub"]
+            path = f"{path}{sub}" if sub.startswith("[") else f"{path}.{sub}"
+        return [_problem(path, ctx["problem"], ctx.get("got", value), ctx["allowed"], ctx["fix"])]
+
+    if etype == "extra_forbidden":
+        name = str(loc[-1])
+        fields = list(where.parent.model_fields) if _is_model(where.parent) else []
+        hint = _did_you_mean(name, fields)
+        return [
+            _problem(
+                path,
+                "unknown key",
+                value,
+                "keys " + ", ".join(fields),
+                (hint + "correct the spelling") if hint else "remove it or correct the spelling",
+            )
+        ]
+
+    if etype == "missing":
+        return [
+            _problem(
+                path,
+                "required key is missing",
+                _MISSING,
+                field_text or "see the scene schema in dem/scene.py",
+                f"add {leaf}: <value>",
+            )
+        ]
+
+    if etype in ("union_tag_invalid", "union_tag_not_found"):
+        tags = list(_variants(where.node))
+        disc = ctx.get("discriminator", "'kind'").strip("'")
+        section = "wall" if tags == list(WALL_KINDS) else "region"
+        if etype == "union_tag_not_found":
+            return [
+                _problem(
+                    f"{path}.{disc}",
+                    f"missing {section} kind",
+                    _MISSING,
+                    ", ".join(tags),
+                    f"add {disc}: <one of {', '.join(tags)}>",
+                )
+            ]
+        tag = ctx.get("tag", value)
+        return [
+            _problem(
+                f"{path}.{disc}",
+                f"unknown {section} kind",
+                tag,
+                ", ".join(tags),
+                _did_you_mean(str(tag), tags) + "use one of the allowed kinds",
+            )
+        ]
+
+    if etype == "literal_error":
+        options = [str(o) for o in get_args(where.node)] if get_origin(where.node) is Literal else []
+        allowed = ", ".join(options) if options else str(ctx.get("expected", ""))
+        return [
+            _problem(
+                path,
+                "not an allowed name",
+                value,
+                allowed,
+                (_did_you_mean(str(value), options) if options else "") + "use one of the allowed names",
+            )
+        ]
+
+    if etype in _BOUND_WORDS:
+        bound = next(iter(ctx.values()))
+        return [
+            _problem(
+                path,
+                f"must be {_BOUND_WORDS[etype]} {_fmt_num(bound)}",
+                value,
+                field_text or f"{leaf} {_BOUND_WORDS[etype]} {_fmt_num(bound)}",
+                f"set {leaf} to a value in that range",
+            )
+        ]
+
+    if etype in ("model_type", "model_attributes_type", "dict_type") and _is_model(where.node):
+        return [
+            _problem(
+                path,
+                "must be a mapping",
+                value,
+                "a mapping with keys " + ", ".join(where.node.model_fields),
+                "write it as key: value lines (or {key: value, ...})",
+            )
+        ]
+
+    if (loc and loc[-1] == "[key]") or etype == "invalid_key":
+        key_path = _walk(loc[:-1]).path
+        return [
+            _problem(
+                key_path,
+                "every key must be text",
+                value,
+                "names and keys written as text",
+                "quote the key (YAML reads yes/no/on/off/true/false as booleans and 1 as a number)",
+            )
+        ]
+
+    simple = {
+        "list_type": ("must be a list", "write it as '- item' lines or [a, b, ...]"),
+        "string_type": ("must be text (a name)", "write a name"),
+        "dict_type": ("must be a mapping", "write it as name: value lines (or {name: value, ...})"),
+    }
+    if etype in simple:
+        problem, fix = simple[etype]
+        return [_problem(path, problem, value, field_text or "see the scene schema in dem/scene.py", fix)]
+
+    if etype == "too_short":
+        n = ctx.get("min_length", 1)
+        return [
+            _problem(
+                path,
+                f"must have at least {n} entr{'y' if n == 1 else 'ies'}",
+                value,
+                field_text or "see the scene schema in dem/scene.py",
+                "add the missing entries",
+            )
+        ]
+
+    if etype in ("bool_type", "bool_parsing"):
+        return [
+            _problem(path, "must be true or false", value, field_text or "true or false", "write true or false")
+        ]
+
+    return [
+        _problem(
+            path,
+            err["msg"],
+            value,
+            field_text or "see the scene schema in dem/scene.py",
+            "correct the value",
+        )
+    ]
+
+
+def _raise(problems: list[str], source: str) -> None:
+    unique = list(dict.fromkeys(problems))
+    n = len(unique)
+    lines = "\n".join(f"  - {p}" for p in unique)
+    raise ConfigError(f"{source}: {n} problem{'s' if n != 1 else ''}:\n{lines}")
+
+
+# --------------------------------------------------------------------------------------------------
+# Public entry points
+# --------------------------------------------------------------------------------------------------
+
+
+def parse_scene(
+    data: Mapping[str, Any], base_dir: str | os.PathLike | None = None, *, _source: str = "scene"
+) -> Scene:
+    """Validate a scene mapping (as read from YAML).
+
+    Parameters
+    ----------
+    data : mapping
+        The scene; not modified.
+    base_dir : path, optional
+        Folder that relative file paths (STL meshes) are resolved against; the current working
+        directory when None.
+
+    Raises
+    ------
+    ConfigError
+        Listing every problem found, one per line.
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError(
+            f"{_source}: the scene must be a mapping of keys to values (got {_show(data)}); "
+            "fix: start from scenes/demo_pile.yaml"
+        )
+    base = None if base_dir is None else str(Path(base_dir).expanduser().absolute())
+    problems = _cross_check(_View.from_raw(data))
+    try:
+        scene = Scene.model_validate(dict(data), context={"base_dir": base})
+    except ValidationError as exc:
+        converted = []
+        for err in exc.errors(include_url=False):
+            converted.extend(_convert(err))
+        _raise(converted + problems, _source)
+    if problems:  # cannot happen when the model validated, but never hand back an unchecked scene
+        _raise(problems, _source)
+    return scene
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """safe_load, except that a key given twice in one mapping is an error, not silently dropped."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen = set()
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    dup = key in seen
+                except TypeError:
+                    continue
+                if dup:
+                    raise yaml.constructor.ConstructorError(
+                        "while constructing a mapping",
+                        node.start_mark,
+                        f"key {key!r} is given twice",
+                        key_node.start_mark,
+                    )
+                seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def load_scene(path: str | os.PathLike) -> Scene:
+    """Read and validate a YAML scene file.
+
+    Relative file paths inside (STL meshes) are resolved against the scene file's folder and
+    stored absolute.
+
+    Raises
+    ------
+    ConfigError
+        For a missing or unreadable file, a YAML syntax error (with file and line) or any invalid
+        content (all problems listed).
+    """
+    p = Path(path).expanduser().absolute()
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"scene file not found: {p}; fix: check the path") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"scene file {p} cannot be read: {exc}") from None
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"{p}:{mark.line + 1}:{mark.column + 1}" if mark is not None else str(p)
+        problem = ": ".join(s for s in (exc.context, exc.problem) if s)
+        if "given twice" in (exc.problem or ""):
+            raise ConfigError(f"{where}: {exc.problem}; fix: keep only one of the two entries") from None
+        raise ConfigError(
+            f"{where}: YAML syntax error: {problem}; fix: correct the YAML at that line "
+            "(indentation, a missing ':' or an unclosed bracket are the usual causes)"
+        ) from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{p}: YAML error: {exc}") from None
+    if data is None:
+        raise ConfigError(f"{p}: the scene file is empty; fix: start from scenes/demo_pile.yaml")
+    return parse_scene(data, base_dir=p.parent, _source=f"scene file {p}")
