@@ -2,10 +2,11 @@
 
 Two passes keep the result independent of the thread count (no atomics, no races):
 
-1. `sphere_pair_forces` (parallel over spheres i) evaluates every listed pair (i, j > i) once and
-   writes the force on i, the torques on i and j and the rolling moments into per-pair slots.
-2. `body_forces` (parallel over bodies) sums, for every sphere of a body, its pair slots (as i via
-   the list, as j via the reverse index, both in pair order), evaluates its wall contacts, adds
+1. `sphere_pair_forces` (parallel over spheres i) evaluates every listed pair (i, j > i) once; it
+   sums what acts on i into per-sphere totals (only the thread owning i writes them) and stores
+   what acts on j in the pair's slot.
+2. `body_forces` (parallel over bodies) adds, for every sphere of a body, the slots of the pairs
+   where it is j (via the reverse index, in pair order), evaluates its wall contacts, adds
    gravity and the capped type A rolling torque, and writes the body force and torque. Wall-contact
    forces go to per-pair slots too; `wall_totals` sums them per wall in a fixed order.
 
@@ -26,6 +27,7 @@ from .contact.rolling import cdt_torque, type_a_magnitude
 from .jit import kernel, parallel_kernel
 from .materials import P_BETA, P_ESTAR, P_GSTAR, P_MU_R, P_MU_S
 from .walls.elements import TRIANGLE
+from .integrate_math import omega_from_l
 from .walls.geometry import FEATURE_EDGE, closest_point
 
 # error codes (bit flags) reported by kernels; the Python side turns them into SimulationError
@@ -37,7 +39,7 @@ ERR_SPEED = 4
 @parallel_kernel
 def sphere_pair_forces(
     start, nbr, hist, xs, vs, ws, rs, sbody, smat, salive, xb, bmass, binertia, table,
-    tang_code, roll_code, dt, max_overlap, pf, pti, ptj, pmr, touch, err,
+    tang_code, roll_code, dt, max_overlap, fs, ts, ms, pj, err,
 ):
     """Evaluate all listed sphere pairs; results go to the per-pair slots.
 
@@ -51,14 +53,19 @@ def sphere_pair_forces(
     table (n_mat, n_mat, P) : interaction table (dem.materials)
     tang_code, roll_code : sub-model codes (dem.contact.models)
     dt : time step (s); max_overlap : allowed overlap as a fraction of the smaller radius
-    pf (np,3) force on i; pti, ptj (np,3) torques on i and j about their sphere centres;
-    pmr (np,2) type A rolling moments for i and j; touch (np,) uint8 : 1 if in contact
+    fs, ts (ns, 3), ms (ns,) : per sphere i, the sum over its own pairs (i, j > i) of the force,
+        the torque about its centre and the type A rolling moment (the thread owning i writes them)
+    pj (np, 8) : per pair, what acts on j: force (0:3), torque about j's centre (3:6), type A
+        rolling moment (6), and 1.0 if the pair is in contact else 0.0 (7)
     err (4,) int64 : [flags, sphere index, -, -]
     """
     ns = xs.shape[0]
     for i in prange(ns):
+        sfx = sfy = sfz = 0.0
+        stx = sty = stz = 0.0
+        smr = 0.0
         for k in range(start[i], start[i + 1]):
-            touch[k] = 0
+            pj[k, 7] = 0.0
             j = nbr[k]
             if not (salive[i] and salive[j]):
                 continue
@@ -70,9 +77,10 @@ def sphere_pair_forces(
             rj = rs[j]
             rsum = ri + rj
             if d2 >= rsum * rsum:
-                hist[k, 0] = 0.0
-                hist[k, 1] = 0.0
-                hist[k, 2] = 0.0
+                if hist[k, 0] != 0.0 or hist[k, 1] != 0.0 or hist[k, 2] != 0.0:
+                    hist[k, 0] = 0.0
+                    hist[k, 1] = 0.0
+                    hist[k, 2] = 0.0
                 continue
             d = math.sqrt(d2)
             delta = rsum - d
@@ -106,17 +114,17 @@ def sphere_pair_forces(
                     hist[k, 0], hist[k, 1], hist[k, 2], vtx, vty, vtz, nx, ny, nz, dt,
                     p[P_GSTAR], a, mstar, p[P_BETA], p[P_MU_S], fn,
                 )
-            pf[k, 0] = fn * nx + ftx
-            pf[k, 1] = fn * ny + fty
-            pf[k, 2] = fn * nz + ftz
+            fx = fn * nx + ftx
+            fy = fn * ny + fty
+            fz = fn * nz + ftz
             # torque of the tangential force about each sphere centre: -c (n x F_t)
             cx = ny * ftz - nz * fty
             cy = nz * ftx - nx * ftz
             cz = nx * fty - ny * ftx
             tix, tiy, tiz = -ci * cx, -ci * cy, -ci * cz
             tjx, tjy, tjz = -cj * cx, -cj * cy, -cj * cz
-            pmr[k, 0] = 0.0
-            pmr[k, 1] = 0.0
+            mri = 0.0
+            mrj = 0.0
             if roll_code == ROLL_TYPE_A:
                 # lever: contact point to each body's centre of mass
                 qx = xs[i, 0] - ci * nx
@@ -124,8 +132,8 @@ def sphere_pair_forces(
                 qz = xs[i, 2] - ci * nz
                 li = math.sqrt((qx - xb[bi, 0]) ** 2 + (qy - xb[bi, 1]) ** 2 + (qz - xb[bi, 2]) ** 2)
                 lj = math.sqrt((qx - xb[bj, 0]) ** 2 + (qy - xb[bj, 1]) ** 2 + (qz - xb[bj, 2]) ** 2)
-                pmr[k, 0] = type_a_magnitude(p[P_MU_R], fel, li)
-                pmr[k, 1] = type_a_magnitude(p[P_MU_R], fel, lj)
+                mri = type_a_magnitude(p[P_MU_R], fel, li)
+                mrj = type_a_magnitude(p[P_MU_R], fel, lj)
             elif roll_code == ROLL_CDT:
                 ia = binertia[bi]
                 ib = binertia[bj]
@@ -139,9 +147,28 @@ def sphere_pair_forces(
                 tjx += rx
                 tjy += ry
                 tjz += rz
-            pti[k, 0], pti[k, 1], pti[k, 2] = tix, tiy, tiz
-            ptj[k, 0], ptj[k, 1], ptj[k, 2] = tjx, tjy, tjz
-            touch[k] = 1
+            sfx += fx
+            sfy += fy
+            sfz += fz
+            stx += tix
+            sty += tiy
+            stz += tiz
+            smr += mri
+            pj[k, 0] = -fx
+            pj[k, 1] = -fy
+            pj[k, 2] = -fz
+            pj[k, 3] = tjx
+            pj[k, 4] = tjy
+            pj[k, 5] = tjz
+            pj[k, 6] = mrj
+            pj[k, 7] = 1.0
+        fs[i, 0] = sfx
+        fs[i, 1] = sfy
+        fs[i, 2] = sfz
+        ts[i, 0] = stx
+        ts[i, 1] = sty
+        ts[i, 2] = stz
+        ms[i] = smr
 
 
 @kernel
@@ -212,8 +239,8 @@ def _wall_contact(
 
 @parallel_kernel
 def body_forces(
-    bstart, balive, xb, lb, wb, bmass, binertia, gravity,
-    start, rstart, rpair, pf, pti, ptj, pmr, touch,
+    bstart, balive, xb, lb, bq, bprin, bclump, bmass, binertia, gravity,
+    rstart, rpair, fs, ts, ms, pj,
     wstart, welem, whist, wtouch, wf, wcp, etype, geo, ewall, wmat, wvel, wom, wpivot,
     xs, vs, ws, rs, smat, salive, table, tang_code, roll_code, dt, max_overlap,
     fb, tb, err,
@@ -234,51 +261,47 @@ def body_forces(
         tx = ty = tz = 0.0
         mroll = 0.0
         for s in range(bstart[b], bstart[b + 1]):
-            sfx = sfy = sfz = 0.0
-            stx = sty = stz = 0.0
-            for k in range(start[s], start[s + 1]):
-                if touch[k]:
-                    sfx += pf[k, 0]
-                    sfy += pf[k, 1]
-                    sfz += pf[k, 2]
-                    stx += pti[k, 0]
-                    sty += pti[k, 1]
-                    stz += pti[k, 2]
-                    mroll += pmr[k, 0]
+            # own pairs (summed by the pair kernel), then the pairs where s is the partner j
+            sfx, sfy, sfz = fs[s, 0], fs[s, 1], fs[s, 2]
+            stx, sty, stz = ts[s, 0], ts[s, 1], ts[s, 2]
+            mroll += ms[s]
             for kk in range(rstart[s], rstart[s + 1]):
                 k = rpair[kk]
-                if touch[k]:
-                    sfx -= pf[k, 0]
-                    sfy -= pf[k, 1]
-                    sfz -= pf[k, 2]
-                    stx += ptj[k, 0]
-                    sty += ptj[k, 1]
-                    stz += ptj[k, 2]
-                    mroll += pmr[k, 1]
+                if pj[k, 7] != 0.0:
+                    sfx += pj[k, 0]
+                    sfy += pj[k, 1]
+                    sfz += pj[k, 2]
+                    stx += pj[k, 3]
+                    sty += pj[k, 4]
+                    stz += pj[k, 5]
+                    mroll += pj[k, 6]
             # wall contacts: faces and analytic elements first, then mesh edges/vertices that
             # are not within a sphere radius of an accepted contact on the same wall
             r = rs[s]
             for sweep in range(2):
                 for k in range(wstart[s], wstart[s + 1]):
                     e = welem[k]
-                    if sweep == 0:
-                        wtouch[k] = 0
+                    if sweep == 1 and wtouch[k] != 2:
+                        continue
                     cx, cy, cz, nx, ny, nz, dist, feature = closest_point(
                         etype[e], geo[e], xs[s, 0], xs[s, 1], xs[s, 2]
                     )
                     is_edge = etype[e] == TRIANGLE and feature == FEATURE_EDGE
-                    if (sweep == 0) == is_edge:
-                        continue
+                    wtouch[k] = 0
                     if dist >= r:
-                        whist[k, 0] = 0.0
-                        whist[k, 1] = 0.0
-                        whist[k, 2] = 0.0
+                        if whist[k, 0] != 0.0 or whist[k, 1] != 0.0 or whist[k, 2] != 0.0:
+                            whist[k, 0] = 0.0
+                            whist[k, 1] = 0.0
+                            whist[k, 2] = 0.0
+                        continue
+                    if sweep == 0 and is_edge:
+                        wtouch[k] = 2  # mesh edge or vertex: decided in the second sweep
                         continue
                     if is_edge:
                         # accepted contacts of this sphere keep their contact point in wcp
                         dup = False
                         for k2 in range(wstart[s], wstart[s + 1]):
-                            if wtouch[k2] and ewall[welem[k2]] == ewall[e]:
+                            if wtouch[k2] == 1 and ewall[welem[k2]] == ewall[e]:
                                 ddx = wcp[k2, 0] - cx
                                 ddy = wcp[k2, 1] - cy
                                 ddz = wcp[k2, 2] - cz
@@ -318,11 +341,24 @@ def body_forces(
         fy += m * gravity[1]
         fz += m * gravity[2]
         if roll_code == ROLL_TYPE_A and mroll > 0.0:
-            w = math.sqrt(wb[b, 0] ** 2 + wb[b, 1] ** 2 + wb[b, 2] ** 2)
+            # Type A resists the body's rotation with a moment of at most mroll. Its direction is
+            # that of the angular velocity the body would have after this step without it
+            # (omega_hat of EDEM's formula while the body turns, and well defined when it is at
+            # rest), and it never takes more than that rotation: a body at rest whose other
+            # torques need less than mroll to be held stays at rest, one that turns is slowed
+            # and never reversed within a step.
+            px = lb[b, 0] + tx * dt
+            py = lb[b, 1] + ty * dt
+            pz = lb[b, 2] + tz * dt
+            if bclump[b]:
+                ox, oy, oz = omega_from_l(bq[b, 0], bq[b, 1], bq[b, 2], bq[b, 3],
+                                          bprin[b, 0], bprin[b, 1], bprin[b, 2], px, py, pz)
+            else:
+                ox, oy, oz = px, py, pz
+            w = math.sqrt(ox * ox + oy * oy + oz * oz)
             if w > 0.0:
-                hx, hy, hz = wb[b, 0] / w, wb[b, 1] / w, wb[b, 2] / w
-                # no reversal within a step: at most the angular momentum along omega_hat per dt
-                cap = (hx * lb[b, 0] + hy * lb[b, 1] + hz * lb[b, 2]) / dt
+                hx, hy, hz = ox / w, oy / w, oz / w
+                cap = (hx * px + hy * py + hz * pz) / dt
                 mag = min(mroll, max(cap, 0.0))
                 tx -= mag * hx
                 ty -= mag * hy
@@ -336,7 +372,7 @@ def body_forces(
 
 
 @kernel
-def wall_totals(wstart, welem, wtouch, wf, wcp, ewall, wref, n_walls, out_f, out_t):
+def wall_totals(welem, wtouch, wf, wcp, ewall, wref, n_walls, out_f, out_t):
     """Force (N) and torque (N m, about each wall's reference point) that the particles exert on
     each wall, summed in a fixed order. out_f, out_t (n_walls, 3) are overwritten."""
     for w in range(n_walls):
@@ -344,7 +380,7 @@ def wall_totals(wstart, welem, wtouch, wf, wcp, ewall, wref, n_walls, out_f, out
             out_f[w, c] = 0.0
             out_t[w, c] = 0.0
     for k in range(welem.shape[0]):
-        if wtouch[k]:
+        if wtouch[k] == 1:
             w = ewall[welem[k]]
             fx, fy, fz = -wf[k, 0], -wf[k, 1], -wf[k, 2]
             rx = wcp[k, 0] - wref[w, 0]

@@ -6,7 +6,7 @@ Neighbour lists are rebuilt inside the loop when the skin is used up; because re
 new arrays, the list state travels as a tuple that the call returns.
 
 The list state tuple ``nl`` holds, in order:
-    start, nbr, hist, rstart, rpair, pf, pti, ptj, pmr, touch       (sphere pairs)
+    start, nbr, hist, rstart, rpair, pj, fs, ts, ms                 (sphere pairs; fs, ts, ms per sphere)
     wstart, welem, whist, wtouch, wf, wcp                           (sphere-wall pairs)
     xs_ref (ns, 3), wq_ref (nw, 4), wt_ref (nw, 3)                   (poses at the last build)
 """
@@ -34,8 +34,7 @@ def empty_lists(ns, nw):
     e = np.empty(0, dtype=np.int64)
     h = np.empty((0, 3))
     return (
-        z, e, h, z.copy(), e.copy(), h.copy(), h.copy(), h.copy(), np.empty((0, 2)),
-        np.empty(0, dtype=np.uint8),
+        z, e, h, z.copy(), e.copy(), np.empty((0, 8)), np.zeros((ns, 3)), np.zeros((ns, 3)), np.zeros(ns),
         z.copy(), e.copy(), h.copy(), np.empty(0, dtype=np.uint8), h.copy(), h.copy(),
         np.full((ns, 3), np.inf), np.zeros((nw, 4)), np.zeros((nw, 3)),
     )
@@ -44,7 +43,7 @@ def empty_lists(ns, nw):
 @kernel
 def rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, dims, r_max, etype, geo, wq, wt):
     """New sphere and wall lists at the current positions, history carried over."""
-    (start, nbr, hist, _rs, _rp, _pf, _pti, _ptj, _pmr, _touch,
+    (start, nbr, hist, _rs, _rp, _pj, _fs, _ts, _ms,
      wstart, welem, whist, _wt, _wf, _wcp, _xr, _qr, _tr) = nl
     ns = xs.shape[0]
     n_start, n_nbr = build_sphere_pairs(xs, rs, sbody, salive, skin, lower, cell_size, dims)
@@ -58,8 +57,7 @@ def rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, dims, r_ma
     nw_ = w_elem.shape[0]
     return (
         n_start, n_nbr, n_hist, rstart, rpair,
-        np.zeros((np_, 3)), np.zeros((np_, 3)), np.zeros((np_, 3)), np.zeros((np_, 2)),
-        np.zeros(np_, dtype=np.uint8),
+        np.zeros((np_, 8)), np.zeros((ns, 3)), np.zeros((ns, 3)), np.zeros(ns),
         w_start, w_elem, w_hist, np.zeros(nw_, dtype=np.uint8), np.zeros((nw_, 3)), np.zeros((nw_, 3)),
         xs.copy(), wq.copy(), wt.copy(),
     )
@@ -91,7 +89,7 @@ def run_segment(
     n_walls = wq.shape[0]
     for it in range(n_steps):
         t = t0 + it * dt
-        (start, nbr, hist, rstart, rpair, pf, pti, ptj, pmr, touch,
+        (start, nbr, hist, rstart, rpair, pj, fs, ts, ms,
          wstart, welem, whist, wtouch, wf, wcp, xs_ref, wq_ref, wt_ref) = nl
         kick(vb, lb, wb, fb, tb, bmass, bprin, bq, bclump, balive, half)
         removed = drift(
@@ -114,24 +112,24 @@ def run_segment(
                 need = True
         if need:
             nl = rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, dims, r_max, etype, geo, wq, wt)
-            (start, nbr, hist, rstart, rpair, pf, pti, ptj, pmr, touch,
+            (start, nbr, hist, rstart, rpair, pj, fs, ts, ms,
              wstart, welem, whist, wtouch, wf, wcp, xs_ref, wq_ref, wt_ref) = nl
             counters[C_REBUILDS] += 1
             need = False
         sphere_pair_forces(
             start, nbr, hist, xs, vs, ws, rs, sbody, smat, salive, xb, bmass, binertia, table,
-            tang_code, roll_code, dt, max_overlap, pf, pti, ptj, pmr, touch, err,
+            tang_code, roll_code, dt, max_overlap, fs, ts, ms, pj, err,
         )
         body_forces(
-            bstart, balive, xb, lb, wb, bmass, binertia, gravity,
-            start, rstart, rpair, pf, pti, ptj, pmr, touch,
+            bstart, balive, xb, lb, bq, bprin, bclump, bmass, binertia, gravity,
+            rstart, rpair, fs, ts, ms, pj,
             wstart, welem, whist, wtouch, wf, wcp, etype, geo, ewall, wmat, wvel, wom, wpivot,
             xs, vs, ws, rs, smat, salive, table, tang_code, roll_code, dt, max_overlap,
             fb, tb, err,
         )
         kick(vb, lb, wb, fb, tb, bmass, bprin, bq, bclump, balive, half)
         if n_walls > 0:
-            wall_totals(wstart, welem, wtouch, wf, wcp, ewall, wref, n_walls, wall_f, wall_t)
+            wall_totals(welem, wtouch, wf, wcp, ewall, wref, n_walls, wall_f, wall_t)
             for w in range(n_walls):
                 for c in range(3):
                     wall_f_sum[w, c] += wall_f[w, c]

@@ -94,11 +94,16 @@ __all__ = [
 ]
 
 # Names the engine provides; the scene only refers to them.
-NORMAL_MODELS = ("hertz",)
-TANGENTIAL_MODELS = ("mindlin", "none")
-ROLLING_MODELS = ("type_a", "cdt", "none")
-BUILTIN_TEMPLATES = ("dual_sphere", "square_four", "straight_four")
-BOX_FACES = ("x_min", "x_max", "y_min", "y_max", "z_min", "z_max")
+# names come from the registries, so a new sub-model or builtin shape is accepted here at once
+from .contact import models as _models
+from . import templates as _templates
+from .walls import primitives as _primitives
+
+NORMAL_MODELS = tuple(_models.NORMAL_MODELS)
+TANGENTIAL_MODELS = tuple(_models.TANGENTIAL_MODELS)
+ROLLING_MODELS = tuple(_models.ROLLING_MODELS)
+BUILTIN_TEMPLATES = tuple(_templates.BUILTIN_TEMPLATES)
+BOX_FACES = _primitives.BOX_FACES
 WALL_KINDS = ("plane", "rectangle", "disc", "box", "cylinder", "cone", "mesh")
 REGION_KINDS = ("box", "cylinder")
 

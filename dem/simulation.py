@@ -286,9 +286,18 @@ class Simulation:
                           self.boff, self.xs, self.vs, self.ws, self.salive)
         if self._nl is not None:
             nl = list(self._nl)
-            nl[16] = np.vstack([nl[16], np.full((ns_new, 3), np.inf)])
+            nl[15] = np.vstack([nl[15], np.full((ns_new, 3), np.inf)])
             self._nl = tuple(nl)
         self._force_rebuild = True
+
+    def prepare(self) -> "Simulation":
+        """Freeze the walls and choose the time step (done by the first `run` otherwise).
+
+        After this, `dt` and `rayleigh` are set and no more walls can be added.
+        """
+        if not self._built:
+            self._build()
+        return self
 
     def _build(self) -> None:
         """Freeze walls into arrays and choose the time step (first run)."""

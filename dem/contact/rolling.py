@@ -7,9 +7,13 @@
 R_i is the distance from the contact point to body i's centre of mass (for a clump this can be
 much larger than the sphere radius) and omega_hat_i the unit vector of body i's own angular
 velocity. Every contact of a body pushes along the same direction -omega_hat_i, so the kernels
-only accumulate the magnitude M_i = sum(mu_r F_n R_i) per body, and the integrator applies
-``-min(M_i, (omega_hat_i . L_i)/dt) omega_hat_i``: the torque can stop a rotation within a step but
-never reverse it (../shared/PHYSICS.md section 4, point 5). F_n is the elastic (Hertz) normal
+only accumulate the magnitude M_i = sum(mu_r F_n R_i) per body, and `dem.forces.body_forces`
+applies ``-min(M_i, (h . L_pred)/dt) h`` with L_pred = L + T dt the angular momentum the body
+would have after the step without rolling resistance and h the unit vector of its angular
+velocity: while a body turns h is omega_hat_i (to first order in dt); the torque can stop a
+rotation within a step but never reverse it (../shared/PHYSICS.md section 4, point 5); and a body
+at rest is held at rest while its other torques need less than M_i (EDEM's formula is undefined
+at omega = 0, where a naive implementation lets bodies creep at omega ~ T dt / I). F_n is the elastic (Hertz) normal
 force, as LIGGGHTS uses; EDEM's help does not say whether damping is included.
 
 ``cdt`` (LIGGGHTS ``rolling_friction cdt``, for cross-checks with LIGGGHTS)::

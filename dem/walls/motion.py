@@ -20,7 +20,7 @@ import numpy as np
 from numba import prange
 
 from ..errors import ConfigError
-from ..integrate import quat_mul, quat_rotate_vec, quat_turn
+from ..integrate_math import quat_mul, quat_rotate_vec, quat_turn
 from ..jit import kernel, parallel_kernel
 from .elements import DIR_SLOTS, POINT_SLOTS
 from .geometry import transform_element
