@@ -297,15 +297,19 @@ def body_forces(
                     if sweep == 0 and is_edge:
                         wtouch[k] = 2  # mesh edge or vertex: decided in the second sweep
                         continue
-                    if is_edge:
-                        # accepted contacts of this sphere keep their contact point in wcp
+                    if etype[e] == TRIANGLE:
+                        # accepted contacts of this sphere keep their contact point in wcp; an edge
+                        # or vertex contact within a radius of one is the same contact seen from a
+                        # neighbouring triangle; a face contact is a duplicate only at the very same
+                        # point (a sphere centred over a shared edge)
+                        tol2 = r * r if is_edge else 1e-12 * r * r
                         dup = False
                         for k2 in range(wstart[s], wstart[s + 1]):
                             if wtouch[k2] == 1 and ewall[welem[k2]] == ewall[e]:
                                 ddx = wcp[k2, 0] - cx
                                 ddy = wcp[k2, 1] - cy
                                 ddz = wcp[k2, 2] - cz
-                                if ddx * ddx + ddy * ddy + ddz * ddz < r * r:
+                                if ddx * ddx + ddy * ddy + ddz * ddz < tol2:
                                     dup = True
                                     break
                         if dup:

@@ -7,16 +7,36 @@ deterministic for a given binary because no kernel relies on a thread-order-depe
 reduction of floating-point values (see docs/engine.md, "Determinism").
 
 Environment:
-- ``SURROGATE_CAL_NO_CACHE=1`` disables numba's on-disk cache (default: cache on, next to the
-  sources in ``__pycache__``).
+- ``SURROGATE_CAL_NO_CACHE=1`` disables numba's on-disk cache (default: on).
+- The cache lives in ``$SURROGATE_CAL_CACHE`` (default ``~/.cache/surrogate-cal/numba``), in a
+  sub-folder named by a hash of every engine source file. numba only checks the timestamp of the
+  file that defines a function, not of the kernels it calls from other files, so without this a
+  changed contact law could run with a stale compiled time loop; with it, any change to `dem/`
+  (an edit or an upgrade) compiles afresh once (about 20 s) and the next runs load from cache.
 - ``NUMBA_DISABLE_JIT=1`` runs every kernel as plain Python (slow; for debugging and tests).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+from pathlib import Path
 
 import numba
+
+
+def _engine_source_hash() -> str:
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256(numba.__version__.encode())
+    for path in sorted(root.rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+CACHE_DIR = Path(os.environ.get("SURROGATE_CAL_CACHE", Path.home() / ".cache" / "surrogate-cal" / "numba")) / _engine_source_hash()
+if "NUMBA_CACHE_DIR" not in os.environ:
+    numba.config.CACHE_DIR = str(CACHE_DIR)
 
 # numba's default "workqueue" layer costs ~130 us per parallel region on this machine kind;
 # OpenMP (libgomp) costs ~2 us, which matters with several regions per time step.

@@ -126,3 +126,23 @@ def record(sim: Simulation, duration: float, every: float, fn):
     out = [fn(sim)]
     sim.run(duration, snapshot_every=every, on_snapshot=lambda s: out.append(fn(s)))
     return out
+
+
+def nl_field(sim: Simulation, name: str) -> np.ndarray:
+    """An entry of the simulation's neighbour-list state tuple ``sim._nl`` by name (start, nbr,
+    wstart, welem, wtouch, xs_ref, ...), located through the layout documented in `dem.loop`
+    (the tuple's layout changes as the engine evolves)."""
+    import re
+
+    import dem.loop
+
+    doc = dem.loop.__doc__
+    body = doc.split("in order:", 1)[1]
+    names = []
+    for line in body.strip().splitlines():
+        line = re.sub(r"\([^)]*\)", "", line)
+        if not line.strip():
+            break
+        names.extend(tok.strip() for tok in line.split(",") if tok.strip())
+    assert len(names) == len(sim._nl), f"dem.loop documents {names}, but the tuple has {len(sim._nl)} entries"
+    return sim._nl[names.index(name)]

@@ -12,7 +12,7 @@ import numpy as np
 
 from dem.templates import ClumpTemplate
 from dem.walls import primitives as P
-from physics_helpers import make_sim, total_energy
+from physics_helpers import make_sim, nl_field, total_energy
 
 N_STEPS = 100_000
 
@@ -42,7 +42,7 @@ def test_total_energy_conserved_elastic_gas():
 
     def sample(s):
         energies.append(total_energy(s))
-        wall_hits.append(np.count_nonzero(s._nl[13]))
+        wall_hits.append(np.count_nonzero(nl_field(s, "wtouch")))
 
     sim.run(N_STEPS * sim.dt, snapshot_every=N_STEPS * sim.dt / 50, on_snapshot=sample)
     assert sim.stats.steps == N_STEPS
