@@ -9,7 +9,8 @@ reduction of floating-point values (see docs/engine.md, "Determinism").
 Environment:
 - ``SURROGATE_CAL_NO_CACHE=1`` disables numba's on-disk cache (default: on).
 - The cache lives in ``$SURROGATE_CAL_CACHE`` (default ``~/.cache/surrogate-cal/numba``), in a
-  sub-folder named by a hash of every engine source file. numba only checks the timestamp of the
+  sub-folder named by a hash of every engine source file that compiled code depends on (files
+  with kernels, and files marked ``# kernel constants``). numba only checks the timestamp of the
   file that defines a function, not of the kernels it calls from other files, so without this a
   changed contact law could run with a stale compiled time loop; with it, any change to `dem/`
   (an edit or an upgrade) compiles afresh once (about 20 s) and the next runs load from cache.
@@ -29,8 +30,12 @@ def _engine_source_hash() -> str:
     root = Path(__file__).resolve().parent
     h = hashlib.sha256(numba.__version__.encode())
     for path in sorted(root.rglob("*.py")):
-        h.update(str(path.relative_to(root)).encode())
-        h.update(path.read_bytes())
+        text = path.read_bytes()
+        # only sources that compiled code depends on: kernels, and modules marked as holding
+        # constants that kernels read (a line "# kernel constants" in the file)
+        if b"@kernel" in text or b"@parallel_kernel" in text or b"# kernel constants" in text:
+            h.update(str(path.relative_to(root)).encode())
+            h.update(text)
     return h.hexdigest()[:16]
 
 

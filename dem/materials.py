@@ -108,6 +108,7 @@ def effective_shear(a: Material, b: Material) -> float:
     return 1.0 / ((2 - a.poisson_ratio) / a.shear_modulus + (2 - b.poisson_ratio) / b.shear_modulus)
 
 
+# kernel constants: compiled code reads the values below (see dem/jit.py, cache key)
 # Columns of the interaction table used by the kernels.
 P_ESTAR = 0  # effective Young's modulus E*, Pa
 P_GSTAR = 1  # effective shear modulus G*, Pa

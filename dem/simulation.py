@@ -412,7 +412,8 @@ class Simulation:
         ----------
         duration : s.
         snapshot_every : s between calls of ``on_snapshot(sim)`` (also called at the end).
-        wall_every : s between wall-force samples passed to ``on_wall_sample(WallSample)``.
+        wall_every : s between wall-force samples passed to ``on_wall_sample(WallSample)``; the
+            run ends with a sample of the remaining steps if they do not fill an interval.
         on_progress : called as ``on_progress(sim, fraction_done)`` after every segment.
         chunk_steps : longest compiled segment (steps) between progress updates.
         """
@@ -471,6 +472,8 @@ class Simulation:
                 on_snapshot(self)
             if on_progress is not None:
                 on_progress(self, (self.step - first_step) / max(end_step - first_step, 1))
+        if wall_n and on_wall_sample is not None and self._wall_sum_steps > 0:
+            on_wall_sample(self._wall_sample())  # the last, possibly shorter, interval
         if on_snapshot is not None:
             on_snapshot(self)
         return self.stats

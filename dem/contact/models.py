@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 from ..errors import ConfigError
 
+# kernel constants: compiled code reads the values below (see dem/jit.py, cache key)
 NORMAL_MODELS = {"hertz": 0}
 TANGENTIAL_MODELS = {"mindlin": 0, "none": 1}
 ROLLING_MODELS = {"none": 0, "type_a": 1, "cdt": 2}

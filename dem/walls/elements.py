@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+# kernel constants: compiled code reads the values below (see dem/jit.py, cache key)
 GEO_WIDTH = 12
 
 PLANE = 0
