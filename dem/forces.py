@@ -173,41 +173,39 @@ def sphere_pair_forces(
 
 @kernel
 def _wall_contact(
-    s, b, k, e, cx, cy, cz, nx, ny, nz, dist, xs, vs, ws, rs, smat, xb, bmass, binertia,
-    ewall, wmat, wvel, wom, wpivot, table, whist, tang_code, roll_code, dt, max_overlap, wf, wcp, err,
+    cx, cy, cz, nx, ny, nz, dist, sx, sy, sz, vx, vy, vz, ox, oy, oz, r, bx, by, bz, mass, inertia,
+    wvx, wvy, wvz, wox, woy, woz, px, py, pz, p, h0, h1, h2, tang_code, roll_code, dt,
 ):
-    """Force of element e on sphere s (of body b); stores it in wall-pair slot k.
+    """Force of a wall element on a sphere (a pure function of the contact's state).
 
-    Returns (fx, fy, fz, tx, ty, tz, m_roll): force, torque about the sphere centre and type A
-    rolling moment.
+    Parameters: contact point c and unit normal n (from the wall to the sphere), distance of the
+    sphere centre from c (m); sphere centre s, velocity v, angular velocity o, radius r; its body's
+    centre of mass b, mass (kg) and scalar moment of inertia; the wall's velocity field (velocity
+    wv, angular velocity wo about the point p); the interaction row p (dem.materials); the stored
+    tangential displacement h.
+
+    Returns (fx, fy, fz, tx, ty, tz, m_roll, h0, h1, h2): force on the sphere, torque about its
+    centre, type A rolling moment and the updated displacement.
     """
-    r = rs[s]
     delta = r - dist
-    if delta > max_overlap * r:
-        err[0] |= ERR_OVERLAP
-        err[1] = s
-    w = ewall[e]
     c = r - 0.5 * delta
     # wall velocity at the contact point
-    ux = cx - wpivot[w, 0]
-    uy = cy - wpivot[w, 1]
-    uz = cz - wpivot[w, 2]
-    vwx = wvel[w, 0] + wom[w, 1] * uz - wom[w, 2] * uy
-    vwy = wvel[w, 1] + wom[w, 2] * ux - wom[w, 0] * uz
-    vwz = wvel[w, 2] + wom[w, 0] * uy - wom[w, 1] * ux
-    vrx = vs[s, 0] - vwx - c * (ws[s, 1] * nz - ws[s, 2] * ny)
-    vry = vs[s, 1] - vwy - c * (ws[s, 2] * nx - ws[s, 0] * nz)
-    vrz = vs[s, 2] - vwz - c * (ws[s, 0] * ny - ws[s, 1] * nx)
+    ux = cx - px
+    uy = cy - py
+    uz = cz - pz
+    vwx = wvx + woy * uz - woz * uy
+    vwy = wvy + woz * ux - wox * uz
+    vwz = wvz + wox * uy - woy * ux
+    vrx = vx - vwx - c * (oy * nz - oz * ny)
+    vry = vy - vwy - c * (oz * nx - ox * nz)
+    vrz = vz - vwz - c * (ox * ny - oy * nx)
     vn = vrx * nx + vry * ny + vrz * nz
     vtx, vty, vtz = vrx - vn * nx, vry - vn * ny, vrz - vn * nz
-    mstar = bmass[b]
-    p = table[smat[s], wmat[w]]
-    fn, fel, a = hertz_normal(delta, vn, p[P_ESTAR], r, mstar, p[P_BETA])
+    fn, fel, a = hertz_normal(delta, vn, p[P_ESTAR], r, mass, p[P_BETA])
     ftx = fty = ftz = 0.0
     if tang_code == TANG_MINDLIN:
-        ftx, fty, ftz, whist[k, 0], whist[k, 1], whist[k, 2] = mindlin_tangential(
-            whist[k, 0], whist[k, 1], whist[k, 2], vtx, vty, vtz, nx, ny, nz, dt,
-            p[P_GSTAR], a, mstar, p[P_BETA], p[P_MU_S], fn,
+        ftx, fty, ftz, h0, h1, h2 = mindlin_tangential(
+            h0, h1, h2, vtx, vty, vtz, nx, ny, nz, dt, p[P_GSTAR], a, mass, p[P_BETA], p[P_MU_S], fn,
         )
     fx = fn * nx + ftx
     fy = fn * ny + fty
@@ -217,24 +215,16 @@ def _wall_contact(
     tz = -c * (nx * fty - ny * ftx)
     m_roll = 0.0
     if roll_code == ROLL_TYPE_A:
-        qx = xs[s, 0] - c * nx - xb[b, 0]
-        qy = xs[s, 1] - c * ny - xb[b, 1]
-        qz = xs[s, 2] - c * nz - xb[b, 2]
+        qx = sx - c * nx - bx
+        qy = sy - c * ny - by
+        qz = sz - c * nz - bz
         m_roll = type_a_magnitude(p[P_MU_R], fel, math.sqrt(qx * qx + qy * qy + qz * qz))
     elif roll_code == ROLL_CDT:
-        rx, ry, rz = cdt_torque(
-            ws[s, 0], ws[s, 1], ws[s, 2], nx, ny, nz, p[P_MU_R], fel, r, binertia[b], dt
-        )
+        rx, ry, rz = cdt_torque(ox, oy, oz, nx, ny, nz, p[P_MU_R], fel, r, inertia, dt)
         tx -= rx
         ty -= ry
         tz -= rz
-    wf[k, 0] = fx
-    wf[k, 1] = fy
-    wf[k, 2] = fz
-    wcp[k, 0] = cx
-    wcp[k, 1] = cy
-    wcp[k, 2] = cz
-    return fx, fy, fz, tx, ty, tz, m_roll
+    return fx, fy, fz, tx, ty, tz, m_roll, h0, h1, h2
 
 
 @parallel_kernel
@@ -317,11 +307,24 @@ def body_forces(
                             whist[k, 1] = 0.0
                             whist[k, 2] = 0.0
                             continue
-                    cfx, cfy, cfz, ctx, cty, ctz, cm = _wall_contact(
-                        s, b, k, e, cx, cy, cz, nx, ny, nz, dist, xs, vs, ws, rs, smat, xb,
-                        bmass, binertia, ewall, wmat, wvel, wom, wpivot, table, whist,
-                        tang_code, roll_code, dt, max_overlap, wf, wcp, err,
+                    if r - dist > max_overlap * r:
+                        err[0] |= ERR_OVERLAP
+                        err[1] = s
+                    w = ewall[e]
+                    cfx, cfy, cfz, ctx, cty, ctz, cm, whist[k, 0], whist[k, 1], whist[k, 2] = _wall_contact(
+                        cx, cy, cz, nx, ny, nz, dist, xs[s, 0], xs[s, 1], xs[s, 2],
+                        vs[s, 0], vs[s, 1], vs[s, 2], ws[s, 0], ws[s, 1], ws[s, 2], r,
+                        xb[b, 0], xb[b, 1], xb[b, 2], bmass[b], binertia[b],
+                        wvel[w, 0], wvel[w, 1], wvel[w, 2], wom[w, 0], wom[w, 1], wom[w, 2],
+                        wpivot[w, 0], wpivot[w, 1], wpivot[w, 2], table[smat[s], wmat[w]],
+                        whist[k, 0], whist[k, 1], whist[k, 2], tang_code, roll_code, dt,
                     )
+                    wf[k, 0] = cfx
+                    wf[k, 1] = cfy
+                    wf[k, 2] = cfz
+                    wcp[k, 0] = cx
+                    wcp[k, 1] = cy
+                    wcp[k, 2] = cz
                     wtouch[k] = 1
                     sfx += cfx
                     sfy += cfy

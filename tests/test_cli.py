@@ -74,3 +74,15 @@ def test_bench_json_has_the_documented_keys(capsys):
         assert key in res
     assert res["spheres"] == 200 and res["steps"] == 100 and res["threads"] == 1
     assert res["sphere_steps_per_s"] == pytest.approx(200 * 100 / res["seconds"])
+
+
+def test_parquet_output(tmp_path):
+    pytest.importorskip("pyarrow")
+    import pandas as pd
+
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(SCENE.replace("format: csv, vtk: true", "format: parquet, vtk: false"))
+    assert main(["simulate", str(scene), "--out", str(tmp_path / "o")]) == 0
+    df = pd.read_parquet(tmp_path / "o" / "particles" / "bodies_000001.parquet")
+    assert len(df) == 40 and {"x", "y", "z", "v_x", "omega_z", "q0"} <= set(df.columns)
+    assert not (tmp_path / "o" / "vtk").exists() or not any((tmp_path / "o" / "vtk").iterdir())

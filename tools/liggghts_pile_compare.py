@@ -23,10 +23,14 @@ funnel. Around the funnel axis (x = y = 0; ``--centre centroid`` uses the floor 
 the floor spheres are split into azimuthal sectors (4 by default, centred on +x, +y, -x, -y) and,
 in each sector, into radial bins (``--bin``, default one sphere diameter = 4 mm). The free-surface
 height of a bin is the largest z + r of its spheres. The pile height H is the largest z + r of all
-floor spheres (the floor is z = 0). In each sector a straight line is fitted (least squares) to
-the surface heights of the bins whose height lies between 20 % and 80 % of H (the flank fit of the
-peer README); the angle is atan(-slope). The mean over sectors is reported, and the angle of a
-single fit to the bins of all sectors pooled.
+floor spheres (the floor is z = 0). In each sector a straight line is fitted (least squares,
+height against bin-centre radius) to the flank between 20 % and 80 % of H (the flank fit of the
+peer README): the consecutive bins from the outermost bin higher than 0.8 H outwards down to the
+last bin at or above 0.2 H. (Simply taking every bin whose height lies in the window is not robust:
+the pile has a flat top of about the funnel-outlet radius, and its few-sphere bins near the axis
+can dip below 0.8 H and drag the fit flat; single spheres scattered beyond the toe are excluded the
+same way.) The angle is atan(-slope). The mean over sectors is reported, and the angle of a single
+fit to the flank bins of all sectors pooled.
 
 Usage::
 
@@ -158,7 +162,16 @@ def measure_pile(state: dict, *, n_sectors: int = 4, bin_width: float = 0.004, f
         bins = np.unique(rbin[m])
         surf = np.array([top[m & (rbin == b)].max() for b in bins])
         rc = (bins + 0.5) * bin_width
-        sel = (surf >= h_lo) & (surf <= h_hi)
+        # the flank: from the outermost bin above hi * H outwards, over consecutive non-empty bins,
+        # down to the last bin at or above lo * H (the toe). The plateau under the funnel and the
+        # sparsely sampled bins near the axis (which can dip below hi * H) and stray spheres
+        # beyond the toe stay out of the fit.
+        sel = np.zeros(len(bins), dtype=bool)
+        above = np.nonzero(surf > h_hi)[0]
+        j = (above[-1] if len(above) else int(np.argmax(surf))) + 1
+        while j < len(bins) and surf[j] >= h_lo and bins[j] == bins[j - 1] + 1:
+            sel[j] = True
+            j += 1
         slope, icpt, nb = _fit(rc[sel], surf[sel])
         ang = None if slope is None else math.degrees(math.atan(-slope))
         per.append({
@@ -167,7 +180,7 @@ def measure_pile(state: dict, *, n_sectors: int = 4, bin_width: float = 0.004, f
             "bins_fitted": nb,
             "fit_r_range_m": [float(rc[sel].min()), float(rc[sel].max())] if nb else None,
             "spheres": int(m.sum()),
-            "toe_radius_m": float(rc[surf >= h_lo].max()) if np.any(surf >= h_lo) else None,
+            "toe_radius_m": float(rc[sel].max()) if nb else None,
         })
         pooled_r.extend(rc[sel])
         pooled_h.extend(surf[sel])
@@ -290,7 +303,7 @@ def markdown(res: dict) -> str:
     mm = lambda v: None if v is None else 1000 * v  # noqa: E731
     lines.append(f"| pile height (mm) | {_f(mm(O['pile_height_m']))} | {_f(mm(L['pile_height_m']))} | "
                  f"{_f(mm(O['pile_height_m'] - L['pile_height_m']), '{:+.1f}')} |")
-    lines.append(f"| toe radius at 20 % height, mean (mm) | {_f(mm(O['mean_radius_reach_m']))} | "
+    lines.append(f"| flank end (toe, last bin >= 20 % height), mean radius (mm) | {_f(mm(O['mean_radius_reach_m']))} | "
                  f"{_f(mm(L['mean_radius_reach_m']))} | {_f(mm(O['mean_radius_reach_m'] - L['mean_radius_reach_m']), '{:+.1f}')} |")
     for key, name in (("spheres_on_floor", "spheres on the floor"), ("spheres_in_funnel", "spheres left in the funnel"),
                       ("spheres_lost", "spheres lost (left the domain)")):
