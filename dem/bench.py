@@ -113,7 +113,7 @@ def run_bench(
         "case": "peers/liggghts/in.bench",
         "spheres": alive,
         "steps": timed["steps"],
-        "threads": sim.threads if sim.threads is not None else _threads_in_use(),
+        "threads": sim.threads_used if sim.threads_used is not None else _threads_in_use(),
         "seconds": timed["seconds"],
         "sphere_steps_per_s": timed["sphere_steps_per_s"],
         "segments": segments,

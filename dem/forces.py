@@ -34,12 +34,13 @@ from .walls.geometry import FEATURE_EDGE, closest_point
 ERR_NAN = 1
 ERR_OVERLAP = 2
 ERR_SPEED = 4
+PJ_WIDTH = 12  # columns of the per-pair partner slot (see sphere_pair_forces)
 
 
 @parallel_kernel
 def sphere_pair_forces(
     start, nbr, hist, xs, vs, ws, rs, sbody, smat, salive, xb, bmass, binertia, table,
-    tang_code, roll_code, dt, max_overlap, fs, ts, ms, pj, err,
+    tang_code, roll_code, dt, max_overlap, fs, ts, trs, ms, pj, err,
 ):
     """Evaluate all listed sphere pairs; results go to the per-pair slots.
 
@@ -53,16 +54,19 @@ def sphere_pair_forces(
     table (n_mat, n_mat, P) : interaction table (dem.materials)
     tang_code, roll_code : sub-model codes (dem.contact.models)
     dt : time step (s); max_overlap : allowed overlap as a fraction of the smaller radius
-    fs, ts (ns, 3), ms (ns,) : per sphere i, the sum over its own pairs (i, j > i) of the force,
-        the torque about its centre and the type A rolling moment (the thread owning i writes them)
-    pj (np, 8) : per pair, what acts on j: force (0:3), torque about j's centre (3:6), type A
-        rolling moment (6), and 1.0 if the pair is in contact else 0.0 (7)
+    fs, ts, trs (ns, 3), ms (ns,) : per sphere i, the sum over its own pairs (i, j > i) of the
+        force, the tangential torque about its centre, the cdt rolling torque and the type A
+        rolling moment (only the thread owning i writes them)
+    pj (np, PJ_WIDTH) : per pair, what acts on j: force (0:3), tangential torque about j's centre
+        (3:6), type A rolling moment (6), 1.0 if the pair is in contact else 0.0 (7), cdt rolling
+        torque (8:11)
     err (4,) int64 : [flags, sphere index, -, -]
     """
     ns = xs.shape[0]
     for i in prange(ns):
         sfx = sfy = sfz = 0.0
         stx = sty = stz = 0.0
+        srx = sry = srz = 0.0
         smr = 0.0
         for k in range(start[i], start[i + 1]):
             pj[k, 7] = 0.0
@@ -125,6 +129,7 @@ def sphere_pair_forces(
             tjx, tjy, tjz = -cj * cx, -cj * cy, -cj * cz
             mri = 0.0
             mrj = 0.0
+            rx = ry = rz = 0.0
             if roll_code == ROLL_TYPE_A:
                 # lever: contact point to each body's centre of mass
                 qx = xs[i, 0] - ci * nx
@@ -135,18 +140,10 @@ def sphere_pair_forces(
                 mri = type_a_magnitude(p[P_MU_R], fel, li)
                 mrj = type_a_magnitude(p[P_MU_R], fel, lj)
             elif roll_code == ROLL_CDT:
-                ia = binertia[bi]
-                ib = binertia[bj]
                 rx, ry, rz = cdt_torque(
                     ws[i, 0] - ws[j, 0], ws[i, 1] - ws[j, 1], ws[i, 2] - ws[j, 2], nx, ny, nz,
-                    p[P_MU_R], fel, rstar, ia * ib / (ia + ib), dt,
+                    p[P_MU_R], fel, rstar,
                 )
-                tix -= rx
-                tiy -= ry
-                tiz -= rz
-                tjx += rx
-                tjy += ry
-                tjz += rz
             sfx += fx
             sfy += fy
             sfz += fz
@@ -154,6 +151,12 @@ def sphere_pair_forces(
             sty += tiy
             stz += tiz
             smr += mri
+            srx -= rx
+            sry -= ry
+            srz -= rz
+            pj[k, 8] = rx
+            pj[k, 9] = ry
+            pj[k, 10] = rz
             pj[k, 0] = -fx
             pj[k, 1] = -fy
             pj[k, 2] = -fz
@@ -168,24 +171,28 @@ def sphere_pair_forces(
         ts[i, 0] = stx
         ts[i, 1] = sty
         ts[i, 2] = stz
+        trs[i, 0] = srx
+        trs[i, 1] = sry
+        trs[i, 2] = srz
         ms[i] = smr
 
 
 @kernel
 def _wall_contact(
-    cx, cy, cz, nx, ny, nz, dist, sx, sy, sz, vx, vy, vz, ox, oy, oz, r, bx, by, bz, mass, inertia,
+    cx, cy, cz, nx, ny, nz, dist, sx, sy, sz, vx, vy, vz, ox, oy, oz, r, bx, by, bz, mass,
     wvx, wvy, wvz, wox, woy, woz, px, py, pz, p, h0, h1, h2, tang_code, roll_code, dt,
 ):
     """Force of a wall element on a sphere (a pure function of the contact's state).
 
     Parameters: contact point c and unit normal n (from the wall to the sphere), distance of the
     sphere centre from c (m); sphere centre s, velocity v, angular velocity o, radius r; its body's
-    centre of mass b, mass (kg) and scalar moment of inertia; the wall's velocity field (velocity
+    centre of mass b and mass (kg); the wall's velocity field (velocity
     wv, angular velocity wo about the point p); the interaction row p (dem.materials); the stored
     tangential displacement h.
 
-    Returns (fx, fy, fz, tx, ty, tz, m_roll, h0, h1, h2): force on the sphere, torque about its
-    centre, type A rolling moment and the updated displacement.
+    Returns (fx, fy, fz, tx, ty, tz, m_roll, rx, ry, rz, h0, h1, h2): force on the sphere,
+    tangential torque about its centre, type A rolling moment, cdt rolling torque and the updated
+    displacement.
     """
     delta = r - dist
     c = r - 0.5 * delta
@@ -214,23 +221,72 @@ def _wall_contact(
     ty = -c * (nz * ftx - nx * ftz)
     tz = -c * (nx * fty - ny * ftx)
     m_roll = 0.0
+    rx = ry = rz = 0.0
     if roll_code == ROLL_TYPE_A:
         qx = sx - c * nx - bx
         qy = sy - c * ny - by
         qz = sz - c * nz - bz
         m_roll = type_a_magnitude(p[P_MU_R], fel, math.sqrt(qx * qx + qy * qy + qz * qz))
     elif roll_code == ROLL_CDT:
-        rx, ry, rz = cdt_torque(ox, oy, oz, nx, ny, nz, p[P_MU_R], fel, r, inertia, dt)
-        tx -= rx
-        ty -= ry
-        tz -= rz
-    return fx, fy, fz, tx, ty, tz, m_roll, h0, h1, h2
+        rx, ry, rz = cdt_torque(ox, oy, oz, nx, ny, nz, p[P_MU_R], fel, r)
+        rx, ry, rz = -rx, -ry, -rz
+    return fx, fy, fz, tx, ty, tz, m_roll, rx, ry, rz, h0, h1, h2
+
+
+@kernel
+def _capped_rolling(
+    roll_code, mroll, rtx, rty, rtz, tx, ty, tz, lx, ly, lz, wx, wy, wz, clump, q0, q1, q2, q3, i1, i2, i3, dt,
+):
+    """Add a body's rolling-resistance torque to its other torque (tx, ty, tz), without reversal.
+
+    Type A: the summed moment ``mroll`` acts against the direction the body would turn after this
+    step without it. cdt: the summed torque (rtx, rty, rtz). Either is limited so that the body's
+    rotation about the resisted direction h is stopped at most, never reversed:
+    |T_r| <= (omega_pred . h) / (dt h.I^-1.h), omega_pred from L + T dt (dem.contact.rolling).
+    A cdt torque that resisted the body's own current rotation (omega . h > 0) but whose direction
+    is stale because the body will no longer turn that way (omega_pred . h <= 0) is dropped: with
+    it a body at rest rocks for ever (period-2 chatter). A cdt torque that drives the body
+    (omega . h <= 0, a neighbour's rotation passed on) is applied as it is.
+    """
+    px = lx + tx * dt
+    py = ly + ty * dt
+    pz = lz + tz * dt
+    if clump:
+        ox, oy, oz = omega_from_l(q0, q1, q2, q3, i1, i2, i3, px, py, pz)
+    else:
+        ox, oy, oz = px / i1, py / i1, pz / i1
+    if roll_code == ROLL_TYPE_A:
+        w = math.sqrt(ox * ox + oy * oy + oz * oz)
+        if w <= 0.0 or mroll <= 0.0:
+            return tx, ty, tz
+        hx, hy, hz = ox / w, oy / w, oz / w
+        mag = mroll
+    else:
+        mag = math.sqrt(rtx * rtx + rty * rty + rtz * rtz)
+        if mag <= 0.0:
+            return tx, ty, tz
+        hx, hy, hz = -rtx / mag, -rty / mag, -rtz / mag
+    along = ox * hx + oy * hy + oz * hz
+    if roll_code != ROLL_TYPE_A and wx * hx + wy * hy + wz * hz <= 0.0:
+        return tx - mag * hx, ty - mag * hy, tz - mag * hz
+    if along > 0.0:
+        if clump:
+            gx, gy, gz = omega_from_l(q0, q1, q2, q3, i1, i2, i3, hx, hy, hz)
+            hih = hx * gx + hy * gy + hz * gz
+        else:
+            hih = 1.0 / i1
+        cap = along / (dt * hih)
+        if mag > cap:
+            mag = cap
+    else:
+        mag = 0.0
+    return tx - mag * hx, ty - mag * hy, tz - mag * hz
 
 
 @parallel_kernel
 def body_forces(
-    bstart, balive, xb, lb, bq, bprin, bclump, bmass, binertia, gravity,
-    rstart, rpair, fs, ts, ms, pj,
+    bstart, balive, xb, lb, wb, bq, bprin, bclump, bmass, binertia, gravity,
+    rstart, rpair, fs, ts, trs, ms, pj,
     wstart, welem, whist, wtouch, wf, wcp, etype, geo, ewall, wmat, wvel, wom, wpivot,
     xs, vs, ws, rs, smat, salive, table, tang_code, roll_code, dt, max_overlap,
     fb, tb, err,
@@ -249,11 +305,15 @@ def body_forces(
             continue
         fx = fy = fz = 0.0
         tx = ty = tz = 0.0
+        rtx = rty = rtz = 0.0
         mroll = 0.0
         for s in range(bstart[b], bstart[b + 1]):
             # own pairs (summed by the pair kernel), then the pairs where s is the partner j
             sfx, sfy, sfz = fs[s, 0], fs[s, 1], fs[s, 2]
             stx, sty, stz = ts[s, 0], ts[s, 1], ts[s, 2]
+            rtx += trs[s, 0]
+            rty += trs[s, 1]
+            rtz += trs[s, 2]
             mroll += ms[s]
             for kk in range(rstart[s], rstart[s + 1]):
                 k = rpair[kk]
@@ -265,6 +325,9 @@ def body_forces(
                     sty += pj[k, 4]
                     stz += pj[k, 5]
                     mroll += pj[k, 6]
+                    rtx += pj[k, 8]
+                    rty += pj[k, 9]
+                    rtz += pj[k, 10]
             # wall contacts: faces and analytic elements first, then mesh edges/vertices that
             # are not within a sphere radius of an accepted contact on the same wall
             r = rs[s]
@@ -311,10 +374,11 @@ def body_forces(
                         err[0] |= ERR_OVERLAP
                         err[1] = s
                     w = ewall[e]
-                    cfx, cfy, cfz, ctx, cty, ctz, cm, whist[k, 0], whist[k, 1], whist[k, 2] = _wall_contact(
+                    (cfx, cfy, cfz, ctx, cty, ctz, cm, crx, cry, crz,
+                     whist[k, 0], whist[k, 1], whist[k, 2]) = _wall_contact(
                         cx, cy, cz, nx, ny, nz, dist, xs[s, 0], xs[s, 1], xs[s, 2],
                         vs[s, 0], vs[s, 1], vs[s, 2], ws[s, 0], ws[s, 1], ws[s, 2], r,
-                        xb[b, 0], xb[b, 1], xb[b, 2], bmass[b], binertia[b],
+                        xb[b, 0], xb[b, 1], xb[b, 2], bmass[b],
                         wvel[w, 0], wvel[w, 1], wvel[w, 2], wom[w, 0], wom[w, 1], wom[w, 2],
                         wpivot[w, 0], wpivot[w, 1], wpivot[w, 2], table[smat[s], wmat[w]],
                         whist[k, 0], whist[k, 1], whist[k, 2], tang_code, roll_code, dt,
@@ -333,6 +397,9 @@ def body_forces(
                     sty += cty
                     stz += ctz
                     mroll += cm
+                    rtx += crx
+                    rty += cry
+                    rtz += crz
             # torque about the body's centre of mass: lever of the sphere centre plus own torque
             lx = xs[s, 0] - xb[b, 0]
             ly = xs[s, 1] - xb[b, 1]
@@ -347,29 +414,11 @@ def body_forces(
         fx += m * gravity[0]
         fy += m * gravity[1]
         fz += m * gravity[2]
-        if roll_code == ROLL_TYPE_A and mroll > 0.0:
-            # Type A resists the body's rotation with a moment of at most mroll. Its direction is
-            # that of the angular velocity the body would have after this step without it
-            # (omega_hat of EDEM's formula while the body turns, and well defined when it is at
-            # rest), and it never takes more than that rotation: a body at rest whose other
-            # torques need less than mroll to be held stays at rest, one that turns is slowed
-            # and never reversed within a step.
-            px = lb[b, 0] + tx * dt
-            py = lb[b, 1] + ty * dt
-            pz = lb[b, 2] + tz * dt
-            if bclump[b]:
-                ox, oy, oz = omega_from_l(bq[b, 0], bq[b, 1], bq[b, 2], bq[b, 3],
-                                          bprin[b, 0], bprin[b, 1], bprin[b, 2], px, py, pz)
-            else:
-                ox, oy, oz = px, py, pz
-            w = math.sqrt(ox * ox + oy * oy + oz * oz)
-            if w > 0.0:
-                hx, hy, hz = ox / w, oy / w, oz / w
-                cap = (hx * px + hy * py + hz * pz) / dt
-                mag = min(mroll, max(cap, 0.0))
-                tx -= mag * hx
-                ty -= mag * hy
-                tz -= mag * hz
+        if roll_code != 0:
+            tx, ty, tz = _capped_rolling(
+                roll_code, mroll, rtx, rty, rtz, tx, ty, tz, lb[b, 0], lb[b, 1], lb[b, 2],
+                wb[b, 0], wb[b, 1], wb[b, 2], bclump[b], bq[b, 0], bq[b, 1], bq[b, 2], bq[b, 3], bprin[b, 0], bprin[b, 1], bprin[b, 2], dt,
+            )
         fb[b, 0] = fx
         fb[b, 1] = fy
         fb[b, 2] = fz

@@ -6,7 +6,7 @@ Neighbour lists are rebuilt inside the loop when the skin is used up; because re
 new arrays, the list state travels as a tuple that the call returns.
 
 The list state tuple ``nl`` holds, in order:
-    start, nbr, hist, rstart, rpair, pj, fs, ts, ms                 (sphere pairs; fs, ts, ms per sphere)
+    start, nbr, hist, rstart, rpair, pj, fs, ts, trs, ms            (sphere pairs; fs, ts, trs, ms per sphere)
     wstart, welem, whist, wtouch, wf, wcp                           (sphere-wall pairs)
     xs_ref (ns, 3), wq_ref (nw, 4), wt_ref (nw, 3)                   (poses at the last build)
 """
@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .forces import body_forces, sphere_pair_forces, wall_totals
+from .forces import PJ_WIDTH, body_forces, sphere_pair_forces, wall_totals
 from .integrate import drift, kick
 from .jit import kernel
-from .neighbors import build_sphere_pairs, build_wall_pairs, reverse_index, transfer_history
+from .neighbors import build_sphere_pairs, build_wall_pairs, grid_dims, reverse_index, transfer_history
 from .walls.motion import advance_walls, max_wall_displacement
 
 # indices into the int64 counters array returned by run_segment
@@ -34,16 +34,52 @@ def empty_lists(ns, nw):
     e = np.empty(0, dtype=np.int64)
     h = np.empty((0, 3))
     return (
-        z, e, h, z.copy(), e.copy(), np.empty((0, 8)), np.zeros((ns, 3)), np.zeros((ns, 3)), np.zeros(ns),
+        z, e, h, z.copy(), e.copy(), np.empty((0, PJ_WIDTH)), np.zeros((ns, 3)), np.zeros((ns, 3)),
+        np.zeros((ns, 3)), np.zeros(ns),
         z.copy(), e.copy(), h.copy(), np.empty(0, dtype=np.uint8), h.copy(), h.copy(),
         np.full((ns, 3), np.inf), np.zeros((nw, 4)), np.zeros((nw, 3)),
     )
 
 
 @kernel
-def rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, dims, r_max, etype, geo, wq, wt):
+def particle_grid(xs, salive, lower, upper, cell_size):
+    """Cell grid over the live spheres' bounding box (grown by a cell, clipped to the domain).
+
+    Covering the particles rather than the whole domain keeps a rebuild's cost proportional to the
+    particles, not to the domain's volume; a sparse cloud gets larger cells so the grid never has
+    more than max(8 n, 4096) cells. Returns (lower (3,), upper (3,), cell_size, dims (3,)).
+    """
+    lo = upper.copy()
+    hi = lower.copy()
+    n = 0
+    for i in range(xs.shape[0]):
+        if salive[i]:
+            n += 1
+            for c in range(3):
+                lo[c] = min(lo[c], xs[i, c])
+                hi[c] = max(hi[c], xs[i, c])
+    if n == 0:
+        ext = max(upper[0] - lower[0], max(upper[1] - lower[1], upper[2] - lower[2]))
+        return lower.copy(), upper.copy(), ext, np.ones(3, dtype=np.int64)
+    for c in range(3):
+        lo[c] = max(lower[c], lo[c] - cell_size)
+        hi[c] = min(upper[c], hi[c] + cell_size)
+        if hi[c] <= lo[c]:
+            hi[c] = lo[c] + cell_size
+    cs = cell_size
+    dims = grid_dims(lo, hi, cs)
+    limit = max(8 * n, 4096)
+    while dims[0] * dims[1] * dims[2] > limit:
+        cs *= 1.26
+        dims = grid_dims(lo, hi, cs)
+    return lo, hi, cs, dims
+
+
+@kernel
+def rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, r_max, etype, geo, wq, wt):
     """New sphere and wall lists at the current positions, history carried over."""
-    (start, nbr, hist, _rs, _rp, _pj, _fs, _ts, _ms,
+    lower, upper, cell_size, dims = particle_grid(xs, salive, lower, upper, cell_size)
+    (start, nbr, hist, _rs, _rp, _pj, _fs, _ts, _trs, _ms,
      wstart, welem, whist, _wt, _wf, _wcp, _xr, _qr, _tr) = nl
     ns = xs.shape[0]
     n_start, n_nbr = build_sphere_pairs(xs, rs, sbody, salive, skin, lower, cell_size, dims)
@@ -57,7 +93,7 @@ def rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, dims, r_ma
     nw_ = w_elem.shape[0]
     return (
         n_start, n_nbr, n_hist, rstart, rpair,
-        np.zeros((np_, 8)), np.zeros((ns, 3)), np.zeros((ns, 3)), np.zeros(ns),
+        np.zeros((np_, PJ_WIDTH)), np.zeros((ns, 3)), np.zeros((ns, 3)), np.zeros((ns, 3)), np.zeros(ns),
         w_start, w_elem, w_hist, np.zeros(nw_, dtype=np.uint8), np.zeros((nw_, 3)), np.zeros((nw_, 3)),
         xs.copy(), wq.copy(), wt.copy(),
     )
@@ -74,7 +110,7 @@ def run_segment(
     etype, ewall, geo_local, geo, estart, wmat, wq, wt, wvel, wom, wpivot, wref_local, wref, wradius,
     mstart, mtimes, mvel, momg, mctr, wall_f, wall_t, wall_f_sum, wall_t_sum,
     # model and domain
-    table, gravity, tang_code, roll_code, lower, upper, skin, cell_size, dims, r_max,
+    table, gravity, tang_code, roll_code, lower, upper, skin, cell_size, r_max,
     max_overlap, max_speed, err, counters,
 ):
     """Advance ``n_steps`` steps from time t0 (s). Stops early when a kernel sets an error flag.
@@ -89,7 +125,7 @@ def run_segment(
     n_walls = wq.shape[0]
     for it in range(n_steps):
         t = t0 + it * dt
-        (start, nbr, hist, rstart, rpair, pj, fs, ts, ms,
+        (start, nbr, hist, rstart, rpair, pj, fs, ts, trs, ms,
          wstart, welem, whist, wtouch, wf, wcp, xs_ref, wq_ref, wt_ref) = nl
         kick(vb, lb, wb, fb, tb, bmass, bprin, bq, bclump, balive, half)
         removed = drift(
@@ -111,18 +147,18 @@ def run_segment(
             elif n_walls > 0 and dmax + max_wall_displacement(wq, wt, wq_ref, wt_ref, wradius, lower, upper, mstart) > skin:
                 need = True
         if need:
-            nl = rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, dims, r_max, etype, geo, wq, wt)
-            (start, nbr, hist, rstart, rpair, pj, fs, ts, ms,
+            nl = rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, r_max, etype, geo, wq, wt)
+            (start, nbr, hist, rstart, rpair, pj, fs, ts, trs, ms,
              wstart, welem, whist, wtouch, wf, wcp, xs_ref, wq_ref, wt_ref) = nl
             counters[C_REBUILDS] += 1
             need = False
         sphere_pair_forces(
             start, nbr, hist, xs, vs, ws, rs, sbody, smat, salive, xb, bmass, binertia, table,
-            tang_code, roll_code, dt, max_overlap, fs, ts, ms, pj, err,
+            tang_code, roll_code, dt, max_overlap, fs, ts, trs, ms, pj, err,
         )
         body_forces(
-            bstart, balive, xb, lb, bq, bprin, bclump, bmass, binertia, gravity,
-            rstart, rpair, fs, ts, ms, pj,
+            bstart, balive, xb, lb, wb, bq, bprin, bclump, bmass, binertia, gravity,
+            rstart, rpair, fs, ts, trs, ms, pj,
             wstart, welem, whist, wtouch, wf, wcp, etype, geo, ewall, wmat, wvel, wom, wpivot,
             xs, vs, ws, rs, smat, salive, table, tang_code, roll_code, dt, max_overlap,
             fb, tb, err,

@@ -59,7 +59,7 @@ def run_scene(path_or_scene, out, threads: int | None = None, on_progress=None) 
         "scene": scene.name,
         "scene_hash": scene_hash(scene),
         "seed": scene.seed,
-        "threads": sim.threads,
+        "threads": sim.threads_used,
         "versions": software_versions(),
         "dt": sim.dt,
         "rayleigh_step": sim.rayleigh,

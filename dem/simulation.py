@@ -28,7 +28,6 @@ from .insertion import Inserter, Insertion, SpatialHash
 from .integrate import sphere_kinematics
 from .loop import C_REBUILDS, C_REMOVED, C_STEPS, empty_lists, run_segment
 from .materials import Interaction, Material, interaction_table, rayleigh_time
-from .neighbors import grid_dims
 from .templates import ClumpTemplate, Mixture, mass_properties
 from .walls.elements import GEO_WIDTH
 from .walls.motion import segment_arrays
@@ -90,7 +89,7 @@ class Simulation:
     skin : neighbour skin (m); default half the smallest sphere radius.
     safety : `Safety`.
     seed : int, seeds every random choice (insertion).
-    threads : numba threads (None = all).
+    threads : numba threads (None = automatic: 1 for small systems, else all cores).
     """
 
     def __init__(
@@ -286,7 +285,7 @@ class Simulation:
                           self.boff, self.xs, self.vs, self.ws, self.salive)
         if self._nl is not None:
             nl = list(self._nl)
-            nl[15] = np.vstack([nl[15], np.full((ns_new, 3), np.inf)])
+            nl[16] = np.vstack([nl[16], np.full((ns_new, 3), np.inf)])
             self._nl = tuple(nl)
         self._force_rebuild = True
 
@@ -330,12 +329,6 @@ class Simulation:
         if not (self.skin > 0):
             raise ConfigError(f"neighbor.skin: {self.skin_setting!r} is not allowed; allowed: > 0 m")
         self.cell_size = 2.0 * self._r_max + self.skin
-        self.dims = grid_dims(self.lower, self.upper, self.cell_size)
-        ncell = int(np.prod(self.dims))
-        if ncell > 50_000_000:
-            raise ConfigError(
-                f"domain: {ncell} neighbour cells of {self.cell_size:.3g} m are too many; shrink the domain or enlarge the particles"
-            )
         self._built = True
 
     def _choose_time_step(self) -> None:
@@ -421,7 +414,7 @@ class Simulation:
             raise ConfigError(f"duration: {duration!r} is not allowed; allowed: a finite time >= 0 s")
         if not self._built:
             self._build()
-        jit.set_threads(self.threads)
+        self.threads_used = jit.set_threads(self._auto_threads())
         dt = self.dt
         end_step = self.step + int(round(duration / dt))
         first_step = self.step
@@ -451,7 +444,7 @@ class Simulation:
                 self.mstart, self.mtimes, self.mvel, self.momg, self.mctr,
                 self.wall_f, self.wall_t, self.wall_f_sum, self.wall_t_sum,
                 self.table, self.gravity, tang, roll, self.lower, self.upper, self.skin, self.cell_size,
-                self.dims, self._r_max, self.safety.max_overlap_fraction, self.safety.max_speed, err, counters,
+                self._r_max, self.safety.max_overlap_fraction, self.safety.max_speed, err, counters,
             )
             self.stats.compute_seconds += _time.perf_counter() - t0
             self._force_rebuild = False
@@ -477,6 +470,24 @@ class Simulation:
         if on_snapshot is not None:
             on_snapshot(self)
         return self.stats
+
+    AUTO_THREADS_MIN_SPHERES = 6000
+
+    def _auto_threads(self) -> int | None:
+        """The thread count for this run: the given one, else 1 for small systems (below
+        AUTO_THREADS_MIN_SPHERES spheres, where parallel regions cost more than they save and a
+        busy second core makes every step wait), else all cores. Results do not depend on it."""
+        if self.threads is not None:
+            return self.threads
+        pending = 0
+        for ins in self._inserters:
+            if not ins.done:
+                n_sph = max(len(self.templates[t].radii) for t in ins.template_ids)
+                if ins.spec.count is not None:
+                    pending += (ins.spec.count - ins.inserted) * n_sph
+                else:
+                    pending += int((ins.spec.mass - ins.inserted_mass) / float(np.min(ins.masses))) * n_sph
+        return 1 if self.n_spheres + pending < self.AUTO_THREADS_MIN_SPHERES else None
 
     def _wall_sample(self) -> WallSample:
         n = max(self._wall_sum_steps, 1)

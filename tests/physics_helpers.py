@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from dem.contact.models import ContactModel
-from dem.materials import Interaction, Material, effective_youngs
+from dem.materials import Interaction, Material
 from dem.simulation import Simulation, TimeStep
 from dem.walls.geometry import closest_point
 
@@ -68,11 +68,6 @@ def make_sim(
         threads=threads,
         skin=skin,
     )
-
-
-def estar(sim: Simulation, a: str, b: str) -> float:
-    m = {mat.name: mat for mat in sim.materials}
-    return effective_youngs(m[a], m[b])
 
 
 def hertz_contact_time(mstar: float, rstar: float, es: float, v0: float) -> float:

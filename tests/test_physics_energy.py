@@ -21,7 +21,7 @@ def test_total_energy_conserved_elastic_gas():
     """64 spheres (radii 1.5-2.5 mm, random velocities ~0.3 m/s) in a closed 24 mm box (P.box, six
     faces), step = 5 % of Rayleigh (about 50 steps per collision), 1e5 steps (~2 s): the total
     energy (kinetic + Hertz elastic of every sphere-sphere and sphere-wall contact), sampled 50
-    times, stays within 0.1 % of its start (measured: ~2e-4). The gas must actually collide: the
+    times, stays within 0.1 % of its start (measured: 9e-5). The gas must actually collide: the
     mean velocity change is at least the mean speed, and there were wall contacts."""
     sim = make_sim(e=1.0, rayleigh_fraction=0.05)
     rng = np.random.default_rng(1)

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from dem.templates import ClumpTemplate, builtin_template
-from physics_helpers import make_sim, record
 from dem.walls import primitives as P
+from physics_helpers import make_sim, record
 
 G = 9.81
 SETTLE = 0.05  # s with gravity normal to the plane

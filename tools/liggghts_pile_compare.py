@@ -315,7 +315,8 @@ def markdown(res: dict) -> str:
                      f"{L['floor_speed_mean_m_s']:.2g} / {L['floor_speed_max_m_s']:.2g} | |")
     tl, to = res["liggghts"].get("timing", {}), res["ours"].get("timing", {})
     if tl or to:
-        lines.append(f"| wall-clock, whole run (s) | {_f(to.get('process_wall_seconds'))} | {_f(tl.get('wall_seconds'))} | |")
+        ow = to.get("process_wall_seconds") or to.get("wall_seconds")
+        lines.append(f"| wall-clock, whole run (s) | {_f(ow)} | {_f(tl.get('wall_seconds'))} | |")
         lines.append(f"| time stepping only (s) | {_f(to.get('compute_seconds'))} (compute) | {_f(tl.get('loop_seconds'))} (loop time) | |")
         lines.append(f"| cores | {to.get('threads', '-')} thread(s) | {tl.get('nprocs', '-')} rank(s) | |")
     p = res["procedure"]

@@ -22,9 +22,16 @@ force, as LIGGGHTS uses; EDEM's help does not say whether damping is included.
     tau   = mu_r F_n^el R* w_r/|w_r|,  then its normal (torsion) component removed
     torque_i -= tau; torque_j += tau
 
-For equal spheres this is half EDEM's type A torque at the same coefficient. The magnitude is
-capped by I_red |w_r| / dt (I_red = I_i I_j / (I_i + I_j); wall: I_i) so that one contact cannot
-reverse the relative rotation within a step.
+For equal spheres this is half EDEM's type A torque at the same coefficient.
+
+No-reversal cap (both models): the rolling torques of all contacts of a body are summed, and
+`dem.forces.body_forces` limits the total T_r so that it cannot reverse the body's rotation about
+its own direction h = -T_r/|T_r| within the step: with omega_pred the angular velocity the body
+would have after the step without rolling resistance, |T_r| <= (omega_pred . h) / (dt h.I^-1.h)
+(for a sphere: I omega_pred . h / dt). A torque that does not oppose the body's own rotation
+(cdt passing a neighbour's rotation on) is not capped. Capping per body rather than per contact
+matters: several contacts each within their own cap still overshoot together (a clump resting on
+a plane then rocks for ever).
 """
 
 from __future__ import annotations
@@ -43,8 +50,8 @@ def type_a_magnitude(mu_r, fn_elastic, lever):
 
 
 @kernel
-def cdt_torque(wx, wy, wz, nx, ny, nz, mu_r, fn_elastic, rstar, i_red, dt):
-    """LIGGGHTS cdt torque (to be subtracted from body i and added to body j).
+def cdt_torque(wx, wy, wz, nx, ny, nz, mu_r, fn_elastic, rstar):
+    """LIGGGHTS cdt torque tau (subtracted from body i, added to body j).
 
     Parameters
     ----------
@@ -53,12 +60,10 @@ def cdt_torque(wx, wy, wz, nx, ny, nz, mu_r, fn_elastic, rstar, i_red, dt):
     mu_r : rolling friction coefficient
     fn_elastic : elastic normal force (N)
     rstar : effective radius (m)
-    i_red : reduced moment of inertia of the pair (kg m2), for the no-reversal cap
-    dt : time step (s)
 
     Returns
     -------
-    (tx, ty, tz) : the torque tau (N m)
+    (tx, ty, tz) : tau (N m); the no-reversal cap is applied per body in `dem.forces.body_forces`
     """
     # LIGGGHTS order: unit vector of the full relative rotation, then the torsion part removed
     w = math.sqrt(wx * wx + wy * wy + wz * wz)
@@ -69,17 +74,4 @@ def cdt_torque(wx, wy, wz, nx, ny, nz, mu_r, fn_elastic, rstar, i_red, dt):
     ty = mag * wy
     tz = mag * wz
     tn = tx * nx + ty * ny + tz * nz
-    tx -= tn * nx
-    ty -= tn * ny
-    tz -= tn * nz
-    # cap: no more than what stops the rolling part of the relative rotation in one step
-    wn = wx * nx + wy * ny + wz * nz
-    w_roll2 = w * w - wn * wn
-    t2 = tx * tx + ty * ty + tz * tz
-    cap = i_red * math.sqrt(max(w_roll2, 0.0)) / dt
-    if t2 > cap * cap:
-        s = cap / math.sqrt(t2)
-        tx *= s
-        ty *= s
-        tz *= s
-    return tx, ty, tz
+    return tx - tn * nx, ty - tn * ny, tz - tn * nz

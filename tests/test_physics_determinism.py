@@ -1,0 +1,86 @@
+"""Bit-identical reruns: same seed -> same trajectory, whatever the thread count; another seed
+-> another trajectory.
+
+The engine draws every random number from one numpy Generator(seed) (insertion positions,
+orientations) and its kernels write per-pair / per-body slots that are summed in a fixed order,
+so a run must not depend on how threads are scheduled (dem/forces.py, dem/neighbors.py).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+
+from dem.insertion import BoxRegion, Insertion
+from dem.templates import ClumpTemplate, builtin_template
+from dem.walls import primitives as P
+from physics_helpers import make_sim
+
+N_STEPS = 300  # short: a 2-thread run on the shared 2-core machine costs ms per step
+
+
+def _pour(seed: int, threads: int):
+    sim = make_sim(
+        e=0.4, mu_s=0.5, mu_r=0.2, tangential="mindlin", rolling="type_a", gravity=(0, 0, -9.81),
+        domain=((-0.03, -0.03, -0.01), (0.03, 0.03, 0.05)), g_soil=1e7, seed=seed, threads=threads,
+    )
+    sim.add_template(ClumpTemplate.sphere("s2", 0.002))
+    sim.add_template(ClumpTemplate.sphere("s3", 0.003))
+    sim.add_template(builtin_template("square_four"))
+    sim.add_wall(P.box("box", "steel", (-0.02, -0.02, 0.0), (0.02, 0.02, 0.04),
+                       faces=("x_min", "x_max", "y_min", "y_max", "z_min")))
+    # a dense, agitated bed (fixed velocities, not from the seed) for many contacts at once ...
+    vel = np.random.default_rng(123).normal(0.0, 0.5, (64, 3))
+    g = np.linspace(-0.0062, 0.0062, 4)
+    for k, (x, y, z) in enumerate(np.array(np.meshgrid(g, g, g + 0.0083)).reshape(3, -1).T):
+        sim.add_body("s2", "soil", (x, y, z), velocity=vel[k])
+    # ... and a seeded insertion in two batches, spheres and clumps, falling onto it
+    sim.add_insertion(Insertion(
+        "pour", "soil", {"s2": 0.4, "s3": 0.3, "square_four": 0.3},
+        BoxRegion((-0.018, -0.018, 0.016), (0.018, 0.018, 0.04)), count=40, rate=40 / 0.004,
+        interval=0.002, velocity=(0.0, 0.0, -1.0),
+    ))
+    sim.run(0.0)
+    sim.run(N_STEPS * sim.dt)
+    assert sim.stats.steps == N_STEPS
+    return sim
+
+
+def _state(sim):
+    return {k: getattr(sim, k).copy() for k in ("xb", "vb", "lb", "wb", "bq", "fb", "tb", "xs", "vs")}
+
+
+@pytest.fixture(scope="module")
+def reference():
+    sim = _pour(seed=7, threads=1)
+    # the run must exercise contacts, insertion batches and clumps for the comparison to mean much
+    assert sim.n_bodies == 104 and np.any(sim.bclump)
+    # most bed spheres have collided: their velocity is not the free-flight one
+    v_free = np.random.default_rng(123).normal(0.0, 0.5, (64, 3)) + np.array([0, 0, -9.81]) * sim.time
+    assert np.count_nonzero(np.linalg.norm(sim.vb[:64] - v_free, axis=1) > 0.05) > 40
+    return _state(sim)
+
+
+def test_same_seed_same_trajectory(reference):
+    """Two runs with seed 7 on one thread: positions, velocities, angular momenta, angular
+    velocities, quaternions, forces and torques are bit-identical (np.array_equal)."""
+    other = _state(_pour(seed=7, threads=1))
+    for k, v in reference.items():
+        assert np.array_equal(v, other[k]), f"{k} differs between identical runs"
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
+def test_two_threads_bit_identical(reference):
+    """threads = 2 gives the same bits as threads = 1 (no thread-order dependent reduction)."""
+    other = _state(_pour(seed=7, threads=2))
+    for k, v in reference.items():
+        assert np.array_equal(v, other[k]), f"{k} differs between 1 and 2 threads"
+
+
+def test_different_seed_differs(reference):
+    """Seed 8 places the particles elsewhere: the positions differ."""
+    other = _state(_pour(seed=8, threads=1))
+    assert reference["xb"].shape != other["xb"].shape or not np.array_equal(reference["xb"], other["xb"])
+    n = min(reference["xb"].shape[0], other["xb"].shape[0])
+    assert np.max(np.abs(reference["xb"][:n] - other["xb"][:n])) > 1e-3
