@@ -104,8 +104,9 @@ def run_bench(
             }
         )
         done[0] += steps
-    pairs = sim._nl[1].shape[0]
-    touching = int(np.count_nonzero(sim._nl[5][:, 7]))
+    state = sim.neighbour_state()
+    pairs = state["nbr"].shape[0]
+    touching = int(np.count_nonzero(state["pj"][:, 7]))
     timed = segments[1]
     alive = sim.n_alive
     z = sim.xs[sim.salive, 2]

@@ -21,6 +21,13 @@ from .jit import kernel
 from .neighbors import build_sphere_pairs, build_wall_pairs, grid_dims, reverse_index, transfer_history
 from .walls.motion import advance_walls, max_wall_displacement
 
+# names of the entries of the neighbour state tuple, in order (the docstring above explains them)
+NL_FIELDS = (
+    "start", "nbr", "hist", "rstart", "rpair", "pj", "fs", "ts", "trs", "ms",
+    "wstart", "welem", "whist", "wtouch", "wf", "wcp",
+    "xs_ref", "wq_ref", "wt_ref",
+)
+
 # indices into the int64 counters array returned by run_segment
 C_STEPS = 0
 C_REBUILDS = 1

@@ -26,7 +26,7 @@ from .errors import ConfigError, SimulationError
 from .forces import ERR_NAN, ERR_OVERLAP, ERR_SPEED
 from .insertion import Inserter, Insertion, SpatialHash
 from .integrate import sphere_kinematics
-from .loop import C_REBUILDS, C_REMOVED, C_STEPS, empty_lists, run_segment
+from .loop import C_REBUILDS, C_REMOVED, C_STEPS, NL_FIELDS, empty_lists, run_segment
 from .materials import Interaction, Material, interaction_table, rayleigh_time
 from .templates import ClumpTemplate, Mixture, mass_properties
 from .walls.elements import GEO_WIDTH
@@ -285,7 +285,8 @@ class Simulation:
                           self.boff, self.xs, self.vs, self.ws, self.salive)
         if self._nl is not None:
             nl = list(self._nl)
-            nl[16] = np.vstack([nl[16], np.full((ns_new, 3), np.inf)])
+            k = NL_FIELDS.index("xs_ref")
+            nl[k] = np.vstack([nl[k], np.full((ns_new, 3), np.inf)])
             self._nl = tuple(nl)
         self._force_rebuild = True
 
@@ -549,6 +550,13 @@ class Simulation:
         for c, ax in enumerate("xyz"):
             out[f"v_{ax}"] = self.vs[a, c]
         return out
+
+    def neighbour_state(self) -> dict[str, np.ndarray]:
+        """The current neighbour lists and per-pair state by name (see `dem.loop`); empty before
+        the first run. For diagnostics and tests; the arrays are the live ones."""
+        if self._nl is None:
+            return {}
+        return dict(zip(NL_FIELDS, self._nl))
 
     def wall_triangles(self, n_segments: int = 48):
         """Current wall geometry as triangles, per wall: list of (name, (m, 3, 3))."""

@@ -124,20 +124,7 @@ def record(sim: Simulation, duration: float, every: float, fn):
 
 
 def nl_field(sim: Simulation, name: str) -> np.ndarray:
-    """An entry of the simulation's neighbour-list state tuple ``sim._nl`` by name (start, nbr,
-    wstart, welem, wtouch, xs_ref, ...), located through the layout documented in `dem.loop`
-    (the tuple's layout changes as the engine evolves)."""
-    import re
-
-    import dem.loop
-
-    doc = dem.loop.__doc__
-    body = doc.split("in order:", 1)[1]
-    names = []
-    for line in body.strip().splitlines():
-        line = re.sub(r"\([^)]*\)", "", line)
-        if not line.strip():
-            break
-        names.extend(tok.strip() for tok in line.split(",") if tok.strip())
-    assert len(names) == len(sim._nl), f"dem.loop documents {names}, but the tuple has {len(sim._nl)} entries"
-    return sim._nl[names.index(name)]
+    """An entry of the simulation's neighbour-list state by name (start, nbr, wstart, welem, ...)."""
+    state = sim.neighbour_state()
+    assert name in state, f"no neighbour state entry {name!r}; entries: {sorted(state)}"
+    return state[name]

@@ -132,8 +132,8 @@ def test_wall_pairs_equal_brute_force(seed, skin):
 def test_no_contact_missed_during_a_pour():
     """Pour of 150 spheres (1.5 and 2 mm, G = 1e7 Pa) and 10 square_four clumps into an open box on a floor, 0.25 s,
     checked at 25 moments: every sphere pair of different bodies with |x_i - x_j| < r_i + r_j is in
-    the current list (sim._nl start/nbr), every sphere touching a wall element (distance < r) is in
-    the wall list (sim._nl wstart/welem), and the list holds only pairs within the cut-off of the
+    the current list (neighbour_state() start/nbr), every sphere touching a wall element (distance < r) is in
+    the wall list (neighbour_state() wstart/welem), and the list holds only pairs within the cut-off of the
     last build; rebuilds < 10 % of the steps."""
     sim = make_sim(
         e=0.3, mu_s=0.5, mu_r=0.1, tangential="mindlin", rolling="type_a", gravity=(0, 0, -9.81),

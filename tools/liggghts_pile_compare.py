@@ -270,6 +270,25 @@ def run_ours(scene: Path, out: Path, threads: int | None) -> dict:
             "process_wall_seconds": wall, "summary": summary}
 
 
+def engine_identity() -> dict:
+    """Which engine code runs: git commit, whether dem/ has uncommitted edits, and the hash of the
+    kernel sources that keys the numba cache (dem.jit). The working tree may change while a run
+    goes on (others edit it), so main() takes this before and after our run."""
+    def git(*a):
+        try:
+            return subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True, timeout=30).stdout.strip()
+        except (OSError, subprocess.SubprocessError):
+            return None
+    try:
+        code = "from dem.jit import _engine_source_hash as h; print(h())"
+        src = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                             timeout=120).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        src = None
+    return {"git_commit": git("rev-parse", "--short", "HEAD"), "dem_dirty": bool(git("status", "--porcelain", "dem")),
+            "kernel_source_hash": src}
+
+
 def _ours_record(out: Path) -> dict:
     p = out / "run.json"
     if not p.exists():
@@ -374,7 +393,13 @@ def main(argv=None) -> int:
     else:
         print(f"running our engine on {args.scene} ...", file=sys.stderr)
         ours_dir = out / "ours"
+        before = engine_identity()
         t = run_ours(Path(args.scene), ours_dir, args.threads)
+        after = engine_identity()
+        res["ours"]["engine"] = before
+        if after != before:
+            res["ours"]["engine_changed_during_run"] = after
+            print("warning: the engine sources changed during our run; rerun for a clean result", file=sys.stderr)
         rec = _ours_record(ours_dir)
         res["ours"]["timing"] = {"process_wall_seconds": t["process_wall_seconds"], "wall_seconds": rec.get("wall_seconds"),
                                  "compute_seconds": rec.get("compute_seconds"), "threads": rec.get("threads"),
