@@ -2,7 +2,7 @@
 
 Two passes keep the result independent of the thread count (no atomics, no races):
 
-1. `sphere_pair_forces` (parallel over spheres i) evaluates every listed pair (i, j > i) once; it
+1. `sphere_pair_forces` (parallel over spheres i) evaluates every listed pair (i, j) once; it
    sums what acts on i into per-sphere totals (only the thread owning i writes them) and stores
    what acts on j in the pair's slot.
 2. `body_forces` (parallel over bodies) adds, for every sphere of a body, the slots of the pairs
@@ -46,7 +46,7 @@ def sphere_pair_forces(
 
     Parameters (arrays are float64 unless said)
     ----------
-    start (ns+1,) int64, nbr (np,) int64 : half Verlet list
+    start (ns+1,) int64, nbr (np,) int64 : half Verlet list (pairs owned by i, partners j)
     hist (np, 3) : tangential displacement per pair (m), updated in place
     xs, vs, ws (ns, 3) : sphere centre, velocity (m/s) and angular velocity (rad/s)
     rs (ns,) : radius (m); sbody, smat (ns,) int64 : owning body, material; salive (ns,) bool
@@ -54,9 +54,9 @@ def sphere_pair_forces(
     table (n_mat, n_mat, P) : interaction table (dem.materials)
     tang_code, roll_code : sub-model codes (dem.contact.models)
     dt : time step (s); max_overlap : allowed overlap as a fraction of the smaller radius
-    fs, ts, trs (ns, 3), ms (ns,) : per sphere i, the sum over its own pairs (i, j > i) of the
+    fs, ts, trs (ns, 3), ms (ns,) : per sphere i, the sum over the pairs it owns of the
         force, the tangential torque about its centre, the cdt rolling torque and the type A
-        rolling moment (only the thread owning i writes them)
+        rolling moment over the pairs it owns (only the thread handling i writes them)
     pj (np, PJ_WIDTH) : per pair, what acts on j: force (0:3), tangential torque about j's centre
         (3:6), type A rolling moment (6), 1.0 if the pair is in contact else 0.0 (7), cdt rolling
         torque (8:11)
@@ -248,6 +248,11 @@ def _capped_rolling(
     it a body at rest rocks for ever (period-2 chatter). A cdt torque that drives the body
     (omega . h <= 0, a neighbour's rotation passed on) is applied as it is.
     """
+    if roll_code == ROLL_TYPE_A:
+        if mroll <= 0.0:
+            return tx, ty, tz
+    elif rtx == 0.0 and rty == 0.0 and rtz == 0.0:
+        return tx, ty, tz
     px = lx + tx * dt
     py = ly + ty * dt
     pz = lz + tz * dt

@@ -1,7 +1,8 @@
 """Neighbour search: a cell grid and Verlet lists with a skin, rebuilt only when needed.
 
-Sphere pairs are kept in a half list in CSR form: sphere i's partners j > i (spheres of other
-bodies within r_i + r_j + skin) are ``nbr[start[i]:start[i+1]]``, sorted ascending. Sphere-wall
+Sphere pairs are kept in a half list in CSR form: every pair of spheres of different bodies within
+r_i + r_j + skin is listed once, under the sphere that owns it (`_owns`: balanced between the two),
+as ``nbr[start[i]:start[i+1]]``, partners sorted ascending. Sphere-wall
 pairs use the same form with element indices. Per-pair state (tangential displacement) lives in
 arrays aligned with these lists; `transfer_history` carries it over to a new list by merging the
 sorted rows, so a rebuild never loses a contact's history.
@@ -78,8 +79,19 @@ def bin_spheres(xs, alive, lower, cell_size, dims):
 
 
 @kernel
+def _owns(i, j):
+    """Whether sphere i (not j) holds the pair (i, j) in the half list.
+
+    The lower index owns pairs with an even index sum, the higher one the others, so every sphere
+    holds about half of its pairs whatever its index. (With "the lower index owns", the first
+    spheres would hold most pairs and the parallel pair loop would split its work 3:1.)
+    """
+    return (i < j) == ((i + j) % 2 == 0)
+
+
+@kernel
 def _visit_pairs(i, xs, rs, body, alive, skin, dims, cell_start, cell_items, sphere_cell, out, write_at):
-    """Count (write_at < 0) or write the partners j > i of sphere i; returns the count."""
+    """Count (write_at < 0) or write the partners j of the pairs sphere i owns; returns the count."""
     c = sphere_cell[i]
     cx = c % dims[0]
     cy = (c // dims[0]) % dims[1]
@@ -101,7 +113,7 @@ def _visit_pairs(i, xs, rs, body, alive, skin, dims, cell_start, cell_items, sph
                 cc = (z * dims[1] + y) * dims[0] + x
                 for k in range(cell_start[cc], cell_start[cc + 1]):
                     j = cell_items[k]
-                    if j <= i or body[j] == bi or not alive[j]:
+                    if j == i or not _owns(i, j) or body[j] == bi or not alive[j]:
                         continue
                     ddx = xs[j, 0] - xi
                     ddy = xs[j, 1] - yi
@@ -144,7 +156,7 @@ def _fill_sphere_pairs(xs, rs, body, alive, skin, dims, cell_start, cell_items, 
 
 @kernel
 def build_sphere_pairs(xs, rs, body, alive, skin, lower, cell_size, dims):
-    """Half Verlet list of sphere pairs (CSR). Returns (start (ns+1,), nbr (n_pairs,))."""
+    """Half Verlet list of sphere pairs (CSR, each pair once). Returns (start (ns+1,), nbr (n_pairs,))."""
     cell_start, cell_items, sphere_cell = bin_spheres(xs, alive, lower, cell_size, dims)
     ns = xs.shape[0]
     start = np.zeros(ns + 1, dtype=np.int64)

@@ -30,8 +30,11 @@ def _pairs_from_csr(start, nbr):
         row = nbr[start[i]:start[i + 1]]
         assert np.all(np.diff(row) > 0), "rows must be sorted ascending (history merge needs it)"
         for j in row:
-            assert j > i, "half list: j > i"
-            out.add((i, int(j)))
+            # each pair is held once, by the sphere the balanced ownership rule names
+            assert (i < j) == ((i + int(j)) % 2 == 0), "pair held by the wrong sphere"
+            pair = (min(i, int(j)), max(i, int(j)))
+            assert pair not in out, "pair listed twice"
+            out.add(pair)
     return out
 
 
@@ -67,7 +70,7 @@ def _random_config(rng, n, r_lo, r_hi):
 def test_sphere_pairs_equal_brute_force(seed, skin):
     """Random radii (0.5-2.5 mm), 400 spheres (dense enough for many pairs), 10 % dead, runs of
     1-3 spheres in one body, skins 0-4 mm, cell size = 2 r_max + skin and a larger one: the CSR list
-    equals the O(n^2) set exactly, rows sorted, j > i."""
+    equals the O(n^2) set exactly, each pair once (under the owner), rows sorted."""
     rng = np.random.default_rng(seed)
     xs, rs, body, alive = _random_config(rng, 400, 5e-4, 2.5e-3)
     ref = _brute_sphere_pairs(xs, rs, body, alive, skin)

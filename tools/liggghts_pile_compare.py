@@ -212,13 +212,22 @@ def measure_pile(state: dict, *, n_sectors: int = 4, bin_width: float = 0.004, f
 # --------------------------------------------------------------------------------------------------
 
 
-def run_liggghts(peer_dir: Path, keep: Path, tsim: float, nprocs: int) -> dict:
-    """Run in.pile in a temporary folder; copy the final dump and the log into ``keep``."""
+def run_liggghts(peer_dir: Path, keep: Path, tsim: float, nprocs: int, seed: int | None = None) -> dict:
+    """Run in.pile in a temporary folder; copy the final dump and the log into ``keep``.
+
+    ``seed`` replaces the insertion seed of in.pile in the copy (LIGGGHTS wants a prime > 10000).
+    """
     keep.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="liggghts_pile_") as tmp:
         tmp = Path(tmp)
         for name in ("common.liggghts", "in.pile", "make_funnel_stl.py"):
             shutil.copy(peer_dir / name, tmp / name)
+        if seed is not None:
+            text = (tmp / "in.pile").read_text()
+            text, n = re.subn(r"(insert/rate/region\s+seed\s+)\d+", rf"\g<1>{seed}", text)
+            if n != 1:
+                raise RuntimeError("in.pile: could not find the insert/rate/region seed to replace")
+            (tmp / "in.pile").write_text(text)
         subprocess.run([sys.executable, "make_funnel_stl.py", "funnel.stl"], cwd=tmp, check=True,
                        stdout=subprocess.DEVNULL)
         cmd = ["liggghts", "-in", "in.pile", "-var", "tsim", f"{tsim:g}", "-log", "log.liggghts",
@@ -356,6 +365,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(OUT_DEFAULT), help="where both runs' final states are kept")
     ap.add_argument("--tsim", type=float, default=TSIM, help="simulated time for LIGGGHTS (s); our scene's duration is 1.5 s")
     ap.add_argument("--np", type=int, default=1, help="LIGGGHTS MPI ranks (default 1)")
+    ap.add_argument("--liggghts-seed", type=int, default=None,
+                    help="replace in.pile's insertion seed (a prime > 10000) for a seed-scatter run")
+    ap.add_argument("--ours-seed", type=int, default=None, help="run our scene with this seed instead of its own")
     ap.add_argument("--threads", type=int, default=None, help="our numba threads (default: the scene's, 1)")
     ap.add_argument("--sectors", type=int, default=4, help="azimuthal sectors (default 4)")
     ap.add_argument("--bin", type=float, default=0.004, help="radial bin width (m, default 0.004)")
@@ -381,7 +393,8 @@ def main(argv=None) -> int:
         res["liggghts"]["timing"] = liggghts_log_info(log.read_text()) if log.exists() else {}
     else:
         print(f"running LIGGGHTS in.pile (tsim {args.tsim:g} s, {args.np} rank(s)) ...", file=sys.stderr)
-        t = run_liggghts(Path(args.peer_dir), out / "liggghts", args.tsim, args.np)
+        t = run_liggghts(Path(args.peer_dir), out / "liggghts", args.tsim, args.np, args.liggghts_seed)
+        t["seed"] = args.liggghts_seed
         dump = t.pop("dump")
         res["liggghts"]["timing"] = t
     res["liggghts"]["dump"] = str(dump)
@@ -394,7 +407,17 @@ def main(argv=None) -> int:
         print(f"running our engine on {args.scene} ...", file=sys.stderr)
         ours_dir = out / "ours"
         before = engine_identity()
-        t = run_ours(Path(args.scene), ours_dir, args.threads)
+        scene_path = Path(args.scene)
+        if args.ours_seed is not None:  # the same scene with another seed (mesh path made absolute)
+            import yaml
+            from dem.scene import load_scene
+
+            d = load_scene(scene_path).to_dict()
+            d["seed"] = args.ours_seed
+            out.mkdir(parents=True, exist_ok=True)
+            scene_path = out / f"scene_seed{args.ours_seed}.yaml"
+            scene_path.write_text(yaml.safe_dump(d, sort_keys=False))
+        t = run_ours(scene_path, ours_dir, args.threads)
         after = engine_identity()
         res["ours"]["engine"] = before
         if after != before:
