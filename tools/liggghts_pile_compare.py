@@ -11,8 +11,8 @@ This script
 (b) runs our scene (``surrogate-cal simulate scenes/liggghts_pile.yaml --out ... --json``), unless
     ``--ours-dir DIR`` names an existing output folder of that command;
 (c) measures both final states with the same procedure (see `measure_pile`);
-(d) prints one JSON object, or with ``--markdown`` a markdown report (tables) for
-    docs/liggghts_pile.md.
+(d) prints one JSON object (one line); with ``--markdown`` a markdown table for
+    docs/liggghts_pile.md follows it.
 
 The two runs are done one after the other, never at the same time (they would share the cores
 and distort both wall-clock times).
@@ -185,6 +185,7 @@ def measure_pile(state: dict, *, n_sectors: int = 4, bin_width: float = 0.004, f
         pooled_r.extend(rc[sel])
         pooled_h.extend(surf[sel])
     angles = [p["angle_deg"] for p in per if p["angle_deg"] is not None]
+    toes = [p["toe_radius_m"] for p in per if p["toe_radius_m"] is not None]
     slope, _, _ = _fit(np.asarray(pooled_r), np.asarray(pooled_h))
     out = {
         "angle_mean_deg": float(np.mean(angles)) if angles else None,
@@ -199,7 +200,7 @@ def measure_pile(state: dict, *, n_sectors: int = 4, bin_width: float = 0.004, f
         "spheres_lost": int(n_inserted - len(z)),
         "pile_centroid_xy_m": [float(xf.mean()), float(yf.mean())],
         "fit_centre_xy_m": [cx, cy],
-        "mean_radius_reach_m": float(np.mean([p["toe_radius_m"] for p in per if p["toe_radius_m"] is not None])),
+        "mean_radius_reach_m": float(np.mean(toes)) if toes else None,
     }
     if v is not None:
         out["floor_speed_mean_m_s"] = float(v[floor].mean())
@@ -331,8 +332,9 @@ def markdown(res: dict) -> str:
     mm = lambda v: None if v is None else 1000 * v  # noqa: E731
     lines.append(f"| pile height (mm) | {_f(mm(O['pile_height_m']))} | {_f(mm(L['pile_height_m']))} | "
                  f"{_f(mm(O['pile_height_m'] - L['pile_height_m']), '{:+.1f}')} |")
-    lines.append(f"| flank end (toe, last bin >= 20 % height), mean radius (mm) | {_f(mm(O['mean_radius_reach_m']))} | "
-                 f"{_f(mm(L['mean_radius_reach_m']))} | {_f(mm(O['mean_radius_reach_m'] - L['mean_radius_reach_m']), '{:+.1f}')} |")
+    to_, tl_ = O["mean_radius_reach_m"], L["mean_radius_reach_m"]
+    lines.append(f"| flank end (toe, last bin >= 20 % height), mean radius (mm) | {_f(mm(to_))} | {_f(mm(tl_))} | "
+                 f"{_f(None if None in (to_, tl_) else mm(to_ - tl_), '{:+.1f}')} |")
     for key, name in (("spheres_on_floor", "spheres on the floor"), ("spheres_in_funnel", "spheres left in the funnel"),
                       ("spheres_lost", "spheres lost (left the domain)")):
         lines.append(f"| {name} | {O[key]} | {L[key]} | {O[key] - L[key]:+d} |")
