@@ -73,3 +73,31 @@ def set_threads(threads: int | None) -> int:
         )
     numba.set_num_threads(n)
     return n
+
+
+_layer_checked = False
+
+
+def check_threading_layer() -> None:
+    """Warn once if numba did not get its OpenMP layer (call after a parallel kernel ran).
+
+    The fallbacks cost ~100x more per parallel region, which dominates small simulations.
+    """
+    global _layer_checked
+    if _layer_checked:
+        return
+    _layer_checked = True
+    try:
+        layer = numba.threading_layer()
+    except ValueError:  # no parallel region has run yet
+        _layer_checked = False
+        return
+    if layer != "omp":
+        import logging
+
+        logging.getLogger(__name__).warning(
+            "numba runs on its %r threading layer, not OpenMP: every parallel region costs "
+            "~100 us instead of ~2 us and small simulations run many times slower. Install the "
+            "GNU OpenMP runtime (Debian/Ubuntu: apt-get install libgomp1) and start again.",
+            layer,
+        )

@@ -448,6 +448,7 @@ class Simulation:
                 self._r_max, self.safety.max_overlap_fraction, self.safety.max_speed, err, counters,
             )
             self.stats.compute_seconds += _time.perf_counter() - t0
+            jit.check_threading_layer()
             self._force_rebuild = False
             done = int(counters[C_STEPS])
             counters[C_STEPS] = 0
