@@ -82,18 +82,17 @@ def run_bench(
     warm = _warm_up(threads)
     sim = bench_simulation(n_spheres, threads).prepare()
     total = fill_steps + 2 * bench_steps
-    done = [0]
 
-    def progress(s, frac, base):
+    def progress(s, frac):
         if on_progress is not None:
-            on_progress((base + s.step) / total)
+            on_progress(s.step / total)
 
     segments = []
     for label, n in (("fill", fill_steps), ("settling", bench_steps), ("quasi_static", bench_steps)):
         rebuilds0 = sim.stats.rebuilds
         step0 = sim.step
         t0 = time.perf_counter()
-        sim.run(n * sim.dt, on_progress=lambda s, f: progress(s, f, 0))
+        sim.run(n * sim.dt, on_progress=progress)
         sec = time.perf_counter() - t0
         steps = sim.step - step0
         segments.append(
@@ -103,7 +102,6 @@ def run_bench(
                 "neighbour_rebuilds": sim.stats.rebuilds - rebuilds0,
             }
         )
-        done[0] += steps
     state = sim.neighbour_state()
     pairs = state["nbr"].shape[0]
     touching = int(np.count_nonzero(state["pj"][:, 7]))

@@ -24,7 +24,7 @@ from . import jit
 from .contact.models import ContactModel
 from .errors import ConfigError, SimulationError
 from .forces import ERR_NAN, ERR_OVERLAP, ERR_SPEED
-from .insertion import Inserter, Insertion, SpatialHash
+from .insertion import Inserter, Insertion, SpatialHash, quat_to_matrix
 from .integrate import sphere_kinematics
 from .loop import C_REBUILDS, C_REMOVED, C_STEPS, NL_FIELDS, empty_lists, run_segment
 from .materials import Interaction, Material, interaction_table, rayleigh_time
@@ -253,8 +253,6 @@ class Simulation:
             rows["bclump"].append(clump)
             rows["btemplate"].append(tid)
             # L = R I R^T omega
-            from .insertion import quat_to_matrix
-
             rot = quat_to_matrix(rows["bq"][-1])
             lw = rot @ (prin * (rot.T @ np.asarray(omega, float)))
             rows["lb"].append(lw)

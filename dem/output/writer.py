@@ -71,7 +71,6 @@ class OutputWriter:
         k = self._index
         self._index += 1
         bodies = sim.body_table()
-        bodies["template"] = bodies["template"]
         _write_table(self.out / "particles" / f"bodies_{k:06d}", bodies, self.fmt)
         spheres = sim.sphere_table()
         _write_table(self.out / "particles" / f"spheres_{k:06d}", spheres, self.fmt)
