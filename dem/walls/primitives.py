@@ -199,12 +199,3 @@ def mesh(name: str, material: str, triangles: np.ndarray, **kw) -> Wall:
     rows = np.zeros((tri.shape[0], GEO_WIDTH))
     rows[:, :9] = tri.reshape(-1, 9)
     return _wall(name, material, [TRIANGLE] * tri.shape[0], [rows], **kw)
-
-
-def euler_matrix_deg(angles) -> np.ndarray:
-    """Rotation matrix of intrinsic x-y-z Euler angles (deg)."""
-    ax, ay, az = np.radians(np.asarray(angles, dtype=float))
-    rx = np.array([[1, 0, 0], [0, math.cos(ax), -math.sin(ax)], [0, math.sin(ax), math.cos(ax)]])
-    ry = np.array([[math.cos(ay), 0, math.sin(ay)], [0, 1, 0], [-math.sin(ay), 0, math.cos(ay)]])
-    rz = np.array([[math.cos(az), -math.sin(az), 0], [math.sin(az), math.cos(az), 0], [0, 0, 1]])
-    return rx @ ry @ rz
