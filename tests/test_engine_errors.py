@@ -114,3 +114,12 @@ def test_wall_errors_name_the_wall_and_key():
         P.rectangle("plate", "steel", (0, 0, 0), (0, 0, 1), (0, 0, 2), (0.1, 0.1))
     with pytest.raises(ConfigError, match=r"walls.b.faces"):
         P.box("b", "steel", (0, 0, 0), (1, 1, 1), faces=("top",))
+
+
+def test_nan_state_stops_with_simulation_error():
+    sim = _sim()
+    sim.add_body("s", "soil", (0, 0, 0.01))
+    sim.run(0.001)
+    sim.vb[0, 0] = float("nan")
+    with pytest.raises(SimulationError, match=r"NaN.*rayleigh_fraction"):
+        sim.run(0.001)
