@@ -43,6 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ._figures import pyplot, save_png
+
 MIN_FLANK_BINS = 3
 MIN_HEIGHT_DIAMETERS = 3.0
 
@@ -309,9 +311,7 @@ def plot_repose(measurement: ReposeMeasurement, positions, radii, path) -> Path:
     drawn at their true size on the vertical plane (horizontal: signed distance from the axis,
     direction 0 to the right), with the two fitted flank lines and their angles. Returns the path.
     """
-    import matplotlib
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     from matplotlib.collections import EllipseCollection
 
     pos = np.asarray(positions, dtype=float)
@@ -355,9 +355,4 @@ def plot_repose(measurement: ReposeMeasurement, positions, radii, path) -> Path:
     axp.set_title(f"angle of repose {measurement.angle_deg:.2f}\N{DEGREE SIGN}"
                   + (f" \N{PLUS-MINUS SIGN} {std:.2f}\N{DEGREE SIGN}" if math.isfinite(std) else "")
                   + f" ({measurement.n_valid} of {n} directions), H = {measurement.pile_height_m * 1e3:.1f} mm")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, format="png")
-    plt.close(fig)
-    return path
+    return save_png(fig, path)

@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ._figures import pyplot, save_png
+
 
 @dataclass(frozen=True)
 class SlidingMeasurement:
@@ -117,9 +119,7 @@ def sliding_angle(plate_angle_deg, displacement_m, threshold_m: float) -> Slidin
 
 def plot_sliding(measurement: SlidingMeasurement, plate_angle_deg, displacement_m, path) -> Path:
     """Slip vs plate angle PNG with the threshold line and the detected angle marked. Returns path."""
-    import matplotlib
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     a = np.asarray(plate_angle_deg, dtype=float)
     s = np.asarray(displacement_m, dtype=float)
@@ -137,9 +137,4 @@ def plot_sliding(measurement: SlidingMeasurement, plate_angle_deg, displacement_
     ax.set_ylabel("displacement (mm)")
     ax.set_title(title)
     ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, format="png")
-    plt.close(fig)
-    return path
+    return save_png(fig, path)
