@@ -2,7 +2,8 @@
 
 Every kernel in `dem/` is decorated with `kernel` (serial) or `parallel_kernel` (may use
 ``prange``). ``fastmath`` is restricted so that NaN/Inf checks stay meaningful: the flags allow
-re-association and contraction but not the assumption that no NaN or Inf occurs. Results are
+re-association and contraction but not the assumption that no NaN or Inf occurs, nor reciprocal
+or approximate arithmetic (see FASTMATH). Results are
 deterministic for a given binary because no kernel relies on a thread-order-dependent
 reduction of floating-point values (see docs/engine.md, "Determinism").
 
@@ -47,7 +48,10 @@ if "NUMBA_CACHE_DIR" not in os.environ:
 # OpenMP (libgomp) costs ~2 us, which matters with several regions per time step.
 numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
 
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+# No "arcp" (division as multiplication by the reciprocal): for the subnormal numbers that decaying
+# contact histories reach (1e-150 m and below) the reciprocal overflows and 0 * inf gives NaN.
+# No "afn" either (approximate sqrt/exp), so kernels agree with their NumPy references.
+FASTMATH = {"nsz", "contract", "reassoc"}
 CACHE = os.environ.get("SURROGATE_CAL_NO_CACHE", "0") != "1"
 
 

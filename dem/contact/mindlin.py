@@ -40,8 +40,12 @@ def mindlin_tangential(sx, sy, sz, vtx, vty, vtz, nx, ny, nz, dt, gstar, a, msta
     -------
     (ftx, fty, ftz, sx, sy, sz) : tangential force on i (N) and the updated displacement (m)
     """
-    # turn the stored displacement into the tangent plane, keeping its length
+    # turn the stored displacement into the tangent plane, keeping its length; a displacement that
+    # has decayed below 1e-30 m is dropped before its square becomes subnormal
     s_len2 = sx * sx + sy * sy + sz * sz
+    if s_len2 < 1e-60:
+        sx = sy = sz = 0.0
+        s_len2 = 0.0
     sn = sx * nx + sy * ny + sz * nz
     sx -= sn * nx
     sy -= sn * ny
