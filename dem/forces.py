@@ -39,7 +39,7 @@ PJ_WIDTH = 12  # columns of the per-pair partner slot (see sphere_pair_forces)
 
 @parallel_kernel
 def sphere_pair_forces(
-    start, nbr, hist, xs, vs, ws, rs, sbody, smat, salive, xb, bmass, binertia, table,
+    start, nbr, hist, xs, vs, ws, rs, sbody, smat, salive, xb, bmass, table,
     tang_code, roll_code, dt, max_overlap, fs, ts, trs, ms, pj, err,
 ):
     """Evaluate all listed sphere pairs; results go to the per-pair slots.
@@ -50,7 +50,7 @@ def sphere_pair_forces(
     hist (np, 3) : tangential displacement per pair (m), updated in place
     xs, vs, ws (ns, 3) : sphere centre, velocity (m/s) and angular velocity (rad/s)
     rs (ns,) : radius (m); sbody, smat (ns,) int64 : owning body, material; salive (ns,) bool
-    xb (nb, 3) : body centres of mass; bmass (nb,) kg; binertia (nb,) scalar moment (kg m2)
+    xb (nb, 3) : body centres of mass; bmass (nb,) kg
     table (n_mat, n_mat, P) : interaction table (dem.materials)
     tang_code, roll_code : sub-model codes (dem.contact.models)
     dt : time step (s); max_overlap : allowed overlap as a fraction of the smaller radius
@@ -290,7 +290,7 @@ def _capped_rolling(
 
 @parallel_kernel
 def body_forces(
-    bstart, balive, xb, lb, wb, bq, bprin, bclump, bmass, binertia, gravity,
+    bstart, balive, xb, lb, wb, bq, bprin, bclump, bmass, gravity,
     rstart, rpair, fs, ts, trs, ms, pj,
     wstart, welem, whist, wtouch, wf, wcp, etype, geo, ewall, wmat, wvel, wom, wpivot,
     xs, vs, ws, rs, smat, salive, table, tang_code, roll_code, dt, max_overlap,

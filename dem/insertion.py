@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ConfigError
+from .integrate_math import quat_matrix
 
 log = logging.getLogger(__name__)
 
@@ -122,15 +123,10 @@ def random_quaternions(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) of a unit quaternion (scalar first)."""
-    q0, q1, q2, q3 = q
-    return np.array(
-        [
-            [1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
-            [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 - q0 * q1)],
-            [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2)],
-        ]
-    )
+    """Rotation matrix (3, 3) of a unit quaternion (scalar first); the kernels' own formula."""
+    out = np.empty((3, 3))
+    quat_matrix(float(q[0]), float(q[1]), float(q[2]), float(q[3]), out)
+    return out
 
 
 class SpatialHash:

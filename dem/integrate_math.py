@@ -55,3 +55,15 @@ def omega_from_l(q0, q1, q2, q3, i1, i2, i3, lx, ly, lz):
     return quat_rotate_vec(q0, q1, q2, q3, bx / i1, by / i2, bz / i3)
 
 
+@kernel
+def quat_matrix(q0, q1, q2, q3, out):
+    """Rotation matrix (3, 3) of a unit quaternion, written into out."""
+    out[0, 0] = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
+    out[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
+    out[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
+    out[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
+    out[1, 1] = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
+    out[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
+    out[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
+    out[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
+    out[2, 2] = 1.0 - 2.0 * (q1 * q1 + q2 * q2)

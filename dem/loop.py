@@ -110,7 +110,7 @@ def rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, r_max, ety
 def run_segment(
     n_steps, t0, dt, force_rebuild, nl,
     # bodies
-    xb, vb, lb, wb, bq, bprin, binertia, bmass, bclump, balive, bstart, fb, tb,
+    xb, vb, lb, wb, bq, bprin, bmass, bclump, balive, bstart, fb, tb,
     # spheres
     boff, xs, vs, ws, rs, sbody, smat, salive, disp2,
     # walls
@@ -160,11 +160,11 @@ def run_segment(
             counters[C_REBUILDS] += 1
             need = False
         sphere_pair_forces(
-            start, nbr, hist, xs, vs, ws, rs, sbody, smat, salive, xb, bmass, binertia, table,
+            start, nbr, hist, xs, vs, ws, rs, sbody, smat, salive, xb, bmass, table,
             tang_code, roll_code, dt, max_overlap, fs, ts, trs, ms, pj, err,
         )
         body_forces(
-            bstart, balive, xb, lb, wb, bq, bprin, bclump, bmass, binertia, gravity,
+            bstart, balive, xb, lb, wb, bq, bprin, bclump, bmass, gravity,
             rstart, rpair, fs, ts, trs, ms, pj,
             wstart, welem, whist, wtouch, wf, wcp, etype, geo, ewall, wmat, wvel, wom, wpivot,
             xs, vs, ws, rs, smat, salive, table, tang_code, roll_code, dt, max_overlap,

@@ -204,7 +204,6 @@ class Simulation:
         self.xb, self.vb, self.lb, self.wb = z3(), z3(), z3(), z3()
         self.bq = np.zeros((0, 4))
         self.bprin = z3()
-        self.binertia = np.zeros(0)
         self.bmass = np.zeros(0)
         self.bclump = np.zeros(0, dtype=np.bool_)
         self.balive = np.zeros(0, dtype=np.bool_)
@@ -238,7 +237,7 @@ class Simulation:
             return
         mat = self.materials[mid]
         nb0 = self.n_bodies
-        rows = {k: [] for k in ("xb", "vb", "lb", "wb", "bq", "bprin", "binertia", "bmass", "bclump", "btemplate")}
+        rows = {k: [] for k in ("xb", "vb", "lb", "wb", "bq", "bprin", "bmass", "bclump", "btemplate")}
         soff, srad, sbody = [], [], []
         for n, (tid, pos, q) in enumerate(placed):
             props = mass_properties(self.templates[tid], mat.density)
@@ -248,7 +247,6 @@ class Simulation:
             rows["vb"].append(velocity)
             rows["bq"].append(np.asarray(q, float) / np.linalg.norm(q))
             rows["bprin"].append(prin)
-            rows["binertia"].append(float(np.mean(prin)))
             rows["bmass"].append(props.mass)
             rows["bclump"].append(clump)
             rows["btemplate"].append(tid)
@@ -322,7 +320,7 @@ class Simulation:
         self.wall_t_sum = np.zeros((nw, 3))
         self._wall_sum_steps = 0
         self._choose_time_step()
-        self._r_max = max((float(np.max(mass_properties(t, 1000.0).radii)) for t in self.templates), default=0.0)
+        self._r_max = max((float(np.max(t.radii)) for t in self.templates), default=0.0)
         r_min = self._r_min_sphere
         self.skin = float(self.skin_setting) if self.skin_setting is not None else 0.5 * r_min
         if not (self.skin > 0):
@@ -411,8 +409,7 @@ class Simulation:
         """
         if not (duration >= 0 and math.isfinite(duration)):
             raise ConfigError(f"duration: {duration!r} is not allowed; allowed: a finite time >= 0 s")
-        if not self._built:
-            self._build()
+        self.prepare()
         self.threads_used = jit.set_threads(self._auto_threads())
         dt = self.dt
         end_step = self.step + int(round(duration / dt))
@@ -435,7 +432,7 @@ class Simulation:
             t0 = _time.perf_counter()
             self._nl = run_segment(
                 n, self.time, dt, self._force_rebuild, self._nl,
-                self.xb, self.vb, self.lb, self.wb, self.bq, self.bprin, self.binertia, self.bmass,
+                self.xb, self.vb, self.lb, self.wb, self.bq, self.bprin, self.bmass,
                 self.bclump, self.balive, self.bstart, self.fb, self.tb,
                 self.boff, self.xs, self.vs, self.ws, self.rs, self.sbody, self.smat, self.salive, self.disp2,
                 self.etype, self.ewall, self.geo_local, self.geo, self.estart, self.wmat, self.wq, self.wt,
@@ -561,8 +558,7 @@ class Simulation:
         """Current wall geometry as triangles, per wall: list of (name, (m, 3, 3))."""
         from .walls.tessellate import elements_triangles
 
-        if not self._built:
-            self._build()
+        self.prepare()
         out = []
         for k, w in enumerate(self.walls):
             e0, e1 = self.estart[k], self.estart[k + 1]

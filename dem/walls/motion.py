@@ -20,7 +20,7 @@ import numpy as np
 from numba import prange
 
 from ..errors import ConfigError
-from ..integrate_math import quat_mul, quat_rotate_vec, quat_turn
+from ..integrate_math import quat_matrix, quat_mul, quat_rotate_vec, quat_turn
 from ..jit import kernel, parallel_kernel
 from .elements import DIR_SLOTS, POINT_SLOTS
 from .geometry import transform_element
@@ -131,20 +131,6 @@ def advance_walls(
 def _move_elements(e0, e1, etype, geo_local, geo, rot, trans):
     for e in prange(e0, e1):
         transform_element(etype[e], geo_local[e], rot, trans, POINT_SLOTS, DIR_SLOTS, geo[e])
-
-
-@kernel
-def quat_matrix(q0, q1, q2, q3, out):
-    """Rotation matrix (3, 3) of a unit quaternion, written into out."""
-    out[0, 0] = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
-    out[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
-    out[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
-    out[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
-    out[1, 1] = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
-    out[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
-    out[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
-    out[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
-    out[2, 2] = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
 
 
 @kernel
