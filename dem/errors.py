@@ -34,5 +34,12 @@ class SimulationError(SurrogateCalError, RuntimeError):
         self.time = time
 
 
+class MeasurementError(SurrogateCalError, RuntimeError):
+    """A virtual test ran but its result cannot be read (no pile formed, the funnel jammed, ...).
+
+    The message says what was seen and what to change.
+    """
+
+
 class NotFittedError(SurrogateCalError, RuntimeError):
     """A surrogate or model was used before `fit` was called."""

@@ -252,6 +252,19 @@ def _unit(v: tuple[float, float, float], what: str) -> tuple[float, float, float
     return (v[0] / n, v[1] / n, v[2] / n)
 
 
+def check_fractions(mixture: dict) -> dict:
+    """A mixture's mass fractions must sum to 1 (validator shared by every schema with a mixture)."""
+    total = sum(mixture.values())
+    if abs(total - 1.0) > _FRACTION_SUM_TOL:
+        _fail(
+            f"mass fractions must sum to 1 (they sum to {total:.9g})",
+            got=mixture,
+            allowed=f"fractions >= 0 with sum 1 (within {_FRACTION_SUM_TOL:g})",
+            fix="rescale the fractions so that they add up to 1",
+        )
+    return mixture
+
+
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -465,18 +478,7 @@ class InsertionSpec(_Model):
     random_orientation: Bool = Field(True, description="random initial orientation of each particle")
     max_attempts: Int = Field(1000, gt=0, description="placement attempts per particle")
 
-    @field_validator("mixture")
-    @classmethod
-    def _sums_to_one(cls, mixture):
-        total = sum(mixture.values())
-        if abs(total - 1.0) > _FRACTION_SUM_TOL:
-            _fail(
-                f"mass fractions must sum to 1 (they sum to {total:.9g})",
-                got=mixture,
-                allowed=f"fractions >= 0 with sum 1 (within {_FRACTION_SUM_TOL:g})",
-                fix="rescale the fractions so that they add up to 1",
-            )
-        return mixture
+    _sums_to_one = field_validator("mixture")(classmethod(lambda cls, m: check_fractions(m)))
 
     @model_validator(mode="after")
     def _count_or_mass(self) -> InsertionSpec:
@@ -1097,9 +1099,9 @@ class _Where:
     field: Any  # FieldInfo when loc ends at a model field
 
 
-def _walk(loc: tuple) -> _Where:
+def _walk(loc: tuple, root: Any = None) -> _Where:
     path = ""
-    node: Any = Scene
+    node: Any = Scene if root is None else root
     parent: Any = None
     field = None
     for part in loc:
@@ -1130,7 +1132,7 @@ def _walk(loc: tuple) -> _Where:
             part = str(part)
             path += (f".{part}" if path else part) if part.isidentifier() else f"[{part!r}]"
             node = _strip(get_args(node)[1]) if origin is dict else None
-    return _Where(path or "scene", node, parent, field)
+    return _Where(path or ("scene" if root is None else "config"), node, parent, field)
 
 
 def _bounds_text(field, name: str) -> str:
@@ -1158,13 +1160,13 @@ def _describe(field, name: str) -> str:
 _BOUND_WORDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
 
 
-def _convert(err: dict) -> list[str]:
+def _convert(err: dict, root: Any = None) -> list[str]:
     etype = err["type"]
     ctx = err.get("ctx") or {}
     if etype == "scene_consistency":
         return list(ctx["problems"])
     loc = tuple(err["loc"])
-    where = _walk(loc)
+    where = _walk(loc, root)
     path = where.path
     leaf = path.rsplit(".", 1)[-1]
     value = err.get("input", _MISSING)
@@ -1263,7 +1265,7 @@ def _convert(err: dict) -> list[str]:
         ]
 
     if (loc and loc[-1] == "[key]") or etype == "invalid_key":
-        key_path = _walk(loc[:-1]).path
+        key_path = _walk(loc[:-1], root).path
         return [
             _problem(
                 key_path,
@@ -1385,25 +1387,19 @@ class _UniqueKeyLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
-def load_scene(path: str | os.PathLike) -> Scene:
-    """Read and validate a YAML scene file.
+def read_yaml(path: str | os.PathLike, what: str = "scene") -> tuple[Any, Path]:
+    """Read a YAML file strictly (a key given twice is an error); returns (data, absolute path).
 
-    Relative file paths inside (STL meshes) are resolved against the scene file's folder and
-    stored absolute.
-
-    Raises
-    ------
-    ConfigError
-        For a missing or unreadable file, a YAML syntax error (with file and line) or any invalid
-        content (all problems listed).
+    Raises ConfigError for a missing or unreadable file, a syntax error (with file and line) or
+    an empty file.
     """
     p = Path(path).expanduser().absolute()
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ConfigError(f"scene file not found: {p}; fix: check the path") from None
+        raise ConfigError(f"{what} file not found: {p}; fix: check the path") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"scene file {p} cannot be read: {exc}") from None
+        raise ConfigError(f"{what} file {p} cannot be read: {exc}") from None
     try:
         data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.MarkedYAMLError as exc:
@@ -1419,5 +1415,36 @@ def load_scene(path: str | os.PathLike) -> Scene:
     except yaml.YAMLError as exc:
         raise ConfigError(f"{p}: YAML error: {exc}") from None
     if data is None:
-        raise ConfigError(f"{p}: the scene file is empty; fix: start from scenes/demo_pile.yaml")
+        raise ConfigError(f"{p}: the {what} file is empty; fix: start from an example in scenes/ or configs/")
+    return data, p
+
+
+def validate_model(model: type, data: Mapping[str, Any], source: str, context: dict | None = None):
+    """Validate ``data`` against the pydantic ``model`` (built from this module's field types);
+    every problem becomes one line of a single ConfigError naming the key path, the value, what
+    is allowed and the fix, as for scenes."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{source}: expected a mapping of keys to values, got {_show(data)}")
+    try:
+        return model.model_validate(dict(data), context=context or {})
+    except ValidationError as exc:
+        converted = []
+        for err in exc.errors(include_url=False):
+            converted.extend(_convert(err, model))
+        _raise(converted, source)
+
+
+def load_scene(path: str | os.PathLike) -> Scene:
+    """Read and validate a YAML scene file.
+
+    Relative file paths inside (STL meshes) are resolved against the scene file's folder and
+    stored absolute.
+
+    Raises
+    ------
+    ConfigError
+        For a missing or unreadable file, a YAML syntax error (with file and line) or any invalid
+        content (all problems listed).
+    """
+    data, p = read_yaml(path, "scene")
     return parse_scene(data, base_dir=p.parent, _source=f"scene file {p}")

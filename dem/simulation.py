@@ -30,7 +30,7 @@ from .loop import C_REBUILDS, C_REMOVED, C_STEPS, NL_FIELDS, empty_lists, run_se
 from .materials import Interaction, Material, interaction_table, rayleigh_time
 from .templates import ClumpTemplate, Mixture, mass_properties
 from .walls.elements import GEO_WIDTH
-from .walls.motion import segment_arrays
+from .walls.motion import MotionSegment, segment_arrays
 from .walls.primitives import Wall
 
 log = logging.getLogger(__name__)
@@ -158,6 +158,38 @@ class Simulation:
             raise ConfigError(f"walls: two walls are named {wall.name!r}")
         self.walls.append(wall)
         return len(self.walls) - 1
+
+    def set_wall_motion(self, name: str, motion: list[MotionSegment]) -> None:
+        """Give wall ``name`` a new prescribed motion from now on (also after the run started).
+
+        The wall keeps its present pose; the segments replace any not yet run and must not start
+        before the current simulated time. This is how a test moves a wall once a phase of its own
+        choosing has ended (a plate tilts after the soil has settled).
+        """
+        idx = [k for k, w in enumerate(self.walls) if w.name == name]
+        if not idx:
+            raise ConfigError(f"walls: no wall named {name!r}; walls: {[w.name for w in self.walls]}")
+        for seg in motion:
+            if seg.start < self.time - 1e-12:
+                raise ConfigError(
+                    f"walls.{name}.motion: a segment starts at {seg.start:.6g} s, before the current "
+                    f"time {self.time:.6g} s; allowed: start >= {self.time:.6g} s"
+                )
+        k = idx[0]
+        self.walls[k] = self.walls[k].with_motion(list(motion))
+        if self._built:
+            (self.mstart, self.mtimes, self.mvel, self.momg, self.mctr) = segment_arrays(
+                [list(w.motion) for w in self.walls]
+            )
+
+    def wall_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(rotation matrix (3, 3), translation (3,)) of wall ``name`` now: world = R @ x0 + t."""
+        k = [w.name for w in self.walls].index(name)
+        if not self._built:
+            return np.eye(3), np.zeros(3)
+        q = self.wq[k]
+        rot = quat_to_matrix(q)
+        return rot, self.wt[k].copy()
 
     def add_insertion(self, insertion: Insertion) -> None:
         """Add an insertion; templates named in its mixture must have been added."""

@@ -1,7 +1,7 @@
 """The `surrogate-cal` command line: a thin layer over the Python API.
 
 Library code raises `ConfigError` / `SimulationError`; here they become a one-line message on
-stderr and exit code 2 (bad input) or 3 (unstable run).
+stderr and exit code 2 (bad input) or 3 (unstable run, or a test whose result cannot be read).
 """
 
 from __future__ import annotations
@@ -65,6 +65,70 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_experiment(args) -> int:
+    from experiments.config import parse_assignment
+    from pathlib import Path
+
+    from experiments.run import run_experiment, run_replicates
+
+    sets = [parse_assignment(text) for text in (args.set or [])]
+    out = args.out or f"out/{args.name}"
+    with _progress() as prog:
+        tasks: dict[str, int] = {}
+
+        def progress(phase: str, fraction: float, message: str) -> None:
+            if phase not in tasks:
+                tasks[phase] = prog.add_task(f"{args.name}: {phase}", total=1.0)
+            prog.update(tasks[phase], completed=fraction, description=f"{args.name}: {phase} ({message})")
+
+        if args.replicates > 1:
+            seed0 = args.seed if args.seed is not None else _config_seed(args.config)
+            seeds = list(range(seed0, seed0 + args.replicates))
+            results, summary = run_replicates(args.config, args.name, seeds, preset=args.preset, sets=sets,
+                                              out=out, progress=progress, threads=args.threads)
+        else:
+            results = [run_experiment(args.config, args.name, preset=args.preset, sets=sets, seed=args.seed,
+                                      out=out, progress=progress, threads=args.threads)]
+            summary = None
+    if summary is not None:
+        first = results[0]
+        payload = {
+            "experiment": first.experiment, "quantity": first.quantity, "value": summary["mean"],
+            "std": summary["std"], "unit": first.unit, "preset": first.preset, "seed": summary["seeds"],
+            "wall_seconds": sum(r.wall_seconds for r in results), "replicates": summary,
+            "runs": [r.to_dict() for r in results],
+        }
+        (Path(out) / "replicates.json").write_text(json.dumps(payload, indent=2, allow_nan=False) + "\n")
+        if args.json:
+            print(json.dumps(payload, allow_nan=False))
+        else:
+            vals = ", ".join("nan" if v is None else f"{v:.2f}" for v in summary["values"])
+            std = "n/a" if summary["std"] is None else f"{summary['std']:.2f}"
+            mean = "n/a" if summary["mean"] is None else f"{summary['mean']:.2f}"
+            print(f"{first.experiment}: {first.quantity} = {mean} +- {std} {first.unit} (sd over seeds "
+                  f"{summary['seeds']}: {vals}); preset {first.preset}; files in {out}")
+        return 0
+    res = results[0]
+    if args.json:
+        print(res.to_json())
+    else:
+        extra = ""
+        if "angles_deg" in res.details:
+            extra = " (directions: " + ", ".join(f"{a:.1f}" for a in res.details["angles_deg"]) + ")"
+        print(f"{res.experiment}: {res.quantity} = {res.value:.2f} {res.unit}{extra}; preset {res.preset}, "
+              f"seed {res.seed}, {res.wall_seconds:.1f} s wall time; files in {out}")
+        for w in res.warnings:
+            print(f"  warning: {w}")
+    return 0
+
+
+def _config_seed(path) -> int:
+    from experiments.config import load_config
+
+    seed = load_config(path).get("seed", 1)
+    return int(seed) if isinstance(seed, int) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="surrogate-cal",
@@ -88,11 +152,27 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--fill-steps", type=int, default=30000, help=argparse.SUPPRESS)
     b.add_argument("--steps", type=int, default=20000, help=argparse.SUPPRESS)
     b.set_defaults(func=cmd_bench)
+
+    from experiments import experiment_names
+
+    e = sub.add_parser("experiment", help="run one virtual lab test (angle of repose, sliding angle) from a config")
+    e.add_argument("name", choices=experiment_names(), help="which test")
+    e.add_argument("--config", default="configs/paper.yaml", help="config file (default: configs/paper.yaml)")
+    e.add_argument("--preset", default=None, help="fidelity preset in the config (e.g. paper, fast); default: its default_preset")
+    e.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override a parameter (e.g. soil_soil.static_friction=0.5) or any setting by its dotted path; repeatable")
+    e.add_argument("--seed", type=int, default=None, help="random seed (default: the config's)")
+    e.add_argument("--replicates", type=int, default=1, metavar="N",
+                   help="run N seeds (seed, seed+1, ...) and report mean and standard deviation")
+    e.add_argument("--out", default=None, help="output folder (default: out/<test>)")
+    e.add_argument("--threads", type=int, default=None, help="numba threads (default: automatic)")
+    e.add_argument("--json", action="store_true", help="print one JSON object with the result")
+    e.set_defaults(func=cmd_experiment)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    from dem.errors import ConfigError, SimulationError
+    from dem.errors import ConfigError, MeasurementError, SimulationError
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -107,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except SimulationError as exc:
         print(f"surrogate-cal: simulation failed: {exc}", file=sys.stderr)
+        return 3
+    except MeasurementError as exc:
+        print(f"surrogate-cal: measurement failed: {exc}", file=sys.stderr)
         return 3
 
 

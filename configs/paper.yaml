@@ -1,0 +1,135 @@
+# The set-up of Song et al. 2021 (Trans. CSAE 37(20):63-70): tilled cotton-field soil from Shihezi,
+# Xinjiang, calibrated against a funnel angle-of-repose test (200 g) and a tilting 65Mn steel plate
+# sliding test (100 g). SI units throughout (m, s, kg, Pa); angles in degrees where a key ends in _deg.
+#
+# Facts from the paper are marked "paper". Everything the paper does not give is marked
+# "ASSUMPTION" with the reason (see shared DESIGN.md section 1). Our copy of the paper has no tables:
+# no measured angles, no material table (Table 1), no apparatus dimensions.
+#
+# Run one test:   surrogate-cal experiment repose --config configs/paper.yaml [--preset fast]
+# Change a value: --set soil_soil.static_friction=0.5  (parameter names: <interaction>.<coefficient>)
+#                 --set experiments.repose.sample.mass=0.1  (any setting by its dotted path)
+name: paper
+seed: 1
+threads: null                  # automatic (1 thread for these small runs)
+
+contact:
+  normal: hertz                # paper: Hertz-Mindlin (no slip), no cohesion
+  tangential: mindlin
+  rolling: type_a              # EDEM's standard rolling friction (constant directional torque)
+
+time_step:
+  rayleigh_fraction: 0.25      # paper: 5.936e-6 s = 25 % of the Rayleigh step
+  max_rayleigh_fraction: 0.4
+
+materials:
+  soil:
+    # paper: bulk density 1250 kg/m3 (ring knife). ASSUMPTION: used as the particle density, as the
+    # paper's time step implies (5.936e-6 s = 25 % Rayleigh with R = 2 mm, rho = 1250 needs G ~ 1e8).
+    density: 1250
+    # ASSUMPTION: G = 1.0e8 Pa and nu = 0.36 are inferred from the paper's time step (Table 1, which
+    # gives them, is missing from our copy).
+    shear_modulus: 1.0e8
+    poisson_ratio: 0.36
+  steel_65mn:
+    # ASSUMPTION: handbook values for 65Mn spring steel (the paper names the steel only).
+    density: 7850
+    shear_modulus: 7.9e10
+    poisson_ratio: 0.3
+
+# The six calibration parameters are named <interaction>.<coefficient>, e.g. soil_soil.static_friction.
+# Values: the paper's printed optimum, with the soil-soil friction pair READ AS SWAPPED: the paper prints
+# rolling 0.56 / static 0.24, but 0.56 lies outside the rolling range (0.14-0.4) and 0.24 outside the
+# static range (0.3-0.7); swapped, both lie inside. Use --set to try the printed reading.
+interactions:
+  soil_soil:
+    materials: [soil, soil]
+    restitution: 0.48          # paper optimum
+    static_friction: 0.56      # paper prints 0.24 (see above)
+    rolling_friction: 0.24     # paper prints 0.56 (see above)
+  soil_steel:
+    materials: [soil, steel_65mn]
+    restitution: 0.5           # paper optimum
+    static_friction: 0.31      # paper optimum
+    rolling_friction: 0.1      # paper optimum
+
+parameters:                    # paper: the six factors of the two central composite designs
+  soil_soil.restitution:      {low: 0.2,  high: 0.6, label: "soil-soil restitution"}
+  soil_soil.rolling_friction: {low: 0.14, high: 0.4, label: "soil-soil rolling friction"}
+  soil_soil.static_friction:  {low: 0.3,  high: 0.7, label: "soil-soil static friction"}
+  soil_steel.restitution:      {low: 0.28, high: 0.6, label: "soil-65Mn restitution"}
+  soil_steel.rolling_friction: {low: 0.04, high: 0.2, label: "soil-65Mn rolling friction"}
+  soil_steel.static_friction:  {low: 0.3,  high: 0.6, label: "soil-65Mn static friction"}
+
+templates:
+  # paper: "dual sphere" (2 spheres, r = 3 mm), "square four" (4, r = 3 mm), "straight four" (4, r = 2 mm).
+  # ASSUMPTION: neighbouring sphere centres one radius apart (the paper gives no spacing; see
+  # dem/templates.py). Masses at 1250 kg/m3: 0.2386 g, 0.3973 g, 0.1283 g.
+  dual_sphere: {builtin: dual_sphere}
+  square_four: {builtin: square_four}
+  straight_four: {builtin: straight_four}
+
+soil:
+  material: soil
+  # ASSUMPTION: equal mass fractions (the paper mixes the three shapes without giving proportions).
+  mixture: {dual_sphere: 0.3333334, square_four: 0.3333333, straight_four: 0.3333333}
+
+experiments:
+  repose:
+    sample: {mass: 0.2}        # paper: 200 g
+    funnel:
+      # ASSUMPTION (all four sizes): a lab funnel for soils, not given in our copy. The outlet is
+      # 40 mm so that the 10 mm long "straight four" particles (3-4 lengths across) do not arch.
+      top_diameter: 0.1
+      outlet_diameter: 0.05
+      height: 0.06
+      outlet_height: 0.1       # above the plate; the 200 g pile is about 40-50 mm high
+      material: steel_65mn     # ASSUMPTION: funnel material (not given); soil-steel contacts
+    plate:
+      size: [0.3, 0.3]         # ASSUMPTION: large enough for the whole pile
+      material: steel_65mn     # ASSUMPTION: the paper names the stand, not its material
+    fill:
+      rate: 0.5                # kg/s; ASSUMPTION: faster than the outlet drains, so the funnel runs full
+      interval: 0.01
+      region_height: 0.04
+      speed: 0.5
+    settle: {ke_per_particle: 1.0e-8, check_interval: 0.05, min_time: 0.2, max_time: 4.0}
+    measure: {n_directions: 4, fit_lo: 0.2, fit_hi: 0.8}   # paper: 4 directions 90 deg apart
+    vtk: true
+  sliding:
+    sample: {mass: 0.1}        # paper: 100 g, from a particle factory above the plate
+    plate:
+      length: 0.25             # ASSUMPTION: along the slope (the paper gives no size)
+      width: 0.2               # ASSUMPTION
+      material: steel_65mn     # paper: 65Mn steel
+    deposit:
+      # ASSUMPTION: the factory is a 60 x 60 mm box 10-60 mm above the plate centre
+      size: [0.06, 0.06]
+      bottom_height: 0.01
+      height: 0.05
+      rate: 0.5                # kg/s
+      interval: 0.01
+    settle: {ke_per_particle: 1.0e-8, check_interval: 0.05, min_time: 0.2, max_time: 3.0}
+    tilt:
+      # ASSUMPTION: the paper turns a screw by hand; 2 deg/s is slow enough that the angle read at the
+      # threshold lags the onset by well under a degree (see experiments/measure/sliding.py).
+      speed_deg_s: 2.0
+      max_angle_deg: 45.0
+    measure:
+      threshold: 0.002         # m of soil displacement relative to the plate (see the sliding docs)
+      sample_every_deg: 0.1
+      stop_after_deg: 1.0      # keep tilting this far past the crossing (for the plot), then stop
+    vtk: true
+
+default_preset: paper
+presets:
+  paper: {}                    # the paper's masses, particle sizes and 25 % Rayleigh step
+  fast:
+    # For tests and a first look (>= 10x faster than paper): a 100x softer soil (Rayleigh step 10x
+    # longer), half the sample masses. Angles differ from the paper preset; compare like with like.
+    materials.soil.shear_modulus: 3.0e6
+    templates.dual_sphere.scale: 1.25
+    templates.square_four.scale: 1.25
+    templates.straight_four.scale: 1.25
+    neighbor.skin: 0.002
+    experiments.sliding.tilt.speed_deg_s: 4.0

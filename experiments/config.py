@@ -1,0 +1,325 @@
+"""Experiment configuration files: one soil, its contact parameters, one section per virtual test,
+and fidelity presets (see ``configs/paper.yaml``).
+
+A config file has shared sections (``materials``, ``interactions``, ``templates``, ``soil``,
+``contact``, ``time_step``, ...), one section per experiment under ``experiments`` (validated by
+that experiment's own schema, see `experiments.registry`), a ``parameters`` table of the
+calibration factors and their ranges, and ``presets``.
+
+Names
+-----
+Every setting has a dotted name: its path in the file, e.g. ``experiments.repose.sample.mass`` or
+``materials.soil.shear_modulus``. The contact parameters also have short names,
+``<interaction>.<coefficient>``, e.g. ``soil_soil.static_friction`` for
+``interactions.soil_soil.static_friction``; these are the *parameter names* shared by the CLI
+(``--set``), the designs and the results store.
+
+Presets
+-------
+``presets.<name>`` maps dotted names to values; `resolve` applies the chosen preset (default
+``default_preset``) to the file, then the user's ``--set`` overrides, then validates the result.
+The resolved, fully validated config and its SHA-256 identify a run.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import hashlib
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+import yaml
+from pydantic import Field, field_validator, model_validator
+
+from dem.errors import ConfigError
+from dem.scene import (
+    BUILTIN_TEMPLATES,
+    ContactModel,
+    Fraction,
+    InteractionSpec,
+    MaterialSpec,
+    NeighborSettings,
+    Real,
+    SafetySettings,
+    TemplateSpec,
+    TimeStepSettings,
+    check_fractions,
+    Int,
+    Vec3,
+    _fail,
+    _Model,
+    read_yaml,
+    validate_model,
+)
+
+COEFFICIENTS = ("restitution", "rolling_friction", "static_friction")
+
+
+class ParameterRange(_Model):
+    """A calibration factor's range (actual units) and an optional label for reports."""
+
+    low: Real = Field(description="lower end of the range")
+    high: Real = Field(description="upper end of the range, > low")
+    label: Optional[str] = Field(None, description="a readable name for plots and tables")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> ParameterRange:
+        if not self.high > self.low:
+            _fail(
+                "high must be > low",
+                got={"low": self.low, "high": self.high},
+                allowed="low < high",
+                fix="swap or correct the two ends",
+                sub="high",
+            )
+        return self
+
+
+class SoilSpec(_Model):
+    """The granular material under test: its material and particle mix (mass fractions)."""
+
+    material: str = Field(description="material name of the particles")
+    mixture: dict[str, Fraction] = Field(
+        min_length=1, description="template name -> mass fraction (-), summing to 1"
+    )
+
+    _sums_to_one = field_validator("mixture")(classmethod(lambda cls, m: check_fractions(m)))
+
+
+class CommonConfig(_Model):
+    """The shared part of an experiment config file (everything except the experiment sections,
+    which their experiments validate)."""
+
+    name: str = Field("config", description="config name, used in reports")
+    seed: Int = Field(1, ge=0, description="default random seed")
+    threads: Optional[Int] = Field(None, ge=1, description="worker threads; null = automatic")
+    gravity: Vec3 = Field((0.0, 0.0, -9.81), description="gravity (m/s2)")
+    contact: ContactModel = Field(default_factory=ContactModel, description="contact sub-models")
+    time_step: TimeStepSettings = Field(default_factory=TimeStepSettings, description="time step")
+    neighbor: NeighborSettings = Field(default_factory=NeighborSettings, description="neighbour list")
+    safety: SafetySettings = Field(default_factory=SafetySettings, description="stability limits")
+    materials: dict[str, MaterialSpec] = Field(min_length=1, description="material name -> properties")
+    interactions: dict[str, InteractionSpec] = Field(
+        min_length=1, description="interaction name (e.g. soil_soil) -> material pair and coefficients"
+    )
+    templates: dict[str, TemplateSpec] = Field(default_factory=dict, description="template name -> shape")
+    soil: SoilSpec = Field(description="the particles under test")
+    parameters: dict[str, ParameterRange] = Field(
+        default_factory=dict, description="calibration factors: parameter name -> range"
+    )
+    experiments: dict[str, dict] = Field(min_length=1, description="experiment name -> its settings")
+    presets: dict[str, dict[str, Any]] = Field(default_factory=dict, description="preset -> overrides")
+    default_preset: Optional[str] = Field(None, description="preset used when none is asked for")
+
+    def template_spec(self, name: str) -> TemplateSpec:
+        if name in self.templates:
+            return self.templates[name]
+        if name in BUILTIN_TEMPLATES:
+            return TemplateSpec(builtin=name)
+        raise ConfigError(
+            f"templates: no template {name!r}; allowed: {', '.join(list(self.templates) + list(BUILTIN_TEMPLATES))}"
+        )
+
+
+# --------------------------------------------------------------------------------------------------
+# Names and overrides
+# --------------------------------------------------------------------------------------------------
+
+
+def parameter_names(raw: Mapping) -> list[str]:
+    """The short parameter names ``<interaction>.<coefficient>`` a config defines."""
+    inter = raw.get("interactions") or {}
+    if not isinstance(inter, Mapping):
+        return []
+    return [f"{k}.{c}" for k in inter for c in COEFFICIENTS]
+
+
+def resolve_name(raw: Mapping, name: str) -> tuple[str, ...]:
+    """The path (tuple of keys) of a dotted name in the raw config; ConfigError if unknown."""
+    params = parameter_names(raw)
+    if name in params:
+        pair, coef = name.split(".")
+        return ("interactions", pair, coef)
+    parts = tuple(p for p in name.split("."))
+    if not name or any(not p for p in parts):
+        raise ConfigError(f"{name!r}: not a dotted name; allowed parameter names: {', '.join(params)}")
+    top = set(raw) | set(CommonConfig.model_fields)
+    if parts[0] not in top:
+        close = difflib.get_close_matches(name, params, n=1) or difflib.get_close_matches(parts[0], sorted(top), n=1)
+        hint = f" Did you mean {close[0]!r}?" if close else ""
+        raise ConfigError(
+            f"{name}: unknown name.{hint} Allowed parameter names: {', '.join(params)}; "
+            f"or a setting's dotted path in the config file (e.g. experiments.repose.sample.mass), "
+            f"starting with one of: {', '.join(sorted(top))}"
+        )
+    node: Any = raw
+    for i, part in enumerate(parts[:-1]):
+        if part in node and not isinstance(node[part], Mapping) and node[part] is not None:
+            where = ".".join(parts[: i + 1])
+            raise ConfigError(f"{name}: {where} is a value, not a section, so it has no key {parts[i + 1]!r}")
+        node = node.get(part) or {}
+    # a key that is not in the file yet (a default) is allowed: the schema checks it on validation
+    return parts
+
+
+def set_value(raw: dict, name: str, value: Any) -> None:
+    """Set a dotted name (parameter name or config path) in the raw config dict, in place; missing
+    sections on the way are created (the schema rejects names it does not know)."""
+    path = resolve_name(raw, name)
+    node = raw
+    for part in path[:-1]:
+        if node.get(part) is None:
+            node[part] = {}
+        node = node[part]
+    node[path[-1]] = copy.deepcopy(value)
+
+
+def get_value(raw: Mapping, name: str) -> Any:
+    path = resolve_name(raw, name)
+    node: Any = raw
+    for part in path:
+        node = node[part]
+    return node
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """``NAME=VALUE`` from the command line; VALUE is read as YAML (numbers, lists, true/false)."""
+    if "=" not in text:
+        raise ConfigError(f"--set {text!r}: expected NAME=VALUE, e.g. --set soil_soil.static_friction=0.5")
+    name, _, value = text.partition("=")
+    name = name.strip()
+    try:
+        parsed = yaml.safe_load(value)
+    except yaml.YAMLError:
+        parsed = value
+    if isinstance(parsed, str):
+        try:
+            parsed = float(parsed)
+        except ValueError:
+            pass
+    return name, parsed
+
+
+# --------------------------------------------------------------------------------------------------
+# Loading and resolving
+# --------------------------------------------------------------------------------------------------
+
+
+def load_config(path: str | os.PathLike) -> dict:
+    """Read a config file (raw mapping, not yet resolved); checks only that it is a mapping."""
+    data, p = read_yaml(path, "config")
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"config file {p}: expected a mapping of sections, got {type(data).__name__}")
+    data = dict(data)
+    data.setdefault("_source", str(p))
+    return data
+
+
+@dataclass(frozen=True)
+class ResolvedConfig:
+    """A config with its preset and overrides applied, validated for one experiment."""
+
+    experiment: str
+    preset: str | None
+    common: CommonConfig
+    settings: Any  # the experiment's validated settings model
+    data: dict  # the resolved raw mapping (plain YAML types), what the hash covers
+    overrides: tuple[tuple[str, Any], ...] = ()
+    source: str | None = None
+    warnings: tuple[str, ...] = field(default=())
+
+    @property
+    def config_hash(self) -> str:
+        """SHA-256 of the resolved experiment's inputs (shared sections + its own section)."""
+        keep = {k: v for k, v in self.data.items() if k not in ("experiments", "presets", "default_preset", "_source")}
+        keep["experiment"] = {self.experiment: self.data["experiments"][self.experiment]}
+        return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()
+
+    def parameters(self) -> dict[str, float]:
+        """Current value of every parameter name (interaction coefficients)."""
+        out = {}
+        for pair, spec in self.common.interactions.items():
+            for c in COEFFICIENTS:
+                out[f"{pair}.{c}"] = float(getattr(spec, c))
+        return out
+
+    def interaction_for(self, a: str, b: str) -> InteractionSpec:
+        key = frozenset((a, b))
+        for spec in self.common.interactions.values():
+            if frozenset(spec.materials) == key:
+                return spec
+        raise ConfigError(
+            f"interactions: no entry for the material pair ({a}, {b}); fix: add e.g. "
+            f"{a}_{b}: {{materials: [{a}, {b}], restitution: ..., static_friction: ..., rolling_friction: ...}}"
+        )
+
+
+def resolve(raw: Mapping, experiment: str, preset: str | None = None, overrides=(),
+            settings_model: type | None = None) -> ResolvedConfig:
+    """Apply ``preset`` (None = the file's default_preset) and ``overrides`` ((name, value) pairs,
+    applied in order after the preset) to ``raw`` and validate the shared sections and the section
+    of ``experiment`` (with ``settings_model``, normally the registered experiment's schema)."""
+    source = str(raw.get("_source", "config"))
+    data = copy.deepcopy({k: v for k, v in raw.items() if k != "_source"})
+    presets = data.get("presets") or {}
+    if not isinstance(presets, Mapping):
+        raise ConfigError(f"{source}: presets must be a mapping of preset name -> overrides")
+    chosen = preset if preset is not None else data.get("default_preset")
+    if chosen is not None:
+        if chosen not in presets:
+            raise ConfigError(
+                f"--preset {chosen!r}: no such preset in {source}; allowed: {', '.join(presets) or '(none defined)'}"
+            )
+        entries = presets[chosen] or {}
+        if not isinstance(entries, Mapping):
+            raise ConfigError(f"{source}: presets.{chosen} must map dotted names to values")
+        for name, value in entries.items():
+            try:
+                set_value(data, str(name), value)
+            except ConfigError as exc:
+                raise ConfigError(f"{source}: presets.{chosen}: {exc}") from None
+    for name, value in overrides:
+        set_value(data, name, value)
+    common = validate_model(CommonConfig, data, source)
+    exps = common.experiments
+    if experiment not in exps:
+        raise ConfigError(
+            f"{source}: experiments.{experiment}: the config has no section for this experiment; "
+            f"sections: {', '.join(exps)}"
+        )
+    settings = None
+    if settings_model is not None:
+        settings = validate_model(settings_model, exps[experiment] or {}, f"{source}: experiments.{experiment}")
+    _check_names(common, source)
+    warnings = []
+    values = {f"{p}.{c}": float(getattr(s, c)) for p, s in common.interactions.items() for c in COEFFICIENTS}
+    for name, rng in common.parameters.items():
+        if name not in values:
+            raise ConfigError(
+                f"{source}: parameters.{name}: not a parameter name; allowed: {', '.join(values)}"
+            )
+        v = values[name]
+        if not (rng.low <= v <= rng.high):
+            warnings.append(f"{name} = {v:g} lies outside its calibration range [{rng.low:g}, {rng.high:g}]")
+    return ResolvedConfig(experiment, chosen, common, settings, data, tuple(overrides), source, tuple(warnings))
+
+
+def _check_names(common: CommonConfig, source: str) -> None:
+    problems = []
+    mats = set(common.materials)
+    for name, spec in common.interactions.items():
+        for m in spec.materials:
+            if m not in mats:
+                problems.append(f"interactions.{name}.materials: {m!r} is not a material; materials: {', '.join(mats)}")
+    if common.soil.material not in mats:
+        problems.append(f"soil.material: {common.soil.material!r} is not a material; materials: {', '.join(mats)}")
+    known = list(common.templates) + list(BUILTIN_TEMPLATES)
+    for t in common.soil.mixture:
+        if t not in known:
+            problems.append(f"soil.mixture: {t!r} is not a template; allowed: {', '.join(known)}")
+    if problems:
+        raise ConfigError(f"{source}: {len(problems)} problem(s):\n" + "\n".join(f"  - {p}" for p in problems))

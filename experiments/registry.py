@@ -1,0 +1,103 @@
+"""The registry of virtual experiments and the result every run returns.
+
+An experiment is a class with a ``name``, the ``quantity`` and ``unit`` it measures, a pydantic
+``Settings`` schema for its config section, and ``run(cfg, seed, out, progress)`` returning an
+`ExperimentResult`. Register it with ``@register``; `get_experiment` finds it by name. Adding a
+test is one module and a registration (`experiments/__init__.py` imports the builtin ones).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from dem.errors import ConfigError
+
+_REGISTRY: dict[str, type] = {}
+
+# progress(phase: str, fraction_of_phase: float, message: str)
+Progress = Callable[[str, float, str], None]
+
+
+def register(cls: type) -> type:
+    """Class decorator: make an experiment available by its ``name``."""
+    name = getattr(cls, "name", None)
+    if not name or not isinstance(name, str):
+        raise TypeError(f"{cls.__name__}: an experiment needs a string attribute 'name'")
+    if name in _REGISTRY and _REGISTRY[name] is not cls:
+        raise ValueError(f"an experiment named {name!r} is already registered ({_REGISTRY[name].__name__})")
+    for attr in ("quantity", "unit", "Settings", "run"):
+        if not hasattr(cls, attr):
+            raise TypeError(f"experiment {name!r}: missing attribute {attr!r}")
+    _REGISTRY[name] = cls
+    return cls
+
+
+def experiment_names() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+def get_experiment(name: str):
+    """An instance of the experiment called ``name``; ConfigError listing the known ones."""
+    if name not in _REGISTRY:
+        raise ConfigError(f"experiment {name!r} is not known; allowed: {', '.join(experiment_names())}")
+    return _REGISTRY[name]()
+
+
+def _plain(x: Any) -> Any:
+    """JSON-safe copy: tuples -> lists, numpy scalars/arrays -> Python, NaN -> None."""
+    try:
+        import numpy as np
+    except ImportError:  # pragma: no cover - numpy is a core dependency
+        np = None
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if np is not None and isinstance(x, np.ndarray):
+        return _plain(x.tolist())
+    if np is not None and isinstance(x, np.generic):
+        return _plain(x.item())
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, Path):
+        return str(x)
+    return x
+
+
+@dataclass
+class ExperimentResult:
+    """What one run of a virtual experiment returns (and writes as ``result.json``)."""
+
+    experiment: str
+    quantity: str
+    value: float
+    unit: str
+    preset: str | None
+    seed: int
+    wall_seconds: float
+    config_hash: str
+    parameters: dict[str, float]
+    details: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    files: dict[str, str] = field(default_factory=dict)
+    config_source: str | None = None
+    overrides: dict[str, Any] = field(default_factory=dict)
+    versions: dict[str, str] = field(default_factory=dict)
+    simulation: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return _plain(asdict(self))
+
+    def to_json(self, indent: int | None = None) -> str:
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    def write(self, out: Path) -> Path:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        path = out / "result.json"
+        path.write_text(self.to_json(indent=2) + "\n", encoding="utf-8")
+        return path

@@ -1,0 +1,236 @@
+"""Virtual angle-of-repose test: soil poured through a funnel onto a plate (the paper's test 1).
+
+Procedure
+---------
+1. A particle factory above the funnel inserts ``sample.mass`` of the soil mix at ``fill.rate``
+   (kg/s) into a cylinder just above the funnel's top rim; the particles start at ``fill.speed``
+   downwards. The funnel (a cone: top and outlet diameter, height, outlet height above the plate) is
+   open, so the soil flows out while it is filled, as in the paper's EDEM set-up (a factory above the
+   funnel). With a fill rate above the outlet's discharge rate the funnel runs full, as in a lab
+   funnel that is filled and then opened.
+2. The soil forms a pile on the plate (a square of ``plate.size``); particles that roll off its
+   edge fall out of the domain and are removed.
+3. Settling: once every particle is in, the run goes on until the kinetic energy per particle is
+   below ``settle.ke_per_particle`` (checked every ``settle.check_interval``, not before
+   ``settle.min_time``), or until ``settle.max_time`` (then a warning says the pile had not settled).
+4. Measurement (`experiments.measure.repose.measure_repose`): the free surface in
+   ``measure.n_directions`` (>= 4) vertical half-planes through the funnel axis, 360/n degrees apart,
+   a least-squares line through the flank between ``fit_lo`` and ``fit_hi`` of the pile height; the
+   angle is the mean over the directions (the paper's 4 readings 90 deg apart). Spheres above the
+   funnel outlet (still in the funnel) are not part of the pile; a warning reports them.
+5. Outputs: ``repose_side_view.png`` (the pile in the planes of direction 0 and 180 deg with the
+   fitted lines, like the paper's Fig. 5a), ``repose_profiles.csv`` (every direction's surface
+   profile), ``repose_final.pvd`` with the VTK files of the final state, and ``result.json``.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from dem.errors import ConfigError, MeasurementError
+from dem.insertion import CylinderRegion
+from dem.scene import Bool, Int, Real, Vec2, _fail, _Model
+from dem.walls import primitives as P
+
+from .config import ResolvedConfig
+from .measure.repose import measure_repose, plot_repose
+from .registry import ExperimentResult, register
+from .setup import (
+    SettleSettings,
+    build_simulation,
+    finish,
+    run_until_settled,
+    settle_warning,
+    simulation_summary,
+    soil_insertion,
+    soil_particles,
+    write_state_vtk,
+)
+
+
+class ReposeSample(_Model):
+    mass: Real = Field(0.2, gt=0, description="soil mass poured (kg)")
+
+
+class Funnel(_Model):
+    """A conical funnel on the vertical axis through the plate centre."""
+
+    top_diameter: Real = Field(0.1, gt=0, description="inner diameter at the top rim (m)")
+    outlet_diameter: Real = Field(0.04, gt=0, description="inner diameter of the outlet (m)")
+    height: Real = Field(0.06, gt=0, description="height from outlet to top rim (m)")
+    outlet_height: Real = Field(0.1, gt=0, description="height of the outlet above the plate (m)")
+    material: str = Field(description="wall material")
+
+    @model_validator(mode="after")
+    def _narrowing(self) -> Funnel:
+        if not self.outlet_diameter < self.top_diameter:
+            _fail(
+                "outlet_diameter must be smaller than top_diameter",
+                got={"top_diameter": self.top_diameter, "outlet_diameter": self.outlet_diameter},
+                allowed="0 < outlet_diameter < top_diameter",
+                fix="correct one of the two diameters",
+                sub="outlet_diameter",
+            )
+        return self
+
+
+class Plate(_Model):
+    size: Vec2 = Field((0.3, 0.3), description="plate side lengths along x and y (m)")
+    material: str = Field(description="plate material")
+
+
+class Fill(_Model):
+    rate: Real = Field(0.5, gt=0, description="factory rate (kg/s)")
+    interval: Real = Field(0.01, gt=0, description="time between factory batches (s)")
+    region_height: Real = Field(0.04, gt=0, description="height of the factory cylinder (m)")
+    region_bottom: Optional[Real] = Field(
+        None, gt=0, description="height of the factory cylinder's bottom above the plate (m); null = 2 mm above the rim"
+    )
+    region_radius: Optional[Real] = Field(
+        None, gt=0, description="radius of the factory cylinder (m); null = the rim radius less 10 % of a particle"
+    )
+    speed: Real = Field(0.5, ge=0, description="initial downward speed of new particles (m/s)")
+
+
+class ReposeMeasure(_Model):
+    n_directions: Int = Field(4, ge=4, description="vertical half-planes read (>= 4, 360/n deg apart)")
+    first_direction_deg: Real = Field(0.0, description="azimuth of the first half-plane (deg, 0 = +x)")
+    fit_lo: Real = Field(0.2, ge=0, lt=1, description="lower end of the flank fit, fraction of pile height")
+    fit_hi: Real = Field(0.8, gt=0, le=1, description="upper end of the flank fit, fraction of pile height")
+    bin_width: Optional[Real] = Field(None, gt=0, description="radial bin (m); null = one median sphere diameter")
+    plane_half_width: Optional[Real] = Field(None, gt=0, description="half width of a reading plane (m); null = two diameters")
+
+    @model_validator(mode="after")
+    def _window(self) -> ReposeMeasure:
+        if not self.fit_lo < self.fit_hi:
+            _fail("fit_lo must be below fit_hi", got={"fit_lo": self.fit_lo, "fit_hi": self.fit_hi},
+                  allowed="0 <= fit_lo < fit_hi <= 1", fix="e.g. fit_lo: 0.2, fit_hi: 0.8", sub="fit_lo")
+        return self
+
+
+class ReposeSettings(_Model):
+    sample: ReposeSample = Field(default_factory=ReposeSample)
+    funnel: Funnel
+    plate: Plate
+    fill: Fill = Field(default_factory=Fill)
+    settle: SettleSettings = Field(default_factory=SettleSettings)
+    measure: ReposeMeasure = Field(default_factory=ReposeMeasure)
+    vtk: Bool = Field(True, description="write the final state as VTK files")
+
+
+@register
+class Repose:
+    """Angle of repose from a funnel pour (see the module docstring)."""
+
+    name = "repose"
+    quantity = "angle_of_repose"
+    unit = "deg"
+    Settings = ReposeSettings
+
+    def build(self, cfg: ResolvedConfig, seed: int, threads: int | None = None):
+        s: ReposeSettings = cfg.settings
+        f = s.funnel
+        z_top = f.outlet_height + f.height
+        r_top = 0.5 * f.top_diameter
+        # particles whose centre leaves the domain are removed: those that roll off the plate
+        hx = max(0.5 * s.plate.size[0], r_top) + 0.02
+        hy = max(0.5 * s.plate.size[1], r_top) + 0.02
+        lower = (-hx, -hy, -0.02)
+        z_region = s.fill.region_bottom if s.fill.region_bottom is not None else z_top + 0.002
+        upper = (hx, hy, max(z_top, z_region + s.fill.region_height) + 0.03)
+        sim = build_simulation(cfg, (lower, upper), seed, threads)
+        sim.add_wall(P.rectangle("plate", s.plate.material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0),
+                                 tuple(s.plate.size)))
+        sim.add_wall(P.cone("funnel", f.material, (0.0, 0.0, f.outlet_height), (0.0, 0.0, 1.0), f.height,
+                            0.5 * f.outlet_diameter, r_top))
+        soil = soil_particles(cfg)
+        r_region = s.fill.region_radius or r_top - 0.1 * soil.max_bounding_radius
+        if r_region <= 2.0 * soil.max_bounding_radius:
+            raise ConfigError(
+                f"experiments.repose.funnel.top_diameter: {f.top_diameter:g} m is too small for particles of "
+                f"bounding radius {soil.max_bounding_radius:g} m; allowed: > {4.2 * soil.max_bounding_radius:.3g} m"
+            )
+        z_region = s.fill.region_bottom if s.fill.region_bottom is not None else z_top + 0.002
+        region = CylinderRegion((0.0, 0.0, z_region), r_region, s.fill.region_height)
+        sim.add_insertion(soil_insertion(cfg, "factory", region, s.sample.mass, s.fill.rate, s.fill.interval,
+                                         (0.0, 0.0, -s.fill.speed)))
+        return sim
+
+    def run(self, cfg: ResolvedConfig, seed: int, out: Path | None = None, progress=None,
+            threads: int | None = None) -> ExperimentResult:
+        t_start = time.perf_counter()
+        s: ReposeSettings = cfg.settings
+        sim = self.build(cfg, seed, threads)
+        settle = run_until_settled(sim, s.settle, progress, "pour and settle")
+        sph = sim.sphere_table()
+        pos = np.column_stack([sph["x"], sph["y"], sph["z"]])
+        m = s.measure
+        try:
+            meas = measure_repose(
+                pos, sph["radius"], axis_point=(0.0, 0.0), floor_z=0.0, n_directions=m.n_directions,
+                first_direction_deg=m.first_direction_deg, plane_half_width=m.plane_half_width,
+                bin_width=m.bin_width, fit_lo=m.fit_lo, fit_hi=m.fit_hi, base_z_max=s.funnel.outlet_height,
+            )
+        except ValueError as exc:
+            in_funnel = int(np.sum(pos[:, 2] > s.funnel.outlet_height))
+            hint = (f" {in_funnel} of {len(pos)} spheres are still in the funnel: the outlet jammed; widen "
+                    f"experiments.repose.funnel.outlet_diameter (now {s.funnel.outlet_diameter:g} m)"
+                    if in_funnel > 0.2 * len(pos) else
+                    " Pour more soil (experiments.repose.sample.mass) or check the funnel and plate sizes.")
+            raise MeasurementError(f"repose (seed {seed}): the pile cannot be read: {exc}.{hint}") from None
+        warnings = list(cfg.warnings) + list(meas.warnings)
+        warnings += settle_warning("pile", s.settle, settle)
+        if meas.n_excluded_above:
+            warnings.append(f"{meas.n_excluded_above} spheres stayed in the funnel (the outlet jammed or the run "
+                            f"ended before it emptied)")
+        files = {}
+        if out is not None:
+            out = Path(out)
+            out.mkdir(parents=True, exist_ok=True)
+            files["side_view_png"] = str(plot_repose(meas, pos, sph["radius"], out / "repose_side_view.png"))
+            files["profiles_csv"] = str(_write_profiles(meas, out / "repose_profiles.csv"))
+            files["spheres_csv"] = str(_write_spheres(sph, out / "repose_final_spheres.csv"))
+            if s.vtk:
+                files.update(write_state_vtk(sim, out, "repose_final"))
+        mass_on_plate = float(np.sum(sim.bmass[sim.balive]))
+        details = {
+            "angles_deg": list(meas.angles_deg),
+            "directions_deg": list(meas.directions_deg),
+            "angle_std_deg": meas.angle_std_deg,
+            "pile_height_m": meas.pile_height_m,
+            "n_spheres_on_pile": meas.n_spheres,
+            "mass_inserted_kg": float(sum(i.inserted_mass for i in sim._inserters)),
+            "mass_remaining_kg": mass_on_plate,
+            "settled": settle.settled,
+            "settle_time_s": settle.time,
+            "ke_per_particle_J": settle.ke_per_particle,
+            "measurement": meas.to_dict(),
+        }
+        return finish(self, cfg, seed, t_start, meas.angle_deg, sim, details, warnings, files, out)
+
+
+def _write_spheres(sph: dict, path: Path) -> Path:
+    """The settled spheres (body, radius, x, y, z), so the pile can be re-measured another way."""
+    cols = ["body", "radius", "x", "y", "z"]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for row in zip(*(sph[c] for c in cols)):
+            w.writerow([int(row[0])] + [float(v) for v in row[1:]])
+    return path
+
+
+def _write_profiles(meas, path: Path) -> Path:
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["direction_deg", "r_m", "surface_z_m", "fitted"])
+        for d in meas.directions:
+            for r, z, f in zip(d.profile_r, d.profile_z, d.fitted):
+                w.writerow([d.azimuth_deg, float(r), float(z), int(bool(f))])
+    return path

@@ -1,0 +1,216 @@
+"""What every virtual test shares: a `Simulation` from a resolved config, the soil's insertion by
+mass at a rate, the settling phase, and the final state as VTK for ParaView."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from dem.build import template_from_spec
+from dem.contact.models import ContactModel
+from dem.insertion import Insertion
+from dem.materials import Interaction, Material
+from dem.output import vtk
+from dem.scene import Real, _Model
+from dem.simulation import Safety, Simulation, TimeStep
+from dem.templates import mass_properties
+from pydantic import Field
+
+from .config import ResolvedConfig
+
+
+class SettleSettings(_Model):
+    """When a granular assembly counts as settled: the kinetic energy per particle (translational +
+    rotational, J) is below ``ke_per_particle`` at a check, or ``max_time`` has passed."""
+
+    ke_per_particle: Real = Field(1e-8, gt=0, description="kinetic energy per particle threshold (J)")
+    check_interval: Real = Field(0.05, gt=0, description="time between checks (s)")
+    min_time: Real = Field(0.1, ge=0, description="shortest settling time after the last insertion (s)")
+    max_time: Real = Field(3.0, gt=0, description="longest settling time (s); a warning if reached")
+
+
+def build_simulation(cfg: ResolvedConfig, domain, seed: int, threads: int | None = None) -> Simulation:
+    """A Simulation with the config's materials, interactions, contact model, time step and the
+    soil's templates (walls and insertions are added by the experiment)."""
+    c = cfg.common
+    mats = [Material(n, m.density, m.shear_modulus, m.poisson_ratio) for n, m in c.materials.items()]
+    inters = [
+        Interaction(tuple(i.materials), i.restitution, i.static_friction, i.rolling_friction)
+        for i in c.interactions.values()
+    ]
+    ts = c.time_step
+    sim = Simulation(
+        domain=domain,
+        materials=mats,
+        interactions=inters,
+        contact=ContactModel(c.contact.normal, c.contact.tangential, c.contact.rolling),
+        gravity=tuple(c.gravity),
+        time_step=TimeStep(ts.value, ts.rayleigh_fraction, ts.max_rayleigh_fraction),
+        skin=c.neighbor.skin,
+        safety=Safety(c.safety.max_overlap_fraction, c.safety.max_speed),
+        seed=seed,
+        threads=threads if threads is not None else c.threads,
+    )
+    for name in c.soil.mixture:
+        sim.add_template(template_from_spec(name, c.template_spec(name)))
+    return sim
+
+
+@dataclass(frozen=True)
+class SoilParticles:
+    """Mass, bounding radius and sphere count of the soil mix (per particle, mixture averages)."""
+
+    mean_mass: float  # kg per particle, number-weighted for the given mass fractions
+    max_bounding_radius: float  # m
+    median_bounding_radius: float  # m, of the templates weighted by number
+    spheres_per_particle: float
+
+
+def soil_particles(cfg: ResolvedConfig) -> SoilParticles:
+    c = cfg.common
+    rho = c.materials[c.soil.material].density
+    fr, masses, bound, nsph = [], [], [], []
+    for name, f in c.soil.mixture.items():
+        tpl = template_from_spec(name, c.template_spec(name))
+        p = mass_properties(tpl, rho)
+        fr.append(f)
+        masses.append(p.mass)
+        bound.append(p.bounding_radius)
+        nsph.append(len(tpl.radii))
+    fr, masses, bound, nsph = map(np.asarray, (fr, masses, bound, nsph))
+    numbers = fr / masses  # particles per kg of each template
+    w = numbers / numbers.sum()
+    order = np.argsort(bound)
+    cum = np.cumsum(w[order])
+    median = float(bound[order][np.searchsorted(cum, 0.5)])
+    return SoilParticles(float(1.0 / numbers.sum()), float(bound.max()), median, float(np.sum(w * nsph)))
+
+
+def soil_insertion(cfg: ResolvedConfig, name: str, region, mass: float, rate_kg_s: float | None,
+                   interval: float, velocity=(0.0, 0.0, 0.0), start: float = 0.0) -> Insertion:
+    """Insert ``mass`` kg of the soil mix into ``region`` at ``rate_kg_s`` (None = all at once)."""
+    c = cfg.common
+    rate = None
+    if rate_kg_s is not None:
+        rate = rate_kg_s / soil_particles(cfg).mean_mass
+    return Insertion(
+        name=name, material=c.soil.material, mixture=dict(c.soil.mixture), region=region,
+        mass=mass, rate=rate, start=start, interval=interval, velocity=tuple(velocity),
+    )
+
+
+def per_particle_ke(sim: Simulation) -> float:
+    n = sim.n_alive
+    if n == 0:
+        return 0.0
+    t, r = sim.kinetic_energy()
+    return (t + r) / n
+
+
+@dataclass(frozen=True)
+class SettleOutcome:
+    settled: bool
+    time: float  # s of settling after the phase began
+    ke_per_particle: float  # J at the end
+    checks: tuple[tuple[float, float], ...]  # (simulated time, KE per particle)
+
+
+def insertions_done(sim: Simulation) -> bool:
+    return all(ins.done for ins in sim._inserters)
+
+
+def run_until_settled(sim: Simulation, settle: SettleSettings, progress=None, phase: str = "settle") -> SettleOutcome:
+    """Run until every insertion is done and the kinetic energy per particle has fallen below the
+    threshold (checked every ``check_interval``, at least ``min_time`` after the last insertion),
+    or ``max_time`` after the start of this phase."""
+    t0 = sim.time
+    t_done = None
+    checks = []
+    ke = per_particle_ke(sim)
+    while True:
+        sim.run(settle.check_interval)
+        ke = per_particle_ke(sim)
+        checks.append((sim.time, ke))
+        if t_done is None and insertions_done(sim):
+            t_done = sim.time
+        elapsed = sim.time - t0
+        if progress is not None:
+            progress(phase, min(1.0, elapsed / settle.max_time), f"t = {sim.time:.2f} s, KE/particle = {ke:.2e} J")
+        if t_done is not None and sim.time - t_done >= settle.min_time - 1e-12 and ke < settle.ke_per_particle:
+            return SettleOutcome(True, elapsed, ke, tuple(checks))
+        if elapsed >= settle.max_time - 1e-12:
+            return SettleOutcome(False, elapsed, ke, tuple(checks))
+
+
+def write_state_vtk(sim: Simulation, out: Path, stem: str) -> dict[str, str]:
+    """The current particles and walls as VTK polydata for ParaView; returns {label: path}."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    s = sim.sphere_table()
+    pos = np.column_stack([s["x"], s["y"], s["z"]])
+    vel = np.column_stack([s["v_x"], s["v_y"], s["v_z"]])
+    files = {}
+    p = out / f"{stem}_particles.vtp"
+    vtk.write_particles(p, pos, s["radius"], {"velocity": vel, "speed": np.linalg.norm(vel, axis=1), "body": s["body"]})
+    files[f"{stem}_particles_vtk"] = str(p)
+    entries = [(sim.time, p.name, 0)]
+    for part, (wname, tri) in enumerate(sim.wall_triangles(), start=1):
+        wp = out / f"{stem}_wall_{wname}.vtp"
+        vtk.write_mesh(wp, tri)
+        entries.append((sim.time, wp.name, part))
+    pvd = out / f"{stem}.pvd"
+    vtk.write_pvd(pvd, entries)
+    files[f"{stem}_pvd"] = str(pvd)
+    return files
+
+
+def finish(exp, cfg: ResolvedConfig, seed: int, t_start: float, value: float, sim: Simulation,
+           details: dict, warnings: list[str], files: dict[str, str], out: Path | None):
+    """The `ExperimentResult` of a run (with versions, config hash and simulation summary), written
+    to ``out/result.json`` when ``out`` is given."""
+    import time
+
+    from dem.versions import software_versions
+
+    from .registry import ExperimentResult
+
+    result = ExperimentResult(
+        experiment=exp.name, quantity=exp.quantity, value=float(value), unit=exp.unit,
+        preset=cfg.preset, seed=int(seed), wall_seconds=time.perf_counter() - t_start,
+        config_hash=cfg.config_hash, parameters=cfg.parameters(), details=details, warnings=list(warnings),
+        files=dict(files), config_source=cfg.source, overrides=dict(cfg.overrides),
+        versions=software_versions(), simulation=simulation_summary(sim),
+    )
+    if out is not None:
+        result.files["result_json"] = str(Path(out) / "result.json")
+        result.write(Path(out))
+    return result
+
+
+def settle_warning(what: str, settle: SettleSettings, outcome: SettleOutcome) -> list[str]:
+    if outcome.settled:
+        return []
+    return [
+        f"the {what} had not settled after settle.max_time = {settle.max_time:g} s (KE per particle "
+        f"{outcome.ke_per_particle:.3g} J > {settle.ke_per_particle:.3g} J); raise settle.max_time"
+    ]
+
+
+def simulation_summary(sim: Simulation) -> dict:
+    return {
+        "time_step_s": sim.dt,
+        "rayleigh_step_s": sim.rayleigh,
+        "rayleigh_fraction": sim.dt / sim.rayleigh,
+        "steps": sim.stats.steps,
+        "simulated_s": sim.time,
+        "bodies": int(sim.n_bodies),
+        "spheres": int(sim.n_spheres),
+        "bodies_alive": int(sim.n_alive),
+        "removed": int(sim.stats.removed),
+        "rebuilds": int(sim.stats.rebuilds),
+        "compute_seconds": sim.stats.compute_seconds,
+        "threads": getattr(sim, "threads_used", None),
+    }

@@ -1,0 +1,127 @@
+"""Experiment configs: presets, dotted names, overrides and their errors (no DEM runs)."""
+
+import json
+
+import pytest
+
+from dem.errors import ConfigError
+from experiments import experiment_names, get_experiment
+from experiments.config import get_value, load_config, parameter_names, parse_assignment, resolve
+from surrogate_cal.cli import main
+
+PAPER = "configs/paper.yaml"
+SIX = [
+    "soil_soil.restitution", "soil_soil.rolling_friction", "soil_soil.static_friction",
+    "soil_steel.restitution", "soil_steel.rolling_friction", "soil_steel.static_friction",
+]
+
+
+@pytest.fixture(scope="module")
+def raw():
+    return load_config(PAPER)
+
+
+def test_registry_has_both_tests():
+    assert {"repose", "sliding"} <= set(experiment_names())
+    with pytest.raises(ConfigError, match="allowed: .*repose.*sliding"):
+        get_experiment("nope")
+
+
+def test_paper_config_names_the_six_parameters_with_ranges(raw):
+    assert parameter_names(raw) == SIX
+    for name in ("repose", "sliding"):
+        cfg = resolve(raw, name, None, (), get_experiment(name).Settings)
+        assert cfg.preset == "paper"
+        assert sorted(cfg.common.parameters) == sorted(SIX)
+        assert sorted(cfg.parameters()) == sorted(SIX)
+    r = resolve(raw, "repose", None, (), get_experiment("repose").Settings)
+    assert r.settings.sample.mass == 0.2
+    s = resolve(raw, "sliding", None, (), get_experiment("sliding").Settings)
+    assert s.settings.sample.mass == 0.1
+    assert s.settings.plate.material == "steel_65mn"
+    assert r.common.time_step.rayleigh_fraction == 0.25
+    assert set(r.common.soil.mixture) == {"dual_sphere", "square_four", "straight_four"}
+
+
+def test_presets_apply_and_are_recorded(raw):
+    paper = resolve(raw, "repose", "paper", (), get_experiment("repose").Settings)
+    fast = resolve(raw, "repose", "fast", (), get_experiment("repose").Settings)
+    assert fast.preset == "fast"
+    assert fast.common.materials["soil"].shear_modulus < paper.common.materials["soil"].shear_modulus
+    assert fast.config_hash != paper.config_hash
+    with pytest.raises(ConfigError, match="no such preset.*allowed: paper, fast"):
+        resolve(raw, "repose", "quick", (), get_experiment("repose").Settings)
+
+
+def test_overrides_by_parameter_name_and_by_path(raw):
+    base = resolve(raw, "repose", None, (), get_experiment("repose").Settings)
+    cfg = resolve(raw, "repose", None, (("soil_soil.static_friction", 0.4), ("experiments.repose.sample.mass", 0.15)),
+                  get_experiment("repose").Settings)
+    assert cfg.common.interactions["soil_soil"].static_friction == 0.4
+    assert cfg.parameters()["soil_soil.static_friction"] == 0.4
+    assert cfg.settings.sample.mass == 0.15
+    assert cfg.config_hash != base.config_hash
+    assert get_value(raw, "soil_steel.static_friction") == 0.31  # the file is not modified
+    # a setting that has a default but is absent from the file can be set too
+    cfg = resolve(raw, "sliding", None, (("experiments.sliding.measure.statistic", "mean"),), get_experiment("sliding").Settings)
+    assert cfg.settings.measure.statistic == "mean"
+
+
+def test_unknown_names_list_the_valid_parameters(raw):
+    with pytest.raises(ConfigError) as err:
+        resolve(raw, "repose", None, (("soil_soil.static_fricton", 0.4),), get_experiment("repose").Settings)
+    msg = str(err.value)
+    assert "soil_soil.static_fricton" in msg and "soil_soil.static_friction" in msg
+    for name in SIX:
+        assert name in msg
+    with pytest.raises(ConfigError, match="Did you mean 'soil_steel.rolling_friction'"):
+        resolve(raw, "repose", None, (("soil_steel.rolling_frictio", 0.1),), get_experiment("repose").Settings)
+    with pytest.raises(ConfigError, match=r"funnel.outlet_diam: unknown key.*did you mean 'outlet_diameter'"):
+        resolve(raw, "repose", None, (("experiments.repose.funnel.outlet_diam", 0.03),), get_experiment("repose").Settings)
+
+
+def test_bad_values_name_key_value_and_range(raw):
+    with pytest.raises(ConfigError, match=r"interactions.soil_soil.restitution.*1.5.*restitution <= 1"):
+        resolve(raw, "repose", None, (("soil_soil.restitution", 1.5),), get_experiment("repose").Settings)
+    with pytest.raises(ConfigError, match=r"measure.n_directions.*4 <= n_directions"):
+        resolve(raw, "repose", None, (("experiments.repose.measure.n_directions", 2),), get_experiment("repose").Settings)
+    with pytest.raises(ConfigError, match="outlet_diameter must be smaller than top_diameter"):
+        resolve(raw, "repose", None, (("experiments.repose.funnel.outlet_diameter", 0.2),), get_experiment("repose").Settings)
+
+
+def test_outside_range_is_a_warning_not_an_error(raw):
+    # the paper's printed reading of the soil-soil friction pair lies outside both ranges
+    cfg = resolve(raw, "repose", None, (("soil_soil.rolling_friction", 0.56), ("soil_soil.static_friction", 0.24)),
+                  get_experiment("repose").Settings)
+    assert any("soil_soil.rolling_friction = 0.56 lies outside" in w for w in cfg.warnings)
+    assert any("soil_soil.static_friction = 0.24 lies outside" in w for w in cfg.warnings)
+
+
+def test_parse_assignment():
+    assert parse_assignment("soil_soil.static_friction=0.5") == ("soil_soil.static_friction", 0.5)
+    assert parse_assignment("experiments.repose.plate.size=[0.2, 0.2]") == ("experiments.repose.plate.size", [0.2, 0.2])
+    assert parse_assignment("x=1e8") == ("x", 1e8)
+    with pytest.raises(ConfigError, match="expected NAME=VALUE"):
+        parse_assignment("soil_soil.static_friction")
+
+
+def test_cli_unknown_parameter_is_exit_2(capsys):
+    rc = main(["experiment", "sliding", "--config", PAPER, "--set", "soil_steel.friction=0.3", "--json"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "soil_steel.friction" in err and "soil_steel.static_friction" in err
+
+
+def test_cli_missing_config_is_exit_2(capsys, tmp_path):
+    rc = main(["experiment", "repose", "--config", str(tmp_path / "none.yaml")])
+    assert rc == 2
+    assert "config file not found" in capsys.readouterr().err
+
+
+def test_result_json_round_trip():
+    from experiments.registry import ExperimentResult
+
+    r = ExperimentResult("repose", "angle_of_repose", float("nan"), "deg", "fast", 1, 1.0, "h", {"a": 0.1},
+                         details={"x": (1.0, float("inf"))})
+    d = json.loads(r.to_json())
+    assert d["value"] is None and d["details"]["x"] == [1.0, None]
