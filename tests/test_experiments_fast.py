@@ -1,0 +1,118 @@
+"""The virtual tests on the `fast` preset: responses move the right way, runs repeat exactly for a
+seed, and seed replicates scatter (the spread is printed and recorded; it is the DEM noise).
+
+Each run takes 5-20 s here; the whole module about 2-3 minutes.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from experiments.run import replicate_summary, run_experiment, run_replicates
+from surrogate_cal.cli import main
+
+PAPER = "configs/paper.yaml"
+
+
+def repose(seed, **params):
+    return run_experiment(PAPER, "repose", "fast", tuple(params.items()), seed)
+
+
+def sliding(seed, **params):
+    sets = (("experiments.sliding.sample.mass", 0.05),) + tuple(params.items())
+    return run_experiment(PAPER, "sliding", "fast", sets, seed)
+
+
+def mean_value(results):
+    return float(np.mean([r.value for r in results]))
+
+
+@pytest.fixture(scope="module")
+def static_pair():
+    lo = [repose(s, **{"soil_soil.static_friction": 0.3}) for s in (1, 2)]
+    hi = [repose(s, **{"soil_soil.static_friction": 0.7}) for s in (1, 2)]
+    return lo, hi
+
+
+def test_repose_rises_with_soil_soil_static_friction(static_pair, record_property):
+    lo, hi = static_pair
+    record_property("repose_static_0.3", [r.value for r in lo])
+    record_property("repose_static_0.7", [r.value for r in hi])
+    assert mean_value(hi) > mean_value(lo) + 3.0, ([r.value for r in lo], [r.value for r in hi])
+
+
+def test_repose_rises_with_soil_soil_rolling_friction(record_property):
+    lo = [repose(s, **{"soil_soil.rolling_friction": 0.14}) for s in (1, 2)]
+    hi = [repose(s, **{"soil_soil.rolling_friction": 0.4}) for s in (1, 2)]
+    record_property("repose_rolling_0.14", [r.value for r in lo])
+    record_property("repose_rolling_0.4", [r.value for r in hi])
+    assert mean_value(hi) > mean_value(lo) + 5.0, ([r.value for r in lo], [r.value for r in hi])
+
+
+def test_sliding_rises_with_soil_steel_static_friction(record_property):
+    lo = sliding(1, **{"soil_steel.static_friction": 0.3})
+    hi = sliding(1, **{"soil_steel.static_friction": 0.6})
+    record_property("sliding_static", [lo.value, hi.value])
+    assert np.isfinite(lo.value) and np.isfinite(hi.value)
+    assert hi.value > lo.value + 3.0, (lo.value, hi.value)
+
+
+def test_same_seed_repeats_exactly(static_pair):
+    again = repose(1, **{"soil_soil.static_friction": 0.3})
+    first = static_pair[0][0]
+    assert again.value == first.value
+    assert again.to_dict()["details"] == first.to_dict()["details"]  # every direction, profile point, count
+    assert again.config_hash == first.config_hash
+    assert again.simulation["steps"] == first.simulation["steps"]
+
+
+def test_seed_replicates_spread_is_reported(static_pair, capsys):
+    results = static_pair[1]
+    summary = replicate_summary(results)
+    assert summary["n"] == 2 and summary["seeds"] == [1, 2]
+    assert summary["std"] > 0.0  # different seeds give different piles
+    assert summary["min"] <= summary["mean"] <= summary["max"]
+    with capsys.disabled():
+        print(f"\nfast repose at soil_soil.static_friction = 0.7: seeds {summary['seeds']} -> "
+              f"{[round(v, 2) for v in summary['values']]}, sd {summary['std']:.2f} deg")
+
+
+def test_experiment_outputs(tmp_path):
+    res = run_experiment(PAPER, "repose", "fast", (), 3, tmp_path)
+    assert res.preset == "fast" and res.seed == 3 and res.unit == "deg"
+    assert len(res.details["angles_deg"]) == 4
+    assert res.details["directions_deg"] == [0.0, 90.0, 180.0, 270.0]
+    assert 0.0 < res.value < 60.0
+    assert abs(res.details["mass_inserted_kg"] - 0.2) < 0.001
+    for f in ("repose_side_view.png", "repose_profiles.csv", "repose_final_spheres.csv", "result.json",
+              "repose_final.pvd", "repose_final_particles.vtp"):
+        assert (tmp_path / f).exists(), f
+    record = json.loads((tmp_path / "result.json").read_text())
+    assert record["preset"] == "fast" and record["versions"]["numpy"]
+    assert record["parameters"]["soil_soil.static_friction"] == 0.56
+
+
+def test_cli_experiment_json(tmp_path, capsys):
+    rc = main(["experiment", "sliding", "--config", PAPER, "--preset", "fast", "--seed", "2",
+               "--set", "experiments.sliding.sample.mass=0.03", "--set", "soil_steel.static_friction=0.4",
+               "--out", str(tmp_path), "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for key in ("experiment", "value", "unit", "preset", "seed", "wall_seconds", "details"):
+        assert key in out
+    assert out["experiment"] == "sliding" and out["preset"] == "fast" and out["seed"] == 2
+    assert out["parameters"]["soil_steel.static_friction"] == 0.4
+    assert out["overrides"]["experiments.sliding.sample.mass"] == 0.03
+    assert len(out["details"]["plate_angle_deg"]) == len(out["details"]["displacement_m"])
+    assert (tmp_path / "sliding_slip.png").exists()
+
+
+def test_cli_replicates(tmp_path, capsys):
+    rc = main(["experiment", "sliding", "--config", PAPER, "--preset", "fast", "--seed", "5", "--replicates", "2",
+               "--set", "experiments.sliding.sample.mass=0.02", "--set", "experiments.sliding.tilt.max_angle_deg=30",
+               "--out", str(tmp_path), "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["replicates"]["seeds"] == [5, 6] and len(out["runs"]) == 2
+    assert (tmp_path / "seed_5" / "result.json").exists() and (tmp_path / "replicates.json").exists()
