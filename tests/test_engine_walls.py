@@ -124,3 +124,24 @@ def test_torque_about_reference_point_of_a_loaded_plate():
     sim, s = _rest_force(plate, (0.0, 0.0, 0.0025))
     w = MASS * 9.81
     assert s.mean_torque[0] == pytest.approx((0, w * 0.01, 0), abs=w * 0.01 * 1e-3)
+
+
+def test_motion_set_after_the_run_started_applies_from_then_on():
+    """A plate at rest for 0.1 s, then given a rotation by set_wall_motion, turns only from then on;
+    wall_pose gives the rotation and translation that map its t = 0 geometry to the current one."""
+    plate = P.rectangle("tilt", "steel", (0.02, 0, 0), (0, 0, 1), (1, 0, 0), (0.04, 0.04))
+    sim = _sim(plate, gravity=(0, 0, 0))
+    sim.add_body("s", "soil", (0.04, 0.0, 0.04))
+    sim.run(0.1)
+    assert sim.geo[0, 3:6] == pytest.approx((0, 0, 1), abs=1e-15)
+    t0 = sim.time
+    sim.set_wall_motion("tilt", [MotionSegment(t0, t0 + 1.0, angular_velocity=(0, -1.0, 0), center=(0, 0, 0))])
+    sim.run(0.2)
+    ang = sim.time - t0
+    assert sim.geo[0, 3:6] == pytest.approx((-math.sin(ang), 0, math.cos(ang)), abs=1e-9)
+    rot, trans = sim.wall_pose("tilt")
+    assert rot @ np.array([0.02, 0, 0]) + trans == pytest.approx(sim.geo[0, 0:3], abs=1e-12)
+    with pytest.raises(Exception, match="before the current time"):
+        sim.set_wall_motion("tilt", [MotionSegment(0.0, 0.05, angular_velocity=(0, 1.0, 0))])
+    with pytest.raises(Exception, match="no wall named 'nope'"):
+        sim.set_wall_motion("nope", [])
