@@ -152,11 +152,11 @@ class Repose:
         soil = soil_particles(cfg)
         r_region = s.fill.region_radius or r_top - 0.1 * soil.max_bounding_radius
         if r_region <= 2.0 * soil.max_bounding_radius:
+            key = "fill.region_radius" if s.fill.region_radius else "funnel.top_diameter"
             raise ConfigError(
-                f"experiments.repose.funnel.top_diameter: {f.top_diameter:g} m is too small for particles of "
-                f"bounding radius {soil.max_bounding_radius:g} m; allowed: > {4.2 * soil.max_bounding_radius:.3g} m"
+                f"experiments.repose.{key}: the factory cylinder (radius {r_region:g} m) is too narrow for particles "
+                f"of bounding radius {soil.max_bounding_radius:g} m; allowed: a radius > {2 * soil.max_bounding_radius:.3g} m"
             )
-        z_region = s.fill.region_bottom if s.fill.region_bottom is not None else z_top + 0.002
         region = CylinderRegion((0.0, 0.0, z_region), r_region, s.fill.region_height)
         sim.add_insertion(soil_insertion(cfg, "factory", region, s.sample.mass, s.fill.rate, s.fill.interval,
                                          (0.0, 0.0, -s.fill.speed)))
@@ -184,11 +184,18 @@ class Repose:
                     if in_funnel > 0.2 * len(pos) else
                     " Pour more soil (experiments.repose.sample.mass) or check the funnel and plate sizes.")
             raise MeasurementError(f"repose (seed {seed}): the pile cannot be read: {exc}.{hint}") from None
-        warnings = list(cfg.warnings) + list(meas.warnings)
+        # (the measurement's own note on spheres above the outlet is replaced by the clearer one below)
+        warnings = list(cfg.warnings) + [w for w in meas.warnings if "above base_z_max" not in w]
         warnings += settle_warning("pile", s.settle, settle)
         if meas.n_excluded_above:
             warnings.append(f"{meas.n_excluded_above} spheres stayed in the funnel (the outlet jammed or the run "
                             f"ended before it emptied)")
+        inserted = float(sum(i.inserted_mass for i in sim._inserters))
+        mass_on_plate = float(np.sum(sim.bmass[sim.balive]))
+        lost = inserted - mass_on_plate
+        if lost > 0.05 * inserted:
+            warnings.append(f"{lost * 1e3:.1f} g of {inserted * 1e3:.1f} g fell off the plate; the pile's toe may be "
+                            f"cut: enlarge experiments.repose.plate.size (now {list(s.plate.size)} m)")
         files = {}
         if out is not None:
             out = Path(out)
@@ -198,14 +205,13 @@ class Repose:
             files["spheres_csv"] = str(_write_spheres(sph, out / "repose_final_spheres.csv"))
             if s.vtk:
                 files.update(write_state_vtk(sim, out, "repose_final"))
-        mass_on_plate = float(np.sum(sim.bmass[sim.balive]))
         details = {
             "angles_deg": list(meas.angles_deg),
             "directions_deg": list(meas.directions_deg),
             "angle_std_deg": meas.angle_std_deg,
             "pile_height_m": meas.pile_height_m,
             "n_spheres_on_pile": meas.n_spheres,
-            "mass_inserted_kg": float(sum(i.inserted_mass for i in sim._inserters)),
+            "mass_inserted_kg": inserted,
             "mass_remaining_kg": mass_on_plate,
             "settled": settle.settled,
             "settle_time_s": settle.time,
