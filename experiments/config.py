@@ -156,14 +156,27 @@ def resolve_name(raw: Mapping, name: str) -> tuple[str, ...]:
             f"or a setting's dotted path in the config file (e.g. experiments.repose.sample.mass), "
             f"starting with one of: {', '.join(sorted(top))}"
         )
+    # walk the file; a key may itself contain dots (parameters.soil_soil.restitution.low): the
+    # longest existing key wins
     node: Any = raw
-    for i, part in enumerate(parts[:-1]):
-        if part in node and not isinstance(node[part], Mapping) and node[part] is not None:
-            where = ".".join(parts[: i + 1])
-            raise ConfigError(f"{name}: {where} is a value, not a section, so it has no key {parts[i + 1]!r}")
-        node = node.get(part) or {}
+    keys: list[str] = []
+    i = 0
+    while i < len(parts):
+        if not isinstance(node, Mapping):
+            where = ".".join(keys)
+            raise ConfigError(f"{name}: {where} is a value, not a section, so it has no key {parts[i]!r}")
+        step = 1
+        for j in range(len(parts), i + 1, -1):
+            if ".".join(parts[i:j]) in node:
+                step = j - i
+                break
+        key = ".".join(parts[i:i + step])
+        keys.append(key)
+        value = node.get(key, {})
+        node = {} if value is None else value
+        i += step
     # a key that is not in the file yet (a default) is allowed: the schema checks it on validation
-    return parts
+    return tuple(keys)
 
 
 def set_value(raw: dict, name: str, value: Any) -> None:
@@ -234,8 +247,12 @@ class ResolvedConfig:
 
     @property
     def config_hash(self) -> str:
-        """SHA-256 of the resolved experiment's inputs (shared sections + its own section)."""
-        keep = {k: v for k, v in self.data.items() if k not in ("experiments", "presets", "default_preset", "_source")}
+        """SHA-256 of what the run's result depends on: the resolved shared sections and the
+        experiment's own section. Left out: the other experiments' sections, the presets (already
+        applied), the calibration ranges, the name, the default seed and the thread count (a run's
+        seed is recorded beside the hash; results do not depend on threads)."""
+        skip = ("experiments", "presets", "default_preset", "_source", "parameters", "name", "seed", "threads")
+        keep = {k: v for k, v in self.data.items() if k not in skip}
         keep["experiment"] = {self.experiment: self.data["experiments"][self.experiment]}
         return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()
 

@@ -125,3 +125,12 @@ def test_result_json_round_trip():
                          details={"x": (1.0, float("inf"))})
     d = json.loads(r.to_json())
     assert d["value"] is None and d["details"]["x"] == [1.0, None]
+
+
+def test_config_hash_ignores_what_does_not_change_a_result(raw):
+    settings = get_experiment("repose").Settings
+    base = resolve(raw, "repose", None, (), settings).config_hash
+    assert resolve(raw, "repose", None, (("seed", 7), ("threads", 2), ("name", "x")), settings).config_hash == base
+    assert resolve(raw, "repose", None, (("experiments.sliding.sample.mass", 0.05),), settings).config_hash == base
+    assert resolve(raw, "repose", None, (("parameters.soil_soil.restitution.low", 0.1),), settings).config_hash == base
+    assert resolve(raw, "repose", None, (("soil_steel.restitution", 0.4),), settings).config_hash != base
