@@ -125,9 +125,13 @@ default_preset: paper
 presets:
   paper: {}                    # the paper's masses, particle sizes and 25 % Rayleigh step
   fast:
-    # For tests and a first look (>= 10x faster than paper): a 100x softer soil (Rayleigh step 10x
-    # longer), half the sample masses. Angles differ from the paper preset; compare like with like.
+    # For tests and a first look (>= 10x faster than paper): a 33x softer soil (Rayleigh step 5.8x
+    # longer), particles 1.25x larger (half as many, step 1.25x longer), 30 % of the Rayleigh step.
+    # Same sample masses: a smaller pile is a flat cake. Softer than 3e6 Pa overlaps > 25 % of a
+    # radius in the impacts under the funnel. Angles differ from the paper preset: compare like with
+    # like (docs/experiments.md).
     materials.soil.shear_modulus: 3.0e6
+    time_step.rayleigh_fraction: 0.3
     templates.dual_sphere.scale: 1.25
     templates.square_four.scale: 1.25
     templates.straight_four.scale: 1.25
