@@ -103,12 +103,14 @@ experiments:
       width: 0.2               # ASSUMPTION
       material: steel_65mn     # paper: 65Mn steel
     deposit:
-      # ASSUMPTION: the factory is a 60 x 60 mm box 10-60 mm above the plate centre
+      # ASSUMPTION: the factory is a 60 x 60 mm box 40-80 mm above the plate centre (above the
+      # heap, which grows about 30 mm high, so that new particles always find room)
       size: [0.06, 0.06]
-      bottom_height: 0.01
-      height: 0.05
+      bottom_height: 0.04
+      height: 0.04
       rate: 0.5                # kg/s
       interval: 0.01
+      speed: 0.5               # m/s downwards at insertion
     settle: {ke_per_particle: 1.0e-8, check_interval: 0.05, min_time: 0.2, max_time: 3.0}
     tilt:
       # ASSUMPTION: the paper turns a screw by hand; 2 deg/s is slow enough that the angle read at the

@@ -90,6 +90,7 @@ class Deposit(_Model):
     height: Real = Field(0.05, gt=0, description="factory box height (m)")
     rate: Optional[Real] = Field(0.5, gt=0, description="factory rate (kg/s); null = all at once")
     interval: Real = Field(0.01, gt=0, description="time between factory batches (s)")
+    speed: Real = Field(0.5, ge=0, description="initial downward speed of new particles (m/s)")
 
 
 class Tilt(_Model):
@@ -141,7 +142,7 @@ class Sliding:
         sim = build_simulation(cfg, (lower, upper), seed, threads)
         sim.add_wall(P.rectangle("plate", s.plate.material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (L, W)))
         region = BoxRegion((-0.5 * d.size[0], -0.5 * d.size[1], d.bottom_height), (0.5 * d.size[0], 0.5 * d.size[1], top))
-        ins = soil_insertion(cfg, "factory", region, s.sample.mass or 1.0, d.rate, d.interval)
+        ins = soil_insertion(cfg, "factory", region, s.sample.mass or 1.0, d.rate, d.interval, (0.0, 0.0, -d.speed))
         if s.sample.count is not None:
             ins = replace(ins, mass=None, count=s.sample.count)
         ins = replace(ins, random_orientation=s.sample.random_orientation)
