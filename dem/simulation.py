@@ -261,6 +261,16 @@ class Simulation:
         return self.xs.shape[0]
 
     @property
+    def insertions_done(self) -> bool:
+        """True once every insertion has placed all its particles."""
+        return all(ins.done for ins in self._inserters)
+
+    @property
+    def inserted_mass(self) -> float:
+        """Mass (kg) placed by all insertions so far (bodies added with `add_body` not included)."""
+        return float(sum(ins.inserted_mass for ins in self._inserters))
+
+    @property
     def n_alive(self) -> int:
         return int(np.count_nonzero(self.balive))
 

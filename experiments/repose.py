@@ -190,7 +190,7 @@ class Repose:
         if meas.n_excluded_above:
             warnings.append(f"{meas.n_excluded_above} spheres stayed in the funnel (the outlet jammed or the run "
                             f"ended before it emptied)")
-        inserted = float(sum(i.inserted_mass for i in sim._inserters))
+        inserted = sim.inserted_mass
         mass_on_plate = float(np.sum(sim.bmass[sim.balive]))
         lost = inserted - mass_on_plate
         if lost > 0.05 * inserted:

@@ -118,10 +118,6 @@ class SettleOutcome:
     checks: tuple[tuple[float, float], ...]  # (simulated time, KE per particle)
 
 
-def insertions_done(sim: Simulation) -> bool:
-    return all(ins.done for ins in sim._inserters)
-
-
 def run_until_settled(sim: Simulation, settle: SettleSettings, progress=None, phase: str = "settle") -> SettleOutcome:
     """Run until every insertion is done and the kinetic energy per particle has fallen below the
     threshold (checked every ``check_interval``, at least ``min_time`` after the last insertion),
@@ -134,7 +130,7 @@ def run_until_settled(sim: Simulation, settle: SettleSettings, progress=None, ph
         sim.run(settle.check_interval)
         ke = per_particle_ke(sim)
         checks.append((sim.time, ke))
-        if t_done is None and insertions_done(sim):
+        if t_done is None and sim.insertions_done:
             t_done = sim.time
         elapsed = sim.time - t0
         if progress is not None:

@@ -157,7 +157,7 @@ class Sliding:
         settle = run_until_settled(sim, s.settle, progress, "deposit and settle")
         warnings = list(cfg.warnings)
         warnings += settle_warning("soil", s.settle, settle)
-        inserted = float(sum(i.inserted_mass for i in sim._inserters))
+        inserted = sim.inserted_mass
         on_plate = float(np.sum(sim.bmass[sim.balive]))
         if inserted - on_plate > 0.05 * inserted:
             warnings.append(f"{(inserted - on_plate) * 1e3:.1f} g of {inserted * 1e3:.1f} g fell off the plate before "
