@@ -42,6 +42,7 @@ from .config import ResolvedConfig
 from .measure.repose import measure_repose, plot_repose
 from .registry import ExperimentResult, register
 from .setup import (
+    Recorder,
     SettleSettings,
     build_simulation,
     finish,
@@ -121,6 +122,9 @@ class ReposeSettings(_Model):
     fill: Fill = Field(default_factory=Fill)
     settle: SettleSettings = Field(default_factory=SettleSettings)
     measure: ReposeMeasure = Field(default_factory=ReposeMeasure)
+    movie: Optional[Real] = Field(
+        None, gt=0, description="simulated time between VTK movie frames (s), written to OUT/movie; null = none"
+    )
     vtk: Bool = Field(True, description="write the final state as VTK files")
 
 
@@ -167,7 +171,8 @@ class Repose:
         t_start = time.perf_counter()
         s: ReposeSettings = cfg.settings
         sim = self.build(cfg, seed, threads)
-        settle = run_until_settled(sim, s.settle, progress, "pour and settle")
+        recorder = Recorder(Path(out) / "movie", s.movie) if (out is not None and s.movie) else None
+        settle = run_until_settled(sim, s.settle, progress, "pour and settle", recorder)
         sph = sim.sphere_table()
         pos = np.column_stack([sph["x"], sph["y"], sph["z"]])
         m = s.measure

@@ -118,7 +118,52 @@ class SettleOutcome:
     checks: tuple[tuple[float, float], ...]  # (simulated time, KE per particle)
 
 
-def run_until_settled(sim: Simulation, settle: SettleSettings, progress=None, phase: str = "settle") -> SettleOutcome:
+class Recorder:
+    """VTK snapshots of particles and walls every ``every`` s of simulated time under ``out``
+    (``movie_NNNNN_*.vtp`` and ``movie.pvd`` for ParaView). Pass it as ``on_snapshot`` with
+    ``snapshot_every=every`` to `Simulation.run`; calls in between are ignored."""
+
+    def __init__(self, out: Path, every: float):
+        self.out = Path(out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.every = float(every)
+        self.next_time = 0.0
+        self.entries: list[tuple[float, str, int]] = []
+        self.count = 0
+
+    def __call__(self, sim: Simulation) -> None:
+        if sim.time + 1e-9 < self.next_time:
+            return
+        self.next_time = sim.time + self.every * (1 - 1e-6)
+        k = self.count
+        self.count += 1
+        s = sim.sphere_table()
+        pos = np.column_stack([s["x"], s["y"], s["z"]])
+        vel = np.column_stack([s["v_x"], s["v_y"], s["v_z"]])
+        name = f"movie_{k:05d}_particles.vtp"
+        vtk.write_particles(self.out / name, pos, s["radius"],
+                            {"velocity": vel, "speed": np.linalg.norm(vel, axis=1), "body": s["body"]})
+        self.entries.append((sim.time, name, 0))
+        for part, (wname, tri) in enumerate(sim.wall_triangles(), start=1):
+            wfile = f"movie_{k:05d}_wall_{wname}.vtp"
+            vtk.write_mesh(self.out / wfile, tri)
+            self.entries.append((sim.time, wfile, part))
+        vtk.write_pvd(self.out / "movie.pvd", self.entries)
+
+    def run(self, sim: Simulation, duration: float) -> None:
+        sim.run(duration, snapshot_every=self.every, on_snapshot=self)
+
+
+def advance(sim: Simulation, duration: float, recorder: Recorder | None = None) -> None:
+    """`sim.run(duration)`, writing movie frames when a recorder is given."""
+    if recorder is None:
+        sim.run(duration)
+    else:
+        recorder.run(sim, duration)
+
+
+def run_until_settled(sim: Simulation, settle: SettleSettings, progress=None, phase: str = "settle",
+                      recorder: Recorder | None = None) -> SettleOutcome:
     """Run until every insertion is done and the kinetic energy per particle has fallen below the
     threshold (checked every ``check_interval``, at least ``min_time`` after the last insertion),
     or ``max_time`` after the start of this phase."""
@@ -127,7 +172,7 @@ def run_until_settled(sim: Simulation, settle: SettleSettings, progress=None, ph
     checks = []
     ke = per_particle_ke(sim)
     while True:
-        sim.run(settle.check_interval)
+        advance(sim, settle.check_interval, recorder)
         ke = per_particle_ke(sim)
         checks.append((sim.time, ke))
         if t_done is None and sim.insertions_done:

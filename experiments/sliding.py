@@ -52,7 +52,9 @@ from .config import ResolvedConfig
 from .measure.sliding import default_threshold, plot_sliding, sliding_angle
 from .registry import ExperimentResult, register
 from .setup import (
+    Recorder,
     SettleSettings,
+    advance,
     build_simulation,
     finish,
     run_until_settled,
@@ -114,6 +116,9 @@ class SlidingSettings(_Model):
     settle: SettleSettings = Field(default_factory=SettleSettings)
     tilt: Tilt = Field(default_factory=Tilt)
     measure: SlidingMeasure = Field(default_factory=SlidingMeasure)
+    movie: Optional[Real] = Field(
+        None, gt=0, description="simulated time between VTK movie frames (s), written to OUT/movie; null = none"
+    )
     vtk: Bool = Field(True, description="write the settled and final states as VTK files")
 
 
@@ -154,7 +159,8 @@ class Sliding:
         t_start = time.perf_counter()
         s: SlidingSettings = cfg.settings
         sim = self.build(cfg, seed, threads)
-        settle = run_until_settled(sim, s.settle, progress, "deposit and settle")
+        recorder = Recorder(Path(out) / "movie", s.movie) if (out is not None and s.movie) else None
+        settle = run_until_settled(sim, s.settle, progress, "deposit and settle", recorder)
         warnings = list(cfg.warnings)
         warnings += settle_warning("soil", s.settle, settle)
         inserted = sim.inserted_mass
@@ -188,7 +194,7 @@ class Sliding:
             thr = default_threshold([soil.median_bounding_radius])
         crossed_at = None
         while sim.time < t_end - 1e-12:
-            sim.run(min(dt_sample, t_end - sim.time))
+            advance(sim, min(dt_sample, t_end - sim.time), recorder)
             now = self._local(sim)[alive0]
             alive = sim.balive[alive0]
             last[alive] = local0[alive, 0] - now[alive, 0]  # +x of the plate is up-slope

@@ -58,13 +58,16 @@ def test_sliding_rises_with_soil_steel_static_friction(record_property):
     assert hi.value > lo.value + 3.0, (lo.value, hi.value)
 
 
-def test_same_seed_repeats_exactly(static_pair):
-    again = repose(1, **{"soil_soil.static_friction": 0.3})
+def test_same_seed_repeats_exactly(static_pair, tmp_path):
+    # the repeat also writes a VTK movie: recording frames must not change the run
+    again = run_experiment(PAPER, "repose", "fast", (("soil_soil.static_friction", 0.3),
+                                                     ("experiments.repose.movie", 0.2)), 1, tmp_path)
     first = static_pair[0][0]
     assert again.value == first.value
     assert again.to_dict()["details"] == first.to_dict()["details"]  # every direction, profile point, count
-    assert again.config_hash == first.config_hash
     assert again.simulation["steps"] == first.simulation["steps"]
+    frames = sorted(tmp_path.glob("movie/movie_*_particles.vtp"))
+    assert len(frames) >= 4 and (tmp_path / "movie" / "movie.pvd").exists()
 
 
 def test_seed_replicates_spread_is_reported(static_pair, capsys):
