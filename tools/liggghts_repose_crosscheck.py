@@ -32,7 +32,9 @@ from liggghts_pile_compare import PEER_DIR_DEFAULT, TSIM, read_liggghts_dump, ru
 
 CONFIG = ROOT / "configs" / "liggghts_pile.yaml"
 OUT = ROOT / "out" / "liggghts_repose_crosscheck"
-LIGGGHTS_SEEDS = [32452867, 15485863, 49979687, 86028121, 104395301, 122949829, 141650963, 160481219]
+# primes > 10000, none equal to the particle template / distribution seeds of common.liggghts (15485863,
+# 32452843), which LIGGGHTS refuses
+LIGGGHTS_SEEDS = [32452867, 179424673, 49979687, 86028121, 104395301, 122949829, 141650963, 160481219]
 
 
 def measure_settings():
@@ -55,19 +57,31 @@ def measure_state(pos, rad, settings) -> dict:
             "n_spheres": meas.n_spheres, "warnings": list(meas.warnings)}
 
 
-def one_liggghts(seed: int, nprocs: int) -> dict:
+def one_liggghts(seed: int, nprocs: int, reuse: bool) -> dict:
     keep = OUT / "liggghts" / f"seed_{seed}"
-    info = run_liggghts(PEER_DIR_DEFAULT, keep, TSIM, nprocs, seed)
+    dump = keep / "pile_run_final.dump"
+    if reuse and dump.exists():
+        info = {"dump": str(dump), "wall_seconds": None, "loop_seconds": None}
+    else:
+        try:
+            info = run_liggghts(PEER_DIR_DEFAULT, keep, TSIM, nprocs, seed)
+        except RuntimeError as exc:
+            return {"seed": seed, "error": str(exc)[-500:]}
     state = read_liggghts_dump(info["dump"])
     pos = np.column_stack([state["x"], state["y"], state["z"]])
     return {"seed": seed, **measure_state(pos, state["radius"], measure_settings()),
             "wall_seconds": info["wall_seconds"], "loop_seconds": info.get("loop_seconds")}
 
 
-def one_ours(seed: int) -> dict:
+def one_ours(seed: int, reuse: bool) -> dict:
+    from experiments.registry import ExperimentResult
     from experiments.run import run_experiment
 
-    res = run_experiment(CONFIG, "repose", None, (), seed, OUT / "ours" / f"seed_{seed}")
+    out = OUT / "ours" / f"seed_{seed}"
+    if reuse and (out / "result.json").exists():
+        res = ExperimentResult(**json.loads((out / "result.json").read_text()))
+    else:
+        res = run_experiment(CONFIG, "repose", None, (), seed, out)
     d = res.details
     return {"seed": seed, "angle_deg": res.value, "angles_deg": d["angles_deg"], "pile_height_m": d["pile_height_m"],
             "n_spheres": d["n_spheres_on_pile"], "wall_seconds": res.wall_seconds,
@@ -75,6 +89,7 @@ def one_ours(seed: int) -> dict:
 
 
 def summary(rows: list[dict]) -> dict:
+    rows = [r for r in rows if "error" not in r]
     a = np.array([r["angle_deg"] for r in rows], dtype=float)
     h = np.array([r["pile_height_m"] for r in rows], dtype=float)
     return {"n": len(rows), "mean_deg": float(a.mean()), "sd_deg": float(a.std(ddof=1)) if len(a) > 1 else None,
@@ -85,6 +100,10 @@ def markdown(res: dict) -> str:
     lines = ["| run | LIGGGHTS seed | LIGGGHTS angle (deg) | H (mm) | our seed | our angle (deg) | H (mm) |",
              "|---|---|---|---|---|---|---|"]
     for k, (a, b) in enumerate(zip(res["liggghts"], res["ours"]), start=1):
+        if "error" in a:
+            lines.append(f"| {k} | {a['seed']} | failed (LIGGGHTS error) | | {b['seed']} | {b['angle_deg']:.1f} | "
+                         f"{b['pile_height_m'] * 1e3:.1f} |")
+            continue
         lines.append(f"| {k} | {a['seed']} | {a['angle_deg']:.1f} | {a['pile_height_m'] * 1e3:.1f} | {b['seed']} | "
                      f"{b['angle_deg']:.1f} | {b['pile_height_m'] * 1e3:.1f} |")
     sl, so = res["summary"]["liggghts"], res["summary"]["ours"]
@@ -102,15 +121,16 @@ def main(argv=None) -> int:
     ap.add_argument("--nprocs", type=int, default=1, help="LIGGGHTS MPI ranks (default 1)")
     ap.add_argument("--jobs", type=int, default=1, help="runs side by side (default 1)")
     ap.add_argument("--markdown", action="store_true")
+    ap.add_argument("--reuse", action="store_true", help="re-measure finished runs found under out/ instead of re-running")
     args = ap.parse_args(argv)
     n = args.seeds
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        lig = [pool.submit(one_liggghts, s, args.nprocs) for s in LIGGGHTS_SEEDS[:n]]
-        ours = [pool.submit(one_ours, s) for s in range(1, n + 1)]
+        lig = [pool.submit(one_liggghts, s, args.nprocs, args.reuse) for s in LIGGGHTS_SEEDS[:n]]
+        ours = [pool.submit(one_ours, s, args.reuse) for s in range(1, n + 1)]
         lig_rows = [f.result() for f in lig]
         our_rows = [f.result() for f in ours]
     sl, so = summary(lig_rows), summary(our_rows)
-    se = float(np.hypot((sl["sd_deg"] or 0) / np.sqrt(n), (so["sd_deg"] or 0) / np.sqrt(n)))
+    se = float(np.hypot((sl["sd_deg"] or 0) / np.sqrt(sl["n"]), (so["sd_deg"] or 0) / np.sqrt(so["n"])))
     res = {"config": str(CONFIG.relative_to(ROOT)), "liggghts": lig_rows, "ours": our_rows,
            "summary": {"liggghts": sl, "ours": so, "difference": {"mean_deg": so["mean_deg"] - sl["mean_deg"], "se_deg": se}}}
     OUT.mkdir(parents=True, exist_ok=True)
