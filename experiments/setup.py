@@ -151,6 +151,8 @@ class Recorder:
         vtk.write_pvd(self.out / "movie.pvd", self.entries)
 
     def run(self, sim: Simulation, duration: float) -> None:
+        if self.count == 0:
+            self(sim)  # the first frame: the state before the recorded run
         sim.run(duration, snapshot_every=self.every, on_snapshot=self)
 
 

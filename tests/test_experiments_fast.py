@@ -67,7 +67,9 @@ def test_same_seed_repeats_exactly(static_pair, tmp_path):
     assert again.to_dict()["details"] == first.to_dict()["details"]  # every direction, profile point, count
     assert again.simulation["steps"] == first.simulation["steps"]
     frames = sorted(tmp_path.glob("movie/movie_*_particles.vtp"))
-    assert len(frames) >= 4 and (tmp_path / "movie" / "movie.pvd").exists()
+    t_end = again.simulation["simulated_s"]
+    assert int(t_end / 0.2) <= len(frames) <= 1 + int(t_end / 0.2 + 1e-9)  # t = 0, then every 0.2 s
+    assert (tmp_path / "movie" / "movie.pvd").exists()
 
 
 def test_seed_replicates_spread_is_reported(static_pair, capsys):
