@@ -48,7 +48,6 @@ from .setup import (
     finish,
     run_until_settled,
     settle_warning,
-    simulation_summary,
     soil_insertion,
     soil_particles,
     write_state_vtk,

@@ -3,7 +3,6 @@ mass at a rate, the settling phase, and the final state as VTK for ParaView."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 

@@ -42,7 +42,7 @@ from typing import Literal, Optional
 import numpy as np
 from pydantic import Field, model_validator
 
-from dem.errors import ConfigError
+from dem.errors import ConfigError, MeasurementError
 from dem.insertion import BoxRegion
 from dem.scene import Bool, Int, Real, Vec2, _fail, _Model
 from dem.walls import primitives as P
@@ -59,7 +59,6 @@ from .setup import (
     finish,
     run_until_settled,
     settle_warning,
-    simulation_summary,
     soil_insertion,
     soil_particles,
     write_state_vtk,
@@ -183,7 +182,8 @@ class Sliding:
         mass = sim.bmass[alive0]
         total = float(mass.sum())
         if total <= 0:
-            raise ConfigError("experiments.sliding: no particles on the plate after settling; check sample and deposit")
+            raise MeasurementError(f"sliding (seed {seed}): no particles on the plate after settling; check "
+                                   f"experiments.sliding.sample and .deposit")
         local0 = self._local(sim)[alive0]
         last = np.zeros(int(alive0.sum()))
         angles, disp = [0.0], [0.0]
@@ -213,6 +213,7 @@ class Sliding:
         warnings.extend(meas.warnings)
         if out is not None:
             out = Path(out)
+            out.mkdir(parents=True, exist_ok=True)
             files["slip_png"] = str(plot_sliding(meas, angles_a, disp_a, out / "sliding_slip.png"))
             files["series_csv"] = str(_write_series(angles_a, disp_a, out / "sliding_series.csv"))
             if s.vtk:

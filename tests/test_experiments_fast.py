@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from experiments.run import replicate_summary, run_experiment, run_replicates
+from experiments.run import replicate_summary, run_experiment
 from surrogate_cal.cli import main
 
 PAPER = "configs/paper.yaml"
