@@ -209,7 +209,7 @@ def write_state_vtk(sim: Simulation, out: Path, stem: str) -> dict[str, str]:
     return files
 
 
-def finish(exp, cfg: ResolvedConfig, seed: int, t_start: float, value: float, sim: Simulation,
+def finish(exp, cfg: ResolvedConfig, seed: int, t_start: float, value: float, sim: Simulation | None,
            details: dict, warnings: list[str], files: dict[str, str], out: Path | None):
     """The `ExperimentResult` of a run (with versions, config hash and simulation summary), written
     to ``out/result.json`` when ``out`` is given."""
@@ -224,7 +224,7 @@ def finish(exp, cfg: ResolvedConfig, seed: int, t_start: float, value: float, si
         preset=cfg.preset, seed=int(seed), wall_seconds=time.perf_counter() - t_start,
         config_hash=cfg.config_hash, parameters=cfg.parameters(), details=details, warnings=list(warnings),
         files=dict(files), config_source=cfg.source, overrides=dict(cfg.overrides),
-        versions=software_versions(), simulation=simulation_summary(sim),
+        versions=software_versions(), simulation={} if sim is None else simulation_summary(sim),
     )
     if out is not None:
         result.files["result_json"] = str(Path(out) / "result.json")

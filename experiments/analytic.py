@@ -1,0 +1,95 @@
+"""A virtual "test" with a known answer: a polynomial of the parameters plus seeded noise.
+
+It runs no DEM. It is for checking everything downstream of the DEM (designs, sweeps, the
+response-surface fit and its ANOVA, the search, the diagnosis) on a case whose truth is known, and
+for fast sweeps in tests. The response, in the coded units of the config's ``parameters`` ranges
+(x = -1 at low, +1 at high), is
+
+    y = intercept + sum linear[i] x_i + sum quadratic[i] x_i^2 + sum interactions["i*j"] x_i x_j
+          + sum cubic[i] x_i^3 + noise,   noise ~ N(0, noise_sd), seeded by (seed, parameters).
+
+``delay_s`` sleeps that long (wall clock) per run; ``fail_above`` makes runs whose noiseless value
+exceeds it fail with a SimulationError, as an unstable DEM run would.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+from pydantic import Field
+
+from dem.errors import ConfigError, SimulationError
+from dem.scene import Real, _Model
+
+from .config import ResolvedConfig
+from .registry import ExperimentResult, register
+from .setup import finish
+
+
+class AnalyticSettings(_Model):
+    intercept: Real = Field(0.0, description="constant term")
+    linear: dict[str, Real] = Field(default_factory=dict, description="parameter name -> coefficient of x")
+    quadratic: dict[str, Real] = Field(default_factory=dict, description="parameter name -> coefficient of x^2")
+    interactions: dict[str, Real] = Field(default_factory=dict, description="'name_a*name_b' -> coefficient")
+    cubic: dict[str, Real] = Field(default_factory=dict, description="parameter name -> coefficient of x^3")
+    noise_sd: Real = Field(0.0, ge=0, description="standard deviation of the seeded noise")
+    delay_s: Real = Field(0.0, ge=0, description="wall-clock seconds each run sleeps")
+    fail_above: Optional[Real] = Field(None, description="runs with a noiseless value above this fail")
+    unit: str = Field("deg", description="unit of the response")
+
+
+def coded_parameters(cfg: ResolvedConfig) -> dict[str, float]:
+    """Every parameter with a range, in coded units (-1 at low, +1 at high)."""
+    values = cfg.parameters()
+    return {n: (values[n] - 0.5 * (r.low + r.high)) / (0.5 * (r.high - r.low)) for n, r in cfg.common.parameters.items()}
+
+
+@register
+class Analytic:
+    """Known polynomial response (see the module docstring)."""
+
+    name = "analytic"
+    quantity = "response"
+    unit = "deg"
+    Settings = AnalyticSettings
+
+    def evaluate(self, cfg: ResolvedConfig) -> float:
+        s: AnalyticSettings = cfg.settings
+        x = coded_parameters(cfg)
+
+        def get(name: str, key: str) -> float:
+            if name not in x:
+                raise ConfigError(
+                    f"experiments.analytic.{key}: {name!r} is not a parameter with a range; allowed: {', '.join(x)}"
+                )
+            return x[name]
+
+        y = s.intercept
+        y += sum(c * get(n, "linear") for n, c in s.linear.items())
+        y += sum(c * get(n, "quadratic") ** 2 for n, c in s.quadratic.items())
+        y += sum(c * get(n, "cubic") ** 3 for n, c in s.cubic.items())
+        for pair, c in s.interactions.items():
+            a, sep, b = pair.partition("*")
+            if not sep:
+                raise ConfigError(f"experiments.analytic.interactions: {pair!r} must be 'name_a*name_b'")
+            y += c * get(a, "interactions") * get(b, "interactions")
+        return float(y)
+
+    def run(self, cfg: ResolvedConfig, seed: int, out: Path | None = None, progress=None,
+            threads: int | None = None) -> ExperimentResult:
+        t_start = time.perf_counter()
+        s: AnalyticSettings = cfg.settings
+        truth = self.evaluate(cfg)
+        if s.delay_s:
+            time.sleep(s.delay_s)
+        if s.fail_above is not None and truth > s.fail_above:
+            raise SimulationError(f"analytic: value {truth:.6g} above fail_above = {s.fail_above:g} (a simulated failure)")
+        digest = hashlib.sha256(repr(sorted(cfg.parameters().items())).encode()).digest()
+        rng = np.random.default_rng([int(seed), int.from_bytes(digest[:8], "little")])
+        value = truth + (float(rng.normal(0.0, s.noise_sd)) if s.noise_sd else 0.0)
+        self.unit = s.unit
+        return finish(self, cfg, seed, t_start, value, None, {"noiseless": truth}, list(cfg.warnings), {}, out)

@@ -1,0 +1,115 @@
+"""The results store and sweeps: cache hits, failures stored and not fatal, kill -9 and resume,
+parallel workers and a Dask cluster. Runs use the `analytic` experiment (no DEM)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from experiments.config import load_config, set_value
+from surrogate_cal.store import ResultsStore, run_key
+from surrogate_cal.sweep import Point, run_sweep
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def analytic_raw(**settings):
+    raw = load_config(os.path.join(ROOT, "configs", "paper.yaml"))
+    spec = {"intercept": 30.0, "linear": {"soil_soil.static_friction": 5.0}, "noise_sd": 0.2}
+    spec.update(settings)
+    set_value(raw, "experiments.analytic", spec)
+    return raw
+
+
+def points(n=6, seed=1):
+    return [Point.make("analytic", {"soil_soil.static_friction": 0.3 + 0.4 * k / (n - 1)}, seed) for k in range(n)]
+
+
+def test_store_round_trip(tmp_path):
+    st = ResultsStore(tmp_path / "r.sqlite")
+    key = run_key("analytic", "h", {"a": 0.1}, 1)
+    assert key == run_key("analytic", "h", {"a": 0.1 + 0.0}, 1) != run_key("analytic", "h", {"a": 0.1}, 2)
+    st.mark_running(key, "analytic", "h", {"a": 0.1}, 1, "fast")
+    assert st.get(key)["status"] == "running"
+    st.record_done(key, "analytic", "h", {"a": 0.1}, 1, "fast", 3.5, "deg", {"x": 1}, 0.1)
+    row = st.get(key)
+    assert row["status"] == "done" and row["value"] == 3.5 and row["params"] == {"a": 0.1} and row["result"] == {"x": 1}
+    st.record_failed(key, "analytic", "h", {"a": 0.1}, 1, "fast", "X", "boom", 0.1)  # never overwrites a done run
+    assert st.get(key)["status"] == "done"
+    assert st.counts() == {"done": 1, "failed": 0, "running": 0}
+    assert list(st.frame()["a"]) == [0.1]
+
+
+def test_sweep_runs_then_hits_the_cache(tmp_path):
+    st = ResultsStore(tmp_path / "r.sqlite")
+    raw = analytic_raw()
+    s1 = run_sweep(raw, points(), st, workers=2)
+    assert (s1.total, s1.done, s1.cached, s1.failed, s1.ran) == (6, 6, 0, 0, 6)
+    s2 = run_sweep(raw, points() + points()[:2], st, workers=2)  # duplicates run once
+    assert (s2.total, s2.done, s2.cached, s2.ran) == (6, 6, 6, 0)
+    df = st.frame("analytic")
+    assert len(df) == 6 and df["value"].notna().all()
+    # another seed is another run; another config is another run
+    s3 = run_sweep(raw, points(seed=2), st, workers=1)
+    assert s3.ran == 6
+    s4 = run_sweep(analytic_raw(intercept=10.0), points(), st, workers=1)
+    assert s4.ran == 6 and st.counts()["done"] == 18
+
+
+def test_a_failed_run_is_stored_and_the_sweep_goes_on(tmp_path):
+    st = ResultsStore(tmp_path / "r.sqlite")
+    raw = analytic_raw(fail_above=32.0)  # the two highest static frictions fail (33 and 35)
+    s = run_sweep(raw, points(), st, workers=2)
+    assert (s.done, s.failed, s.ran) == (4, 2, 6)
+    failed = st.rows("analytic", "failed")
+    assert len(failed) == 2 and all(r["error_type"] == "SimulationError" and "fail_above" in r["error"] for r in failed)
+    again = run_sweep(raw, points(), st, workers=1)
+    assert (again.ran, again.failed, again.cached) == (0, 2, 4)  # failures are not retried by default
+    retried = run_sweep(raw, points(), st, workers=1, retry_failed=True)
+    assert retried.ran == 2 and retried.failed == 2
+
+
+def test_killed_sweep_resumes_with_nothing_lost_or_duplicated(tmp_path):
+    db = tmp_path / "r.sqlite"
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {ROOT!r})
+        from tests.test_sweep_store import analytic_raw, points
+        from surrogate_cal.store import ResultsStore
+        from surrogate_cal.sweep import run_sweep
+        run_sweep(analytic_raw(delay_s=0.25), points(12), ResultsStore({str(db)!r}), workers=2)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT, start_new_session=True)
+    st = None
+    deadline = time.time() + 60
+    while time.time() < deadline:  # wait until some, not all, runs are done
+        time.sleep(0.1)
+        if db.exists():
+            st = ResultsStore(db)
+            if 3 <= st.counts()["done"] < 12:
+                break
+    os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its workers, at once
+    proc.wait()
+    before = {r["key"]: r for r in st.rows(status="done")}
+    assert 3 <= len(before) < 12
+    s = run_sweep(analytic_raw(delay_s=0.25), points(12), st, workers=2)
+    assert s.cached == len(before) and s.ran == 12 - len(before) and s.done == 12
+    rows = st.rows()
+    assert len(rows) == 12 and len({r["key"] for r in rows}) == 12 and all(r["status"] == "done" for r in rows)
+    for r in rows:  # the runs finished before the kill were not run again
+        if r["key"] in before:
+            assert r["finished"] == before[r["key"]]["finished"] and r["pid"] == before[r["key"]]["pid"]
+
+
+def test_sweep_on_a_dask_cluster(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
+        st = ResultsStore(tmp_path / "r.sqlite")
+        s = run_sweep(analytic_raw(), points(4), st, scheduler=cluster.scheduler_address)
+        assert (s.done, s.ran) == (4, 4)
+        assert json.loads(json.dumps(s.to_dict()))["done"] == 4
