@@ -123,6 +123,35 @@ experiments:
       stop_after_deg: 1.0      # keep tilting this far past the crossing (for the plot), then stop
     vtk: true
 
+calibration:
+  store: results.sqlite        # in the output folder (surrogate-cal sweep/run --out DIR)
+  # paper: two rotatable central composite designs, alpha 1.682. ASSUMPTION: the factor ranges are
+  # the axial extremes (Design-Expert's "inscribed" form, axial_within_range): with the ranges as the
+  # factorial cube instead, the axial points would ask for a negative soil-steel rolling friction
+  # (0.12 - 1.682 x 0.08 = -0.015). 6 centre points (Design-Expert's default): 20 runs per design.
+  designs:
+    repose:
+      experiment: repose
+      factors: [soil_soil.restitution, soil_soil.rolling_friction, soil_soil.static_friction]
+      design: {kind: central_composite, alpha: rotatable, center: 6, axial_within_range: true}
+      seed: 1
+    sliding:
+      experiment: sliding
+      factors: [soil_steel.restitution, soil_steel.rolling_friction, soil_steel.static_friction]
+      design: {kind: central_composite, alpha: rotatable, center: 6, axial_within_range: true}
+      seed: 1
+  # The paper's measured angles are NOT in our copy (its tables are missing). As targets we use the
+  # engine's own angles at the paper's printed optimum (soil-soil friction pair read as swapped),
+  # measured per preset because the angles depend on fidelity (docs/experiments.md): the pipeline
+  # must recover that optimum where the data can identify it.
+  targets:
+    paper:
+      repose: {value: 32.1, std: 1.0, note: "engine at the optimum, seeds 1-3: 32.95, 31.00, 32.41"}
+      sliding: {value: 15.2, std: 0.12, note: "engine at the optimum, seeds 1-2: 15.29, 15.12"}
+    fast:
+      repose: {value: 27.0, std: 2.2, note: "engine at the optimum, fast preset, seeds 1-5"}
+      sliding: {value: 15.6, std: 0.3, note: "engine at the optimum, fast preset, seeds 1-5"}
+
 default_preset: paper
 presets:
   paper: {}                    # the paper's masses, particle sizes and 25 % Rayleigh step

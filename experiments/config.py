@@ -114,6 +114,7 @@ class CommonConfig(_Model):
     experiments: dict[str, dict] = Field(min_length=1, description="experiment name -> its settings")
     presets: dict[str, dict[str, Any]] = Field(default_factory=dict, description="preset -> overrides")
     default_preset: Optional[str] = Field(None, description="preset used when none is asked for")
+    calibration: Optional[dict] = Field(None, description="designs, targets and search (surrogate_cal.calibration)")
 
     def template_spec(self, name: str) -> TemplateSpec:
         if name in self.templates:
@@ -251,7 +252,8 @@ class ResolvedConfig:
         experiment's own section. Left out: the other experiments' sections, the presets (already
         applied), the calibration ranges, the name, the default seed and the thread count (a run's
         seed is recorded beside the hash; results do not depend on threads)."""
-        skip = ("experiments", "presets", "default_preset", "_source", "parameters", "name", "seed", "threads")
+        skip = ("experiments", "presets", "default_preset", "_source", "parameters", "name", "seed", "threads",
+                "calibration")
         keep = {k: v for k, v in self.data.items() if k not in skip}
         keep["experiment"] = {self.experiment: self.data["experiments"][self.experiment]}
         return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()

@@ -122,6 +122,35 @@ def cmd_experiment(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from experiments.config import load_config
+    from surrogate_cal.pipeline import sweep_stage
+
+    raw = load_config(args.config)
+    with _progress() as prog:
+        tasks: dict[str, int] = {}
+
+        def progress(design: str, summary, remaining: int, eta) -> None:
+            if design not in tasks:
+                tasks[design] = prog.add_task(f"sweep {design}", total=summary.total)
+            eta_text = "" if eta is None else f", about {eta:.0f} s left"
+            prog.update(tasks[design], completed=summary.done + summary.failed,
+                        description=f"sweep {design}: {summary.done} done ({summary.cached} cached), "
+                                    f"{summary.failed} failed, {remaining} to go{eta_text}")
+
+        res = sweep_stage(raw, args.preset, args.out, args.design, args.workers, args.scheduler,
+                          args.retry_failed, progress)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(f"sweep: {res['total']} runs, {res['done']} done ({res['cached']} from the store), "
+              f"{res['failed']} failed; store {res['store']}")
+        for name, d in res["designs"].items():
+            for e in d["errors"]:
+                print(f"  failed ({name}, seed {e['seed']}, {e['params']}): {e['error_type']}: {e['error'][:200]}")
+    return 0
+
+
 def _config_seed(path) -> int:
     from experiments.config import load_config
 
@@ -168,6 +197,17 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--threads", type=int, default=None, help="numba threads (default: automatic)")
     e.add_argument("--json", action="store_true", help="print one JSON object with the result")
     e.set_defaults(func=cmd_experiment)
+
+    w = sub.add_parser("sweep", help="run the calibration designs' DEM runs into the results store (resumable)")
+    w.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
+    w.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+    w.add_argument("--design", action="append", help="only this design (repeatable; default: all)")
+    w.add_argument("--out", default="out/calibration", help="output folder holding the store (default: out/calibration)")
+    w.add_argument("--workers", type=int, default=None, help="worker processes (default: the config's, else CPU count)")
+    w.add_argument("--scheduler", default=None, help="Dask scheduler address (default: local worker processes)")
+    w.add_argument("--retry-failed", action="store_true", help="run stored failures again")
+    w.add_argument("--json", action="store_true", help="print one JSON object: total, done, cached, failed, ...")
+    w.set_defaults(func=cmd_sweep)
     return p
 
 

@@ -113,3 +113,42 @@ def test_sweep_on_a_dask_cluster(tmp_path):
         s = run_sweep(analytic_raw(), points(4), st, scheduler=cluster.scheduler_address)
         assert (s.done, s.ran) == (4, 4)
         assert json.loads(json.dumps(s.to_dict()))["done"] == 4
+
+
+def test_calibration_designs_replicate_centre_points_with_new_seeds():
+    from surrogate_cal.calibration import calibration_config, design_points
+    from surrogate_cal.sweep import plan
+
+    raw = load_config(os.path.join(ROOT, "configs", "paper.yaml"))
+    cal = calibration_config(raw)
+    for name in ("repose", "sliding"):
+        design, pts = design_points(raw, cal.designs[name])
+        assert design.n_runs == 20 and len(pts) == 20
+        assert design.alpha == pytest.approx(2 ** 0.75)
+        assert [p.seed for p in pts[-6:]] == [1, 2, 3, 4, 5, 6]  # the 6 centre points
+        keys = [p.key for p in plan(raw, pts, "fast")]
+        assert len(set(keys)) == 20  # every run distinct, so pure error exists
+        lo = [raw["parameters"][f]["low"] for f in cal.designs[name].factors]
+        hi = [raw["parameters"][f]["high"] for f in cal.designs[name].factors]
+        assert (design.actual.min(0) == pytest.approx(lo)) and (design.actual.max(0) == pytest.approx(hi))
+
+
+def test_cli_sweep_json_counts(tmp_path, capsys):
+    import yaml
+
+    from surrogate_cal.cli import main
+
+    raw = analytic_raw(noise_sd=0.3)
+    raw["calibration"] = {"designs": {"toy": {
+        "experiment": "analytic", "factors": ["soil_soil.static_friction", "soil_soil.rolling_friction"],
+        "design": {"kind": "central_composite", "alpha": "rotatable", "center": 3}}}}
+    raw.pop("_source")
+    cfg = tmp_path / "toy.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
+    args = ["sweep", str(cfg), "--out", str(tmp_path / "out"), "--workers", "1", "--json"]
+    assert main(args) == 0
+    first = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (first["total"], first["done"], first["cached"], first["failed"]) == (11, 11, 0, 0)
+    assert main(args) == 0
+    again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (again["total"], again["done"], again["cached"], again["ran"]) == (11, 11, 11, 0)

@@ -1,0 +1,93 @@
+"""The ``calibration`` section of a config: which designs feed which test, targets, seeds.
+
+Example (configs/paper.yaml)::
+
+    calibration:
+      store: results.sqlite            # relative to the output folder
+      designs:
+        repose:                        # a name of your choice
+          experiment: repose
+          factors: [soil_soil.restitution, soil_soil.rolling_friction, soil_soil.static_friction]
+          design: {kind: central_composite, alpha: rotatable, center: 6}
+          seed: 1                      # first seed; identical design points get seed, seed+1, ...
+      targets:                         # per preset: the measured values with their uncertainty
+        paper: {repose: {value: 32.1, std: 1.0}}
+
+Identical design points (the centre points of a CCD) are replicates: each gets its own seed
+(``seed``, ``seed + 1``, ...), as EDEM's centre runs differ by its random particle generation;
+otherwise the same point with the same seed would be one cached run and the lack-of-fit test
+would have no pure error.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Optional
+
+from pydantic import Field
+
+from dem.errors import ConfigError
+from dem.scene import Int, Real, _Model, validate_model
+
+from .doe import Design, make_design, make_factors
+from .sweep import Point
+
+
+class DesignSpec(_Model):
+    experiment: str = Field(description="registered experiment name")
+    factors: list[str] = Field(min_length=1, description="parameter names, each with a range under parameters")
+    design: dict[str, Any] = Field(description="design spec for surrogate_cal.doe.make_design")
+    seed: Int = Field(1, ge=0, description="seed of the first replicate of each point")
+    replicates: Int = Field(1, ge=1, description="seeds per design point (1 = each point once)")
+
+
+class Target(_Model):
+    value: Real = Field(description="measured value")
+    std: Real = Field(gt=0, description="its standard uncertainty")
+    note: Optional[str] = Field(None, description="where the value comes from")
+
+
+class CalibrationConfig(_Model):
+    store: str = Field("results.sqlite", description="results store file, relative to the output folder")
+    workers: Optional[Int] = Field(None, ge=1, description="worker processes; null = CPU count")
+    scheduler: Optional[str] = Field(None, description="Dask scheduler address; null = local workers")
+    designs: dict[str, DesignSpec] = Field(min_length=1, description="design name -> spec")
+    targets: dict[str, dict[str, Target]] = Field(
+        default_factory=dict, description="preset -> design name -> target"
+    )
+
+
+def calibration_config(raw: dict) -> CalibrationConfig:
+    source = str(raw.get("_source", "config"))
+    section = raw.get("calibration")
+    if section is None:
+        raise ConfigError(f"{source}: no calibration section; fix: add one (see configs/paper.yaml)")
+    cal = validate_model(CalibrationConfig, section, f"{source}: calibration")
+    ranges = raw.get("parameters") or {}
+    for name, d in cal.designs.items():
+        missing = [f for f in d.factors if f not in ranges]
+        if missing:
+            raise ConfigError(
+                f"{source}: calibration.designs.{name}.factors: {missing} have no range under parameters; "
+                f"parameters with ranges: {', '.join(ranges)}"
+            )
+    return cal
+
+
+def build_design(raw: dict, spec: DesignSpec) -> Design:
+    ranges = raw.get("parameters") or {}
+    factors = make_factors({f: (ranges[f]["low"], ranges[f]["high"]) for f in spec.factors})
+    return make_design(spec.design, factors)
+
+
+def design_points(raw: dict, spec: DesignSpec) -> tuple[Design, list[Point]]:
+    """The design and one `Point` per run (replicates of identical rows get consecutive seeds)."""
+    design = build_design(raw, spec)
+    seen: dict[tuple, int] = {}
+    points = []
+    for row in design.actual:
+        key = tuple(round(float(v), 12) for v in row)
+        for r in range(spec.replicates):
+            n = seen.get(key, 0)
+            seen[key] = n + 1
+            points.append(Point.make(spec.experiment, dict(zip(spec.factors, map(float, row))), spec.seed + n))
+    return design, points
