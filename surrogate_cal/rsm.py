@@ -97,6 +97,13 @@ class RSMFit:
         M = np.column_stack([t.column(X) for t in self.terms])
         return M @ np.asarray(self.result.params)
 
+    def predict_se(self, X_coded) -> np.ndarray:
+        """Standard error of the fitted mean at coded points (from the coefficient covariance)."""
+        X = np.atleast_2d(np.asarray(X_coded, dtype=float))
+        M = np.column_stack([t.column(X) for t in self.terms])
+        cov = np.asarray(self.result.cov_params())
+        return np.sqrt(np.einsum("ij,jk,ik->i", M, cov, M))
+
     def equation_coded(self, response: str = "Y") -> str:
         parts = []
         for t, b in zip(self.terms, self.result.params):
