@@ -151,6 +151,33 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_run(args) -> int:
+    from experiments.config import load_config
+    from surrogate_cal.pipeline import run_pipeline
+
+    raw = load_config(args.config)
+    with _progress() as prog:
+        tasks: dict[str, int] = {}
+
+        def progress(stage: str, summary, remaining: int, eta) -> None:
+            if stage not in tasks:
+                tasks[stage] = prog.add_task(stage, total=summary.total)
+            prog.update(tasks[stage], completed=summary.done + summary.failed,
+                        description=f"{stage}: {summary.done} done, {summary.failed} failed, {remaining} to go")
+
+        res = run_pipeline(raw, args.preset, args.out, workers=args.workers, progress=progress)
+    if args.json:
+        print(json.dumps(res, default=float))
+    else:
+        print(f"calibration ({res['preset']} preset): report {res['report']}")
+        for name, t in res["targets"].items():
+            print(f"  {name}: measured {t['measured']:.2f}, verified {t['verified']:.2f} "
+                  f"({100 * t['relative_error']:+.1f} %)")
+        for k, v in res["parameters"].items():
+            print(f"  {k} = {v:.4g}")
+    return 0
+
+
 def _config_seed(path) -> int:
     from experiments.config import load_config
 
@@ -208,6 +235,14 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--retry-failed", action="store_true", help="run stored failures again")
     w.add_argument("--json", action="store_true", help="print one JSON object: total, done, cached, failed, ...")
     w.set_defaults(func=cmd_sweep)
+
+    r = sub.add_parser("run", help="the whole calibration: designs, sweep, response surfaces, search, DEM verification, report")
+    r.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
+    r.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+    r.add_argument("--out", default="out/calibration", help="output folder (store, tables, report.html)")
+    r.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    r.add_argument("--json", action="store_true", help="print one JSON object: parameters, targets, ...")
+    r.set_defaults(func=cmd_run)
     return p
 
 

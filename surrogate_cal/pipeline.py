@@ -135,3 +135,84 @@ def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int = 4
         results[name] = {"target": {"value": t.value, "std": t.std, "note": t.note}, "solutions": listed,
                          "identifiability": ident}
     return results
+
+
+def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=(101, 102, 103), top: int = 1,
+                 workers: int | None = None, progress=None) -> dict:
+    """Full DEM at the best ``top`` solution(s) of each design with replicate ``seeds`` (runs go to
+    the store, so a rerun is free); simulated vs target with the relative error (paper Table 9)."""
+    import numpy as np
+
+    from .sweep import Point
+
+    cal = calibration_config(raw)
+    store = ResultsStore(Path(out) / cal.store)
+    table = {}
+    for name, res in search.items():
+        spec = cal.designs[name]
+        rows = []
+        for sol in res["solutions"][:top]:
+            pts = [Point.make(spec.experiment, sol["parameters"], s) for s in seeds]
+            summ = run_sweep(raw, pts, store, preset=preset, workers=workers or cal.workers,
+                             scheduler=cal.scheduler, progress=None if progress is None else
+                             (lambda s, rem, eta, _n=name: progress(f"verify {_n}", s, rem, eta)))
+            vals = [store.get(k)["value"] for k in summ.keys]
+            vals = np.array([v for v in vals if v is not None], float)
+            mean = float(vals.mean()) if vals.size else float("nan")
+            sd = float(vals.std(ddof=1)) if vals.size > 1 else float("nan")
+            target = res["target"]["value"]
+            rows.append({"rank": sol["rank"], "parameters": sol["parameters"], "seeds": list(seeds),
+                         "values": vals.tolist(), "simulated_mean": mean, "simulated_sd": sd,
+                         "surrogate_predicted": sol["predicted"], "target": target,
+                         "relative_error": (mean - target) / target if target else float("nan"),
+                         "failed": summ.failed})
+        table[name] = rows
+    return table
+
+
+def run_pipeline(raw: dict, preset: str | None, out, workers: int | None = None, verify_seeds=(101, 102, 103),
+                 starts: int = 40, trials: int = 200, progress=None) -> dict:
+    """Design, sweep, fit, search, verify and report, reusing every stored run. Returns the summary
+    that ``surrogate-cal run --json`` prints and writes ``report.html`` + ``summary.json``."""
+    import json
+    import time
+
+    from dem.versions import software_versions
+
+    from .report import write_report
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    sweep = sweep_stage(raw, preset, out, workers=workers, progress=progress)
+    fits = fit_stage(raw, preset, out)
+    search = search_stage(raw, preset, fits, out, starts=starts, trials=trials)
+    verify = verify_stage(raw, preset, search, out, seeds=verify_seeds, workers=workers, progress=progress)
+    chosen = {}
+    targets = {}
+    for name, rows in verify.items():
+        if rows:
+            chosen.update(rows[0]["parameters"])
+            targets[name] = {"measured": rows[0]["target"], "verified": rows[0]["simulated_mean"],
+                             "verified_sd": rows[0]["simulated_sd"], "relative_error": rows[0]["relative_error"]}
+    summary = {
+        "preset": preset if preset is not None else raw.get("default_preset"),
+        "config": raw.get("_source"),
+        "parameters": chosen,
+        "targets": targets,
+        "identifiability": {n: s["identifiability"] for n, s in search.items()},
+        "sweep": {k: sweep[k] for k in ("total", "done", "cached", "failed", "ran")},
+        "wall_seconds": time.perf_counter() - t0,
+        "versions": software_versions(),
+        "report": str(out / "report.html"),
+    }
+    provenance = {k: summary[k] for k in ("preset", "config", "sweep", "wall_seconds", "versions")}
+    provenance["verify_seeds"] = list(verify_seeds)
+    provenance["targets_note"] = ("The paper's measured angles are not in our copy: the targets are the engine's own "
+                                  "angles at the paper's printed optimum (soil-soil friction pair read as swapped), "
+                                  "per preset. The pipeline should recover that optimum where the data can "
+                                  "identify it; see 'Can the data decide?'.")
+    write_report(out, fits, search, verify, provenance)
+    (out / "summary.json").write_text(json.dumps({**summary, "search": search, "verification": verify}, indent=1,
+                                                 default=float), encoding="utf-8")
+    return summary

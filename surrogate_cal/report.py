@@ -1,0 +1,114 @@
+"""The calibration report: an HTML page with PNG plots and CSV tables (written by `write_report`)."""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+
+def _table(df: pd.DataFrame, floatfmt: str = "{:.4g}") -> str:
+    def cell(v):
+        if isinstance(v, float):
+            return "" if not math.isfinite(v) else floatfmt.format(v)
+        return html.escape(str(v))
+
+    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in [df.index.name or ""] + list(df.columns))
+    body = "".join(
+        "<tr>" + f"<td>{html.escape(str(i))}</td>" + "".join(f"<td>{cell(v)}</td>" for v in row) + "</tr>"
+        for i, row in zip(df.index, df.itertuples(index=False))
+    )
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _plots(name: str, fit, design, out: Path) -> list[str]:
+    from experiments.measure._figures import pyplot, save_png
+
+    plt = pyplot()
+    files = []
+    # predicted vs actual
+    fig, ax = plt.subplots(figsize=(4.5, 4.5), dpi=110)
+    yhat = fit.predict(fit.X)
+    ax.plot(fit.y, yhat, "o")
+    lo, hi = min(fit.y.min(), yhat.min()), max(fit.y.max(), yhat.max())
+    ax.plot([lo, hi], [lo, hi], "k--", lw=1)
+    ax.set_xlabel("DEM (actual)")
+    ax.set_ylabel("response surface (predicted)")
+    ax.set_title(f"{name}: predicted vs actual")
+    files.append(str(save_png(fig, out / f"{name}_pred_vs_actual.png")))
+    # contour of the two most significant linear factors, the third at its centre
+    lin = [t for t in fit.terms if len(t.factors) == 1]
+    if len(lin) >= 2:
+        pv = [(fit.anova.loc[t.label, "p"], t.factors[0]) for t in lin]
+        (_, i), (_, j) = sorted(pv)[:2]
+        g = np.linspace(-1, 1, 61)
+        A, B = np.meshgrid(g, g)
+        X = np.zeros((A.size, fit.X.shape[1]))
+        X[:, i], X[:, j] = A.ravel(), B.ravel()
+        Z = fit.predict(X).reshape(A.shape)
+        fi, fj = design.factors[i], design.factors[j]
+        ai = fi.center + A * fi.half_range
+        bj = fj.center + B * fj.half_range
+        fig, ax = plt.subplots(figsize=(5.5, 4.5), dpi=110)
+        cs = ax.contourf(ai, bj, Z, levels=15, cmap="viridis")
+        ax.contour(ai, bj, Z, levels=15, colors="k", linewidths=0.4)
+        fig.colorbar(cs, ax=ax, label=name)
+        ax.set_xlabel(fi.name)
+        ax.set_ylabel(fj.name)
+        ax.set_title(f"{name}: response surface (other factors at their centre)")
+        files.append(str(save_png(fig, out / f"{name}_contour.png")))
+    return files
+
+
+def write_report(out: Path, fits: dict, search: dict, verify: dict, provenance: dict) -> Path:
+    out = Path(out)
+    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>surrogate-cal calibration</title>",
+             "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse;"
+             "margin:1em 0}td,th{border:1px solid #ccc;padding:2px 6px;font-size:90%}h2{margin-top:2em}</style>"
+             "</head><body><h1>Calibration report</h1>"]
+    note = provenance.get("targets_note")
+    if note:
+        parts.append(f"<p><b>Targets.</b> {html.escape(note)}</p>")
+    for name, f in fits.items():
+        fit, design = f["fit"], f["design"]
+        parts.append(f"<h2>{html.escape(name)}: design and responses</h2>")
+        rows = pd.DataFrame([{**r["params"], "seed": r["seed"], "value": r["value"]} for r in f["rows"]])
+        rows.index = pd.RangeIndex(1, len(rows) + 1, name="run")
+        rows.to_csv(out / f"design_{name}.csv")
+        parts.append(_table(rows))
+        for w in f["warnings"]:
+            parts.append(f"<p>warning: {html.escape(w)}</p>")
+        parts.append(f"<h3>ANOVA (quadratic model, coded units)</h3>{_table(fit.anova)}")
+        parts.append("<p>" + ", ".join(f"{k} = {v:.4g}" for k, v in fit.stats.items()) + "</p>")
+        parts.append(f"<h3>Coefficients</h3>{_table(fit.coefficients)}")
+        low = [x.low for x in design.factors]
+        high = [x.high for x in design.factors]
+        parts.append(f"<h3>Equations</h3><pre>{html.escape(fit.equation_coded(name))}\n"
+                     f"{html.escape(fit.equation_actual(low, high, name))}</pre>")
+        for png in _plots(name, fit, design, out):
+            parts.append(f"<img src='{Path(png).name}' style='max-width:48%'>")
+        if name in search:
+            s = search[name]
+            sol = pd.DataFrame([{**x["parameters"], "predicted": x["predicted"], "misfit_chi2": x["misfit_chi2"],
+                                 "warnings": "; ".join(x["warnings"])} for x in s["solutions"]])
+            sol.index = pd.RangeIndex(1, len(sol) + 1, name="rank")
+            sol.to_csv(out / f"solutions_{name}.csv")
+            parts.append(f"<h3>Solutions (target {s['target']['value']:g} ± {s['target']['std']:g})</h3>{_table(sol)}")
+            ident = pd.DataFrame(s["identifiability"]).T
+            ident.index.name = "parameter"
+            parts.append(f"<h3>Can the data decide?</h3>{_table(ident)}")
+        if name in verify:
+            v = pd.DataFrame([{"rank": r["rank"], "simulated_mean": r["simulated_mean"], "simulated_sd": r["simulated_sd"],
+                               "target": r["target"], "relative_error_%": 100 * r["relative_error"],
+                               "seeds": r["seeds"]} for r in verify[name]]).set_index("rank")
+            v.to_csv(out / f"verification_{name}.csv")
+            parts.append(f"<h3>Verification by full DEM</h3>{_table(v)}")
+    parts.append(f"<h2>Provenance</h2><pre>{html.escape(json.dumps(provenance, indent=1, default=str))}</pre>")
+    parts.append("</body></html>")
+    path = out / "report.html"
+    path.write_text("\n".join(parts), encoding="utf-8")
+    return path
