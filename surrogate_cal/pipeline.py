@@ -1,7 +1,9 @@
 """The calibration chain, stage by stage (what ``surrogate-cal sweep`` / ``run`` call).
 
-Stages: `sweep_stage` (designs -> DEM runs in the results store). Fitting, search, verification
-and the report build on the store (issue 4, in progress).
+`sweep_stage` (designs -> runs in the results store), `fit_stage` (quadratic response surface and
+ANOVA per design), `search_stage` (SLSQP multistart + Optuna on the surfaces against the preset's
+targets), `verify_stage` (full DEM at the solutions with replicate seeds) and `run_pipeline` (all of
+them plus the HTML report). Every stage reads the store, so a rerun only does what is missing.
 """
 
 from __future__ import annotations
@@ -97,8 +99,6 @@ def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int = 4
     """Per design (the paper calibrates each test on its own factors): SLSQP multistart and Optuna
     TPE on the RSM against the preset's target; distinct ranked solutions with warnings and the
     identifiability of each parameter."""
-    import numpy as np
-
     from dem.errors import ConfigError
 
     from .doe import to_actual

@@ -1,0 +1,78 @@
+"""The calibration chain end to end: on the analytic experiment (known truth, seconds), and on
+the fast preset of configs/paper.yaml (real DEM, a few minutes on 2 cores)."""
+
+import json
+import os
+
+import pytest
+import yaml
+
+from experiments.config import load_config, set_value
+from surrogate_cal.cli import main
+from surrogate_cal.pipeline import run_pipeline
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PAPER = os.path.join(ROOT, "configs", "paper.yaml")
+FACTORS = ["soil_soil.restitution", "soil_soil.rolling_friction", "soil_soil.static_friction"]
+
+
+def toy_config():
+    raw = load_config(PAPER)
+    # truth: mostly static friction, a little rolling, restitution almost nothing
+    set_value(raw, "experiments.analytic", {
+        "intercept": 30.0, "linear": {"soil_soil.static_friction": 6.0, "soil_soil.rolling_friction": 1.0,
+                                      "soil_soil.restitution": 0.2},
+        "quadratic": {"soil_soil.static_friction": -0.8}, "noise_sd": 0.2})
+    truth_static_coded = 0.3
+    target = 30.0 + 6.0 * truth_static_coded - 0.8 * truth_static_coded ** 2
+    raw["calibration"] = {
+        "designs": {"toy": {"experiment": "analytic", "factors": FACTORS,
+                            "design": {"kind": "central_composite", "alpha": "rotatable", "center": 6,
+                                       "axial_within_range": True}}},
+        "targets": {"paper": {"toy": {"value": target, "std": 0.2}}},
+    }
+    return raw, 0.5 + 0.2 * truth_static_coded
+
+
+def test_pipeline_on_a_known_truth(tmp_path):
+    raw, static_truth = toy_config()
+    res = run_pipeline(raw, None, tmp_path, workers=1, starts=20, trials=60)
+    assert res["sweep"] == {"total": 20, "done": 20, "cached": 0, "failed": 0, "ran": 20}
+    ident = res["identifiability"]["toy"]
+    assert ident["soil_soil.static_friction"]["identified"]
+    assert not ident["soil_soil.restitution"]["identified"]  # the target cannot decide it
+    assert res["parameters"]["soil_soil.static_friction"] == pytest.approx(static_truth, abs=0.05)
+    t = res["targets"]["toy"]
+    assert abs(t["relative_error"]) < 0.02
+    for f in ("report.html", "anova_toy.csv", "design_toy.csv", "solutions_toy.csv", "verification_toy.csv",
+              "toy_pred_vs_actual.png", "toy_contour.png", "summary.json"):
+        assert (tmp_path / f).exists(), f
+    html = (tmp_path / "report.html").read_text()
+    assert "ANOVA" in html and "Lack of Fit" in html and "Can the data decide?" in html
+    # everything is cached on a second run
+    again = run_pipeline(raw, None, tmp_path, workers=1, starts=20, trials=60)
+    assert again["sweep"]["ran"] == 0 and again["parameters"] == res["parameters"]
+
+
+def test_cli_run_json_on_the_known_truth(tmp_path, capsys):
+    raw, _ = toy_config()
+    raw.pop("_source")
+    cfg = tmp_path / "toy.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
+    assert main(["run", str(cfg), "--out", str(tmp_path / "out"), "--workers", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert set(FACTORS) <= set(out["parameters"])
+    t = out["targets"]["toy"]
+    assert {"measured", "verified", "relative_error"} <= set(t)
+
+
+def test_pipeline_end_to_end_on_the_fast_preset(tmp_path):
+    """The real chain on DEM: two 20-run designs, fits, search, 3-seed verification (~4 min)."""
+    res = run_pipeline(load_config(PAPER), "fast", tmp_path, workers=2, starts=20, trials=100)
+    assert res["sweep"]["failed"] == 0 and res["sweep"]["done"] == 40
+    for name in ("repose", "sliding"):
+        assert abs(res["targets"][name]["relative_error"]) < 0.1, res["targets"][name]
+    # the sliding angle pins down the soil-steel static friction: the optimum's 0.31
+    assert res["identifiability"]["sliding"]["soil_steel.static_friction"]["identified"]
+    assert res["parameters"]["soil_steel.static_friction"] == pytest.approx(0.31, abs=0.03)
+    assert not res["identifiability"]["sliding"]["soil_steel.restitution"]["identified"]
