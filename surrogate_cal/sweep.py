@@ -10,11 +10,13 @@ so workers never contend for it; a sweep killed at any moment resumes where it s
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import time
 import traceback
 from collections.abc import Mapping
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -168,19 +170,35 @@ def _run_local(raw, todo, store, preset, sets, workers, summary, progress, t_sta
                 rem = len(todo) - k - 1
                 progress(summary, rem, _eta(t_start, summary.ran, rem, 1))
         return
-    with ProcessPoolExecutor(max_workers=n) as pool:
+    # spawn, not fork: a process that already ran the engine's OpenMP kernels cannot fork safely
+    # (GNU OpenMP terminates the child), and spawned workers start from a clean state
+    with ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = {}
         for p in todo:
             store.mark_running(p.key, p.point.experiment, p.config_hash, p.point.param_dict, p.point.seed, p.preset)
-            f = pool.submit(_execute, raw, p.point.experiment, preset, tuple(sets) + p.point.params, p.point.seed)
+            try:
+                f = pool.submit(_execute, raw, p.point.experiment, preset, tuple(sets) + p.point.params, p.point.seed)
+            except BrokenProcessPool as exc:
+                _record(store, p, _died(exc), summary)
+                continue
             futures[f] = p
         pending = set(futures)
         while pending:
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in finished:
-                _record(store, futures[f], f.result(), summary)
+                try:
+                    out = f.result()
+                except BrokenProcessPool as exc:  # a worker was killed (out of memory, a signal, a crash)
+                    out = _died(exc)
+                _record(store, futures[f], out, summary)
             if progress is not None:
                 progress(summary, len(pending), _eta(t_start, summary.ran, len(pending), n))
+
+
+def _died(exc: Exception) -> dict[str, Any]:
+    return {"status": "failed", "error_type": "WorkerDied",
+            "error": f"the worker process died before the run finished ({exc}); rerun with --retry-failed",
+            "wall_seconds": 0.0}
 
 
 def _run_dask(raw, todo, store, preset, sets, scheduler, summary, progress, t_start) -> None:

@@ -152,3 +152,18 @@ def test_cli_sweep_json_counts(tmp_path, capsys):
     assert main(args) == 0
     again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert (again["total"], again["done"], again["cached"], again["ran"]) == (11, 11, 11, 0)
+
+
+def test_parallel_sweep_after_the_engine_ran_in_this_process(tmp_path):
+    """Workers are spawned: a worker forked from a process that has used the engine's OpenMP
+    kernels is killed by GNU OpenMP as soon as it runs a kernel itself."""
+    from experiments.run import run_experiment
+
+    paper = load_config(os.path.join(ROOT, "configs", "paper.yaml"))
+    tiny = (("experiments.sliding.sample.mass", 0.01), ("experiments.sliding.tilt.max_angle_deg", 1.0),
+            ("experiments.sliding.vtk", False))
+    run_experiment(paper, "sliding", "fast", tiny + (("threads", 2),), 1)
+    st = ResultsStore(tmp_path / "r.sqlite")
+    pts = [Point.make("sliding", {"soil_steel.static_friction": mu}, 1) for mu in (0.3, 0.4)]
+    s = run_sweep(paper, pts, st, preset="fast", sets=tiny, workers=2)
+    assert (s.done, s.failed) == (2, 0), s.errors
