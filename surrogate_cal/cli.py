@@ -178,6 +178,38 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_stage(args) -> int:
+    """fit / search / verify on what the store holds (run `sweep` first)."""
+    from experiments.config import load_config
+    from surrogate_cal import pipeline as pl
+
+    raw = load_config(args.config)
+    fits = pl.fit_stage(raw, args.preset, args.out)
+    out: dict = {"fit": {n: {"stats": f["fit"].stats, "anova": json.loads(f["fit"].anova.to_json(orient="index")),
+                             "warnings": f["warnings"]} for n, f in fits.items()}}
+    if args.command in ("search", "verify"):
+        out["search"] = pl.search_stage(raw, args.preset, fits, args.out)
+    if args.command == "verify":
+        out["verification"] = pl.verify_stage(raw, args.preset, out["search"], args.out, workers=args.workers)
+    if args.json:
+        print(json.dumps(out, default=float))
+        return 0
+    for name, f in fits.items():
+        st = f["fit"].stats
+        print(f"{name}: R2 {st['r2']:.3f}, adj R2 {st['adj_r2']:.3f}, pred R2 {st['pred_r2']:.3f}, "
+              f"CV {st['cv_percent']:.1f} %, adeq precision {st['adeq_precision']:.2f} (tables in {args.out})")
+        for w in f["warnings"]:
+            print(f"  warning: {w}")
+    for name, s in out.get("search", {}).items():
+        for sol in s["solutions"]:
+            pars = ", ".join(f"{k} = {v:.4g}" for k, v in sol["parameters"].items())
+            print(f"  {name} solution {sol['rank']}: {pars} -> {sol['predicted']:.2f} (target {s['target']['value']:g})")
+    for name, rows in out.get("verification", {}).items():
+        for r in rows:
+            print(f"  {name} verified: {r['simulated_mean']:.2f} vs {r['target']:g} ({100 * r['relative_error']:+.1f} %)")
+    return 0
+
+
 def _config_seed(path) -> int:
     from experiments.config import load_config
 
@@ -243,6 +275,17 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
     r.add_argument("--json", action="store_true", help="print one JSON object: parameters, targets, ...")
     r.set_defaults(func=cmd_run)
+
+    for name, text in (("fit", "fit the response surfaces on the stored runs; write ANOVA, coefficients, equations"),
+                       ("search", "fit, then search the surfaces for the parameters that hit the targets"),
+                       ("verify", "fit, search, then verify the best solution by full DEM (3 seeds)")):
+        g = sub.add_parser(name, help=text)
+        g.add_argument("config", help="config file with a calibration section")
+        g.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+        g.add_argument("--out", default="out/calibration", help="the folder holding the store (as for sweep)")
+        g.add_argument("--workers", type=int, default=None, help="worker processes for verify")
+        g.add_argument("--json", action="store_true", help="print one JSON object")
+        g.set_defaults(func=cmd_stage)
     return p
 
 

@@ -76,3 +76,21 @@ def test_pipeline_end_to_end_on_the_fast_preset(tmp_path):
     assert res["identifiability"]["sliding"]["soil_steel.static_friction"]["identified"]
     assert res["parameters"]["soil_steel.static_friction"] == pytest.approx(0.31, abs=0.03)
     assert not res["identifiability"]["sliding"]["soil_steel.restitution"]["identified"]
+
+
+def test_stage_commands_on_a_stored_sweep(tmp_path, capsys):
+    raw, _ = toy_config()
+    raw.pop("_source")
+    cfg = tmp_path / "toy.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
+    out = str(tmp_path / "out")
+    assert main(["sweep", str(cfg), "--out", out, "--workers", "1", "--json"]) == 0
+    capsys.readouterr()
+    assert main(["fit", str(cfg), "--out", out, "--json"]) == 0
+    fit = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert fit["fit"]["toy"]["stats"]["r2"] > 0.9 and "Lack of Fit" in fit["fit"]["toy"]["anova"]
+    assert main(["search", str(cfg), "--out", out, "--json"]) == 0
+    found = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert found["search"]["toy"]["solutions"]
+    assert main(["verify", str(cfg), "--out", out, "--workers", "1"]) == 0
+    assert "toy verified" in capsys.readouterr().out
