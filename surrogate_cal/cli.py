@@ -268,24 +268,20 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--json", action="store_true", help="print one JSON object: total, done, cached, failed, ...")
     w.set_defaults(func=cmd_sweep)
 
-    r = sub.add_parser("run", help="the whole calibration: designs, sweep, response surfaces, search, DEM verification, report")
-    r.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
-    r.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
-    r.add_argument("--out", default="out/calibration", help="output folder (store, tables, report.html)")
-    r.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
-    r.add_argument("--json", action="store_true", help="print one JSON object: parameters, targets, ...")
-    r.set_defaults(func=cmd_run)
-
-    for name, text in (("fit", "fit the response surfaces on the stored runs; write ANOVA, coefficients, equations"),
-                       ("search", "fit, then search the surfaces for the parameters that hit the targets"),
-                       ("verify", "fit, search, then verify the best solution by full DEM (3 seeds)")):
+    stages = (
+        ("run", cmd_run, "the whole calibration: designs, sweep, response surfaces, search, DEM verification, report"),
+        ("fit", cmd_stage, "fit the response surfaces on the stored runs; write ANOVA, coefficients, equations"),
+        ("search", cmd_stage, "fit, then search the surfaces for the parameters that hit the targets"),
+        ("verify", cmd_stage, "fit, search, then verify the best solution by full DEM (3 seeds)"),
+    )
+    for name, func, text in stages:
         g = sub.add_parser(name, help=text)
-        g.add_argument("config", help="config file with a calibration section")
+        g.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
         g.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
-        g.add_argument("--out", default="out/calibration", help="the folder holding the store (as for sweep)")
-        g.add_argument("--workers", type=int, default=None, help="worker processes for verify")
+        g.add_argument("--out", default="out/calibration", help="output folder (store, tables, report.html)")
+        g.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
         g.add_argument("--json", action="store_true", help="print one JSON object")
-        g.set_defaults(func=cmd_stage)
+        g.set_defaults(func=func)
     return p
 
 
