@@ -151,6 +151,8 @@ calibration:
     fast:
       repose: {value: 27.0, std: 2.2, note: "engine at the optimum, fast preset, seeds 1-5"}
       sliding: {value: 15.6, std: 0.3, note: "engine at the optimum, fast preset, seeds 1-5"}
+  search: {starts: 40, trials: 200, sampler: tpe, solutions: 5, seed: 0}   # sampler: tpe or cmaes
+  verify_seeds: [101, 102, 103]  # full DEM at the best solution, like the paper's Table 9
 
 default_preset: paper
 presets:

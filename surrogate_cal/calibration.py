@@ -21,7 +21,7 @@ would have no pure error.
 
 from __future__ import annotations
 
-from typing import Any, Optional
+from typing import Any, Literal, Optional
 
 from pydantic import Field
 
@@ -46,6 +46,14 @@ class Target(_Model):
     note: Optional[str] = Field(None, description="where the value comes from")
 
 
+class SearchSettings(_Model):
+    starts: Int = Field(40, ge=1, description="SLSQP starts (Latin hypercube)")
+    trials: Int = Field(200, ge=0, description="Optuna trials (0 = none)")
+    sampler: Literal["tpe", "cmaes"] = Field("tpe", description="Optuna sampler: tpe or cmaes")
+    solutions: Int = Field(5, ge=1, description="distinct solutions reported")
+    seed: Int = Field(0, ge=0, description="seed of the starts and of the sampler")
+
+
 class CalibrationConfig(_Model):
     store: str = Field("results.sqlite", description="results store file, relative to the output folder")
     workers: Optional[Int] = Field(None, ge=1, description="worker processes; null = CPU count")
@@ -54,6 +62,8 @@ class CalibrationConfig(_Model):
     targets: dict[str, dict[str, Target]] = Field(
         default_factory=dict, description="preset -> design name -> target"
     )
+    search: SearchSettings = Field(default_factory=SearchSettings, description="search settings")
+    verify_seeds: list[int] = Field([101, 102, 103], min_length=1, description="seeds of the DEM verification")
 
 
 def calibration_config(raw: dict) -> CalibrationConfig:

@@ -94,8 +94,8 @@ def fit_stage(raw: dict, preset: str | None, out, backward: bool = False) -> dic
     return fits
 
 
-def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int = 40, trials: int = 200,
-                 seed: int = 0, max_solutions: int = 5) -> dict:
+def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int | None = None,
+                 trials: int | None = None) -> dict:
     """Per design (the paper calibrates each test on its own factors): SLSQP multistart and Optuna
     TPE on the RSM against the preset's target; distinct ranked solutions with warnings and the
     identifiability of each parameter."""
@@ -105,6 +105,10 @@ def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int = 4
     from .search import distinct_solutions, identifiability, optuna_search, slsqp_multistart, solution_warnings
 
     cal = calibration_config(raw)
+    cfg = cal.search
+    starts = cfg.starts if starts is None else starts
+    trials = cfg.trials if trials is None else trials
+    seed, max_solutions = cfg.seed, cfg.solutions
     chosen_preset = preset if preset is not None else raw.get("default_preset")
     targets = cal.targets.get(chosen_preset)
     if not targets:
@@ -120,8 +124,9 @@ def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int = 4
         tg = {name: (t.value, t.std)}
         k = len(spec.factors)
         cands = slsqp_multistart(predictors, tg, k, starts, seed)
-        cands += optuna_search(predictors, tg, list(spec.factors), trials, seed, "tpe",
-                               f"sqlite:///{Path(out) / 'optuna.sqlite'}", f"{name}-{chosen_preset}")
+        if trials:
+            cands += optuna_search(predictors, tg, list(spec.factors), trials, seed, cfg.sampler,
+                                   f"sqlite:///{Path(out) / 'optuna.sqlite'}", f"{name}-{chosen_preset}-{cfg.sampler}")
         sols = distinct_solutions(cands, predictors, tg, lambda x: float(fit.predict_se(x)[0]), max_solutions)
         ident = identifiability(cands, list(spec.factors))
         listed = []
@@ -137,7 +142,7 @@ def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int = 4
     return results
 
 
-def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=(101, 102, 103), top: int = 1,
+def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=None, top: int = 1,
                  workers: int | None = None, progress=None) -> dict:
     """Full DEM at the best ``top`` solution(s) of each design with replicate ``seeds`` (runs go to
     the store, so a rerun is free); simulated vs target with the relative error (paper Table 9)."""
@@ -146,6 +151,7 @@ def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=(101, 1
     from .sweep import Point
 
     cal = calibration_config(raw)
+    seeds = tuple(cal.verify_seeds) if seeds is None else tuple(seeds)
     store = ResultsStore(Path(out) / cal.store)
     table = {}
     for name, res in search.items():
@@ -170,8 +176,8 @@ def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=(101, 1
     return table
 
 
-def run_pipeline(raw: dict, preset: str | None, out, workers: int | None = None, verify_seeds=(101, 102, 103),
-                 starts: int = 40, trials: int = 200, progress=None) -> dict:
+def run_pipeline(raw: dict, preset: str | None, out, workers: int | None = None, verify_seeds=None,
+                 starts: int | None = None, trials: int | None = None, progress=None) -> dict:
     """Design, sweep, fit, search, verify and report, reusing every stored run. Returns the summary
     that ``surrogate-cal run --json`` prints and writes ``report.html`` + ``summary.json``."""
     import json
@@ -207,7 +213,7 @@ def run_pipeline(raw: dict, preset: str | None, out, workers: int | None = None,
         "report": str(out / "report.html"),
     }
     provenance = {k: summary[k] for k in ("preset", "config", "sweep", "wall_seconds", "versions")}
-    provenance["verify_seeds"] = list(verify_seeds)
+    provenance["verify_seeds"] = list(verify_seeds or calibration_config(raw).verify_seeds)
     provenance["targets_note"] = ("The paper's measured angles are not in our copy: the targets are the engine's own "
                                   "angles at the paper's printed optimum (soil-soil friction pair read as swapped), "
                                   "per preset. The pipeline should recover that optimum where the data can "

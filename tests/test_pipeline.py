@@ -94,3 +94,16 @@ def test_stage_commands_on_a_stored_sweep(tmp_path, capsys):
     assert found["search"]["toy"]["solutions"]
     assert main(["verify", str(cfg), "--out", out, "--workers", "1"]) == 0
     assert "toy verified" in capsys.readouterr().out
+
+
+def test_cmaes_search_from_the_config(tmp_path):
+    raw, static_truth = toy_config()
+    raw["calibration"]["search"] = {"sampler": "cmaes", "trials": 80, "starts": 5}
+    res = run_pipeline(raw, None, tmp_path, workers=1)
+    assert res["parameters"]["soil_soil.static_friction"] == pytest.approx(static_truth, abs=0.05)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    methods = {s["method"] for s in summary["search"]["toy"]["solutions"]}
+    assert methods <= {"slsqp", "optuna-cmaes"}
+    raw["calibration"]["search"] = {"sampler": "annealing"}
+    with pytest.raises(Exception, match=r"(?s)calibration: 1 problem.*search.sampler.*annealing"):
+        run_pipeline(raw, None, tmp_path / "b", workers=1)
