@@ -35,17 +35,18 @@ from pydantic import Field, model_validator
 
 from dem.errors import ConfigError, MeasurementError
 from dem.insertion import CylinderRegion
-from dem.scene import Bool, Int, Real, Vec2, _fail, _Model
+from dem.scene import Int, Real, Vec2, _fail, _Model
 from dem.walls import primitives as P
 
 from .config import ResolvedConfig
 from .measure.repose import measure_repose, plot_repose
 from .registry import ExperimentResult, register
 from .setup import (
-    Recorder,
     SettleSettings,
+    OutputSettings,
     build_simulation,
     finish,
+    movie_recorder,
     run_until_settled,
     settle_warning,
     soil_insertion,
@@ -114,17 +115,14 @@ class ReposeMeasure(_Model):
         return self
 
 
-class ReposeSettings(_Model):
+class ReposeSettings(OutputSettings):
     sample: ReposeSample = Field(default_factory=ReposeSample)
     funnel: Funnel
     plate: Plate
     fill: Fill = Field(default_factory=Fill)
     settle: SettleSettings = Field(default_factory=SettleSettings)
     measure: ReposeMeasure = Field(default_factory=ReposeMeasure)
-    movie: Optional[Real] = Field(
-        None, gt=0, description="simulated time between VTK movie frames (s), written to OUT/movie; null = none"
-    )
-    vtk: Bool = Field(True, description="write the final state as VTK files")
+
 
 
 @register
@@ -170,7 +168,7 @@ class Repose:
         t_start = time.perf_counter()
         s: ReposeSettings = cfg.settings
         sim = self.build(cfg, seed, threads)
-        recorder = Recorder(Path(out) / "movie", s.movie) if (out is not None and s.movie) else None
+        recorder = movie_recorder(s, out)
         settle = run_until_settled(sim, s.settle, progress, "pour and settle", recorder)
         sph = sim.sphere_table()
         pos = np.column_stack([sph["x"], sph["y"], sph["z"]])

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
@@ -13,7 +14,8 @@ from dem.contact.models import ContactModel
 from dem.insertion import Insertion
 from dem.materials import Interaction, Material
 from dem.output import vtk
-from dem.scene import Real, _Model
+from dem.output.writer import write_vtk_frame
+from dem.scene import Bool, Real, _Model
 from dem.simulation import Safety, Simulation, TimeStep
 from dem.templates import mass_properties
 from pydantic import Field
@@ -29,6 +31,15 @@ class SettleSettings(_Model):
     check_interval: Real = Field(0.05, gt=0, description="time between checks (s)")
     min_time: Real = Field(0.1, ge=0, description="shortest settling time after the last insertion (s)")
     max_time: Real = Field(3.0, gt=0, description="longest settling time (s); a warning if reached")
+
+
+class OutputSettings(_Model):
+    """Output settings every virtual test has (its Settings schema derives from this)."""
+
+    movie: Optional[Real] = Field(
+        None, gt=0, description="simulated time between VTK movie frames (s), written to OUT/movie; null = none"
+    )
+    vtk: Bool = Field(True, description="write the test's end states (settled, final) as VTK files")
 
 
 def build_simulation(cfg: ResolvedConfig, domain, seed: int, threads: int | None = None) -> Simulation:
@@ -136,23 +147,19 @@ class Recorder:
         self.next_time = sim.time + self.every * (1 - 1e-6)
         k = self.count
         self.count += 1
-        s = sim.sphere_table()
-        pos = np.column_stack([s["x"], s["y"], s["z"]])
-        vel = np.column_stack([s["v_x"], s["v_y"], s["v_z"]])
-        name = f"movie_{k:05d}_particles.vtp"
-        vtk.write_particles(self.out / name, pos, s["radius"],
-                            {"velocity": vel, "speed": np.linalg.norm(vel, axis=1), "body": s["body"]})
-        self.entries.append((sim.time, name, 0))
-        for part, (wname, tri) in enumerate(sim.wall_triangles(), start=1):
-            wfile = f"movie_{k:05d}_wall_{wname}.vtp"
-            vtk.write_mesh(self.out / wfile, tri)
-            self.entries.append((sim.time, wfile, part))
+        self.entries += write_vtk_frame(sim, self.out, f"movie_{k:05d}_particles.vtp",
+                                        f"movie_{k:05d}_wall_{{wall}}.vtp")
         vtk.write_pvd(self.out / "movie.pvd", self.entries)
 
     def run(self, sim: Simulation, duration: float) -> None:
         if self.count == 0:
             self(sim)  # the first frame: the state before the recorded run
         sim.run(duration, snapshot_every=self.every, on_snapshot=self)
+
+
+def movie_recorder(settings: OutputSettings, out: Path | None) -> "Recorder | None":
+    """The recorder a test's ``movie`` setting asks for (None without a movie or an output folder)."""
+    return Recorder(Path(out) / "movie", settings.movie) if (out is not None and settings.movie) else None
 
 
 def advance(sim: Simulation, duration: float, recorder: Recorder | None = None) -> None:
@@ -191,22 +198,10 @@ def write_state_vtk(sim: Simulation, out: Path, stem: str) -> dict[str, str]:
     """The current particles and walls as VTK polydata for ParaView; returns {label: path}."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    s = sim.sphere_table()
-    pos = np.column_stack([s["x"], s["y"], s["z"]])
-    vel = np.column_stack([s["v_x"], s["v_y"], s["v_z"]])
-    files = {}
-    p = out / f"{stem}_particles.vtp"
-    vtk.write_particles(p, pos, s["radius"], {"velocity": vel, "speed": np.linalg.norm(vel, axis=1), "body": s["body"]})
-    files[f"{stem}_particles_vtk"] = str(p)
-    entries = [(sim.time, p.name, 0)]
-    for part, (wname, tri) in enumerate(sim.wall_triangles(), start=1):
-        wp = out / f"{stem}_wall_{wname}.vtp"
-        vtk.write_mesh(wp, tri)
-        entries.append((sim.time, wp.name, part))
+    entries = write_vtk_frame(sim, out, f"{stem}_particles.vtp", f"{stem}_wall_{{wall}}.vtp")
     pvd = out / f"{stem}.pvd"
     vtk.write_pvd(pvd, entries)
-    files[f"{stem}_pvd"] = str(pvd)
-    return files
+    return {f"{stem}_particles_vtk": str(out / entries[0][1]), f"{stem}_pvd": str(pvd)}
 
 
 def finish(exp, cfg: ResolvedConfig, seed: int, t_start: float, value: float, sim: Simulation | None,

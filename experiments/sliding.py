@@ -52,11 +52,12 @@ from .config import ResolvedConfig
 from .measure.sliding import default_threshold, plot_sliding, sliding_angle
 from .registry import ExperimentResult, register
 from .setup import (
-    Recorder,
     SettleSettings,
+    OutputSettings,
     advance,
     build_simulation,
     finish,
+    movie_recorder,
     run_until_settled,
     settle_warning,
     soil_insertion,
@@ -108,17 +109,14 @@ class SlidingMeasure(_Model):
     )
 
 
-class SlidingSettings(_Model):
+class SlidingSettings(OutputSettings):
     sample: SlidingSample = Field(default_factory=SlidingSample)
     plate: SlidingPlate
     deposit: Deposit = Field(default_factory=Deposit)
     settle: SettleSettings = Field(default_factory=SettleSettings)
     tilt: Tilt = Field(default_factory=Tilt)
     measure: SlidingMeasure = Field(default_factory=SlidingMeasure)
-    movie: Optional[Real] = Field(
-        None, gt=0, description="simulated time between VTK movie frames (s), written to OUT/movie; null = none"
-    )
-    vtk: Bool = Field(True, description="write the settled and final states as VTK files")
+
 
 
 @register
@@ -158,7 +156,7 @@ class Sliding:
         t_start = time.perf_counter()
         s: SlidingSettings = cfg.settings
         sim = self.build(cfg, seed, threads)
-        recorder = Recorder(Path(out) / "movie", s.movie) if (out is not None and s.movie) else None
+        recorder = movie_recorder(s, out)
         settle = run_until_settled(sim, s.settle, progress, "deposit and settle", recorder)
         warnings = list(cfg.warnings)
         warnings += settle_warning("soil", s.settle, settle)

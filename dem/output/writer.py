@@ -48,6 +48,27 @@ def _write_table(path: Path, table: dict[str, np.ndarray], fmt: str) -> None:
             w.writerow([repr(float(c[r])) if np.issubdtype(np.asarray(c).dtype, np.floating) else int(c[r]) for c in cols])
 
 
+def write_vtk_frame(sim, folder: Path, particles: str, wall: str, spheres: dict | None = None) -> list[tuple]:
+    """Write the simulation's live spheres and its walls, as they are now, as VTK polydata.
+
+    ``particles`` is the spheres' file name and ``wall`` a pattern with ``{wall}`` for each wall's
+    name, both relative to ``folder``; ``spheres`` is `Simulation.sphere_table()` if already taken.
+    Returns the ParaView collection entries ``(time, file, part)`` for `vtk.write_pvd`.
+    """
+    folder = Path(folder)
+    s = sim.sphere_table() if spheres is None else spheres
+    pos = np.column_stack([s["x"], s["y"], s["z"]])
+    vel = np.column_stack([s["v_x"], s["v_y"], s["v_z"]])
+    vtk.write_particles(folder / particles, pos, s["radius"],
+                        {"velocity": vel, "speed": np.linalg.norm(vel, axis=1), "body": s["body"]})
+    entries = [(sim.time, particles, 0)]
+    for part, (wname, tri) in enumerate(sim.wall_triangles(), start=1):
+        name = wall.format(wall=wname)
+        vtk.write_mesh(folder / name, tri)
+        entries.append((sim.time, name, part))
+    return entries
+
+
 class OutputWriter:
     """Callbacks for `Simulation.run` that write snapshots and wall-force samples under ``out``."""
 
@@ -75,18 +96,8 @@ class OutputWriter:
         spheres = sim.sphere_table()
         _write_table(self.out / "particles" / f"spheres_{k:06d}", spheres, self.fmt)
         if self.write_vtk:
-            pos = np.column_stack([spheres["x"], spheres["y"], spheres["z"]])
-            vel = np.column_stack([spheres["v_x"], spheres["v_y"], spheres["v_z"]])
-            name = f"vtk/particles_{k:06d}.vtp"
-            vtk.write_particles(
-                self.out / name, pos, spheres["radius"],
-                {"velocity": vel, "speed": np.linalg.norm(vel, axis=1), "body": spheres["body"]},
-            )
-            self._pvd.append((sim.time, name, 0))
-            for part, (wname, tri) in enumerate(sim.wall_triangles(), start=1):
-                wfile = f"vtk/wall_{wname}_{k:06d}.vtp"
-                vtk.write_mesh(self.out / wfile, tri)
-                self._pvd.append((sim.time, wfile, part))
+            self._pvd += write_vtk_frame(sim, self.out, f"vtk/particles_{k:06d}.vtp",
+                                         f"vtk/wall_{{wall}}_{k:06d}.vtp", spheres)
             vtk.write_pvd(self.out / "series.pvd", self._pvd)
 
     def wall_sample(self, names: list[str]):
