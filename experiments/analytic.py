@@ -91,5 +91,4 @@ class Analytic:
         digest = hashlib.sha256(repr(sorted(cfg.parameters().items())).encode()).digest()
         rng = np.random.default_rng([int(seed), int.from_bytes(digest[:8], "little")])
         value = truth + (float(rng.normal(0.0, s.noise_sd)) if s.noise_sd else 0.0)
-        self.unit = s.unit
-        return finish(self, cfg, seed, t_start, value, None, {"noiseless": truth}, list(cfg.warnings), {}, out)
+        return finish(self, cfg, seed, t_start, value, None, {"noiseless": truth}, list(cfg.warnings), {}, out, s.unit)

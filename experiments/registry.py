@@ -14,6 +14,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
+import numpy as np
+
 from dem.errors import ConfigError
 
 _REGISTRY: dict[str, type] = {}
@@ -49,17 +51,13 @@ def get_experiment(name: str):
 
 def _plain(x: Any) -> Any:
     """JSON-safe copy: tuples -> lists, numpy scalars/arrays -> Python, NaN -> None."""
-    try:
-        import numpy as np
-    except ImportError:  # pragma: no cover - numpy is a core dependency
-        np = None
     if isinstance(x, dict):
         return {str(k): _plain(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
         return [_plain(v) for v in x]
-    if np is not None and isinstance(x, np.ndarray):
+    if isinstance(x, np.ndarray):
         return _plain(x.tolist())
-    if np is not None and isinstance(x, np.generic):
+    if isinstance(x, np.generic):
         return _plain(x.item())
     if isinstance(x, float) and not math.isfinite(x):
         return None

@@ -99,16 +99,19 @@ def soil_particles(cfg: ResolvedConfig) -> SoilParticles:
     return SoilParticles(float(1.0 / numbers.sum()), float(bound.max()), median, float(np.sum(w * nsph)))
 
 
-def soil_insertion(cfg: ResolvedConfig, name: str, region, mass: float, rate_kg_s: float | None,
-                   interval: float, velocity=(0.0, 0.0, 0.0), start: float = 0.0) -> Insertion:
-    """Insert ``mass`` kg of the soil mix into ``region`` at ``rate_kg_s`` (None = all at once)."""
+def soil_insertion(cfg: ResolvedConfig, name: str, region, mass: float | None, rate_kg_s: float | None,
+                   interval: float, velocity=(0.0, 0.0, 0.0), start: float = 0.0, count: int | None = None,
+                   random_orientation: bool = True) -> Insertion:
+    """Insert ``mass`` kg (or ``count`` particles) of the soil mix into ``region`` at ``rate_kg_s``
+    (None = all at once)."""
     c = cfg.common
     rate = None
     if rate_kg_s is not None:
         rate = rate_kg_s / soil_particles(cfg).mean_mass
     return Insertion(
         name=name, material=c.soil.material, mixture=dict(c.soil.mixture), region=region,
-        mass=mass, rate=rate, start=start, interval=interval, velocity=tuple(velocity),
+        mass=mass, count=count, rate=rate, start=start, interval=interval, velocity=tuple(velocity),
+        random_orientation=random_orientation,
     )
 
 
@@ -178,7 +181,6 @@ def run_until_settled(sim: Simulation, settle: SettleSettings, progress=None, ph
     t0 = sim.time
     t_done = None
     checks = []
-    ke = per_particle_ke(sim)
     while True:
         advance(sim, settle.check_interval, recorder)
         ke = per_particle_ke(sim)
@@ -205,9 +207,9 @@ def write_state_vtk(sim: Simulation, out: Path, stem: str) -> dict[str, str]:
 
 
 def finish(exp, cfg: ResolvedConfig, seed: int, t_start: float, value: float, sim: Simulation | None,
-           details: dict, warnings: list[str], files: dict[str, str], out: Path | None):
+           details: dict, warnings: list[str], files: dict[str, str], out: Path | None, unit: str | None = None):
     """The `ExperimentResult` of a run (with versions, config hash and simulation summary), written
-    to ``out/result.json`` when ``out`` is given."""
+    to ``out/result.json`` when ``out`` is given; ``unit`` overrides the experiment's own."""
     import time
 
     from dem.versions import software_versions
@@ -215,7 +217,7 @@ def finish(exp, cfg: ResolvedConfig, seed: int, t_start: float, value: float, si
     from .registry import ExperimentResult
 
     result = ExperimentResult(
-        experiment=exp.name, quantity=exp.quantity, value=float(value), unit=exp.unit,
+        experiment=exp.name, quantity=exp.quantity, value=float(value), unit=unit or exp.unit,
         preset=cfg.preset, seed=int(seed), wall_seconds=time.perf_counter() - t_start,
         config_hash=cfg.config_hash, parameters=cfg.parameters(), details=details, warnings=list(warnings),
         files=dict(files), config_source=cfg.source, overrides=dict(cfg.overrides),

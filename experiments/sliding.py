@@ -35,7 +35,6 @@ from __future__ import annotations
 import csv
 import math
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Literal, Optional
 
@@ -144,10 +143,9 @@ class Sliding:
         sim = build_simulation(cfg, (lower, upper), seed, threads)
         sim.add_wall(P.rectangle("plate", s.plate.material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (L, W)))
         region = BoxRegion((-0.5 * d.size[0], -0.5 * d.size[1], d.bottom_height), (0.5 * d.size[0], 0.5 * d.size[1], top))
-        ins = soil_insertion(cfg, "factory", region, s.sample.mass or 1.0, d.rate, d.interval, (0.0, 0.0, -d.speed))
-        if s.sample.count is not None:
-            ins = replace(ins, mass=None, count=s.sample.count)
-        ins = replace(ins, random_orientation=s.sample.random_orientation)
+        ins = soil_insertion(cfg, "factory", region, s.sample.mass, d.rate,
+                             d.interval, (0.0, 0.0, -d.speed), count=s.sample.count,
+                             random_orientation=s.sample.random_orientation)
         sim.add_insertion(ins)
         return sim
 

@@ -122,24 +122,30 @@ def cmd_experiment(args) -> int:
     return 0
 
 
+def _sweep_bars(prog, prefix: str = ""):
+    """A sweep progress callback ``(name, summary, remaining, eta)``: one bar per design or stage
+    showing done (cached), failed, to go and the time left."""
+    tasks: dict[str, int] = {}
+
+    def progress(name: str, summary, remaining: int, eta) -> None:
+        if name not in tasks:
+            tasks[name] = prog.add_task(f"{prefix}{name}", total=summary.total)
+        eta_text = "" if eta is None else f", about {eta:.0f} s left"
+        prog.update(tasks[name], completed=summary.done + summary.failed,
+                    description=f"{prefix}{name}: {summary.done} done ({summary.cached} cached), "
+                                f"{summary.failed} failed, {remaining} to go{eta_text}")
+
+    return progress
+
+
 def cmd_sweep(args) -> int:
     from experiments.config import load_config
     from surrogate_cal.pipeline import sweep_stage
 
     raw = load_config(args.config)
     with _progress() as prog:
-        tasks: dict[str, int] = {}
-
-        def progress(design: str, summary, remaining: int, eta) -> None:
-            if design not in tasks:
-                tasks[design] = prog.add_task(f"sweep {design}", total=summary.total)
-            eta_text = "" if eta is None else f", about {eta:.0f} s left"
-            prog.update(tasks[design], completed=summary.done + summary.failed,
-                        description=f"sweep {design}: {summary.done} done ({summary.cached} cached), "
-                                    f"{summary.failed} failed, {remaining} to go{eta_text}")
-
         res = sweep_stage(raw, args.preset, args.out, args.design, args.workers, args.scheduler,
-                          args.retry_failed, progress)
+                          args.retry_failed, _sweep_bars(prog, "sweep "))
     if args.json:
         print(json.dumps(res))
     else:
@@ -157,15 +163,7 @@ def cmd_run(args) -> int:
 
     raw = load_config(args.config)
     with _progress() as prog:
-        tasks: dict[str, int] = {}
-
-        def progress(stage: str, summary, remaining: int, eta) -> None:
-            if stage not in tasks:
-                tasks[stage] = prog.add_task(stage, total=summary.total)
-            prog.update(tasks[stage], completed=summary.done + summary.failed,
-                        description=f"{stage}: {summary.done} done, {summary.failed} failed, {remaining} to go")
-
-        res = run_pipeline(raw, args.preset, args.out, workers=args.workers, progress=progress)
+        res = run_pipeline(raw, args.preset, args.out, workers=args.workers, progress=_sweep_bars(prog))
     if args.json:
         print(json.dumps(res, default=float))
     else:

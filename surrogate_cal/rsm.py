@@ -168,8 +168,9 @@ def fit_rsm(X_coded, y, names, terms: list[Term] | None = None, backward: bool =
     fit = _fit(X, y, names, terms)
     removed = []
     while backward:
-        cand = [(row.p, t) for t, (_, row) in zip(fit.terms[1:], fit.anova.loc[[t.label for t in fit.terms[1:]]].iterrows())
-                if not any(o.contains(t) for o in fit.terms if o is not t)]
+        # removable: non-intercept terms that no remaining higher-order term contains
+        cand = [(fit.anova.loc[t.label, "p"], t) for t in fit.terms
+                if t.factors and not any(o.contains(t) for o in fit.terms)]
         cand = [c for c in cand if c[0] > alpha_out]
         if not cand:
             break

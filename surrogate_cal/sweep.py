@@ -150,7 +150,7 @@ def _record(store: ResultsStore, p: Planned, out: dict, summary: SweepSummary) -
                                "error_type": out["error_type"], "error": out["error"]})
 
 
-def _eta(t_start: float, ran: int, remaining: int, parallel: int) -> float | None:
+def _eta(t_start: float, ran: int, remaining: int) -> float | None:
     if ran == 0:
         return None
     per = (time.perf_counter() - t_start) / ran
@@ -168,7 +168,7 @@ def _run_local(raw, todo, store, preset, sets, workers, summary, progress, t_sta
                     summary)
             if progress is not None:
                 rem = len(todo) - k - 1
-                progress(summary, rem, _eta(t_start, summary.ran, rem, 1))
+                progress(summary, rem, _eta(t_start, summary.ran, rem))
         return
     # spawn, not fork: a process that already ran the engine's OpenMP kernels cannot fork safely
     # (GNU OpenMP terminates the child), and spawned workers start from a clean state
@@ -192,7 +192,7 @@ def _run_local(raw, todo, store, preset, sets, workers, summary, progress, t_sta
                     out = _died(exc)
                 _record(store, futures[f], out, summary)
             if progress is not None:
-                progress(summary, len(pending), _eta(t_start, summary.ran, len(pending), n))
+                progress(summary, len(pending), _eta(t_start, summary.ran, len(pending)))
 
 
 def _died(exc: Exception) -> dict[str, Any]:
@@ -221,4 +221,4 @@ def _run_dask(raw, todo, store, preset, sets, scheduler, summary, progress, t_st
             _record(store, owner[f], f.result(), summary)
             remaining -= 1
             if progress is not None:
-                progress(summary, remaining, _eta(t_start, summary.ran, remaining, 1))
+                progress(summary, remaining, _eta(t_start, summary.ran, remaining))
