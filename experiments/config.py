@@ -233,6 +233,11 @@ def load_config(path: str | os.PathLike) -> dict:
     return data
 
 
+# Settings of an experiment's section that choose which files are written, never the result
+# (experiments.setup.OutputSettings; a test checks a movie leaves the run bit-identical).
+OUTPUT_ONLY = ("vtk", "movie")
+
+
 @dataclass(frozen=True)
 class ResolvedConfig:
     """A config with its preset and overrides applied, validated for one experiment."""
@@ -251,11 +256,13 @@ class ResolvedConfig:
         """SHA-256 of what the run's result depends on: the resolved shared sections and the
         experiment's own section. Left out: the other experiments' sections, the presets (already
         applied), the calibration ranges, the name, the default seed and the thread count (a run's
-        seed is recorded beside the hash; results do not depend on threads)."""
+        seed is recorded beside the hash; results do not depend on threads), and the output-only
+        settings (``vtk``, ``movie``: files written, the run itself unchanged)."""
         skip = ("experiments", "presets", "default_preset", "_source", "parameters", "name", "seed", "threads",
                 "calibration")
         keep = {k: v for k, v in self.data.items() if k not in skip}
-        keep["experiment"] = {self.experiment: self.data["experiments"][self.experiment]}
+        section = {k: v for k, v in self.data["experiments"][self.experiment].items() if k not in OUTPUT_ONLY}
+        keep["experiment"] = {self.experiment: section}
         return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()
 
     def parameters(self) -> dict[str, float]:

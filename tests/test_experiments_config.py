@@ -134,3 +134,7 @@ def test_config_hash_ignores_what_does_not_change_a_result(raw):
     assert resolve(raw, "repose", None, (("experiments.sliding.sample.mass", 0.05),), settings).config_hash == base
     assert resolve(raw, "repose", None, (("parameters.soil_soil.restitution.low", 0.1),), settings).config_hash == base
     assert resolve(raw, "repose", None, (("soil_steel.restitution", 0.4),), settings).config_hash != base
+    # output-only settings choose files, not the result
+    out_only = (("experiments.repose.vtk", False), ("experiments.repose.movie", 0.01))
+    assert resolve(raw, "repose", None, out_only, settings).config_hash == base
+    assert resolve(raw, "repose", None, (("experiments.repose.sample.mass", 0.15),), settings).config_hash != base
