@@ -25,11 +25,53 @@ def _table(df: pd.DataFrame, floatfmt: str = "{:.4g}") -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _plots(name: str, fit, design, out: Path) -> list[str]:
+def _contour(plt, save_png, name, fit, design, i, j, at, target, out: Path) -> str:
+    """Response surface over factors i, j (coded -1..1 = their ranges), the others held at ``at``
+    (coded); the target value as a red line with its band dashed, the solution as a star."""
+    from .rsm import LETTERS
+
+    g = np.linspace(-1, 1, 61)
+    A, B = np.meshgrid(g, g)
+    X = np.tile(np.asarray(at, float), (A.size, 1))
+    X[:, i], X[:, j] = A.ravel(), B.ravel()
+    Z = fit.predict(X).reshape(A.shape)
+    fi, fj = design.factors[i], design.factors[j]
+    ai = fi.center + A * fi.half_range
+    bj = fj.center + B * fj.half_range
+    fig, ax = plt.subplots(figsize=(5.5, 4.5), dpi=110)
+    cs = ax.contourf(ai, bj, Z, levels=15, cmap="viridis")
+    ax.contour(ai, bj, Z, levels=15, colors="k", linewidths=0.4)
+    fig.colorbar(cs, ax=ax, label=name)
+    if target is not None and Z.min() <= target["value"] <= Z.max():
+        ax.contour(ai, bj, Z, levels=[target["value"]], colors="r", linewidths=1.6)
+        band = [v for v in (target["value"] - target["std"], target["value"] + target["std"])
+                if Z.min() < v < Z.max()]
+        if band:
+            ax.contour(ai, bj, Z, levels=sorted(band), colors="r", linewidths=0.8, linestyles="--")
+    if target is not None:
+        ax.plot(fi.center + at[i] * fi.half_range, fj.center + at[j] * fj.half_range, "r*", ms=12)
+    ax.set_xlabel(f"{LETTERS[i]}: {fi.name}")
+    ax.set_ylabel(f"{LETTERS[j]}: {fj.name}")
+    held = ", ".join(f"{LETTERS[m]} = {design.factors[m].center + at[m] * design.factors[m].half_range:.3g}"
+                     for m in range(len(at)) if m not in (i, j))
+    ax.set_title(f"{name}" + (f" ({held})" if held else ""), fontsize=9)
+    return str(save_png(fig, out / f"{name}_contour_{LETTERS[i]}{LETTERS[j]}.png"))
+
+
+def _plots(name: str, fit, design, out: Path, solution: dict | None = None,
+           target: dict | None = None) -> list[tuple[str, str]]:
+    """(file, caption) pairs: predicted vs actual and a contour plot per significant factor pair,
+    the other factors held at the best solution (or at their centres without one)."""
     from experiments.measure._figures import pyplot, save_png
+
+    from .doe import to_coded
 
     plt = pyplot()
     files = []
+    if solution is not None:
+        at = to_coded([solution[f.name] for f in design.factors], design.factors).ravel()
+    else:
+        at = np.zeros(len(design.factors))
     # predicted vs actual
     fig, ax = plt.subplots(figsize=(4.5, 4.5), dpi=110)
     yhat = fit.predict(fit.X)
@@ -39,28 +81,10 @@ def _plots(name: str, fit, design, out: Path) -> list[str]:
     ax.set_xlabel("DEM (actual)")
     ax.set_ylabel("response surface (predicted)")
     ax.set_title(f"{name}: predicted vs actual")
-    files.append(str(save_png(fig, out / f"{name}_pred_vs_actual.png")))
-    # contour of the two most significant linear factors, the third at its centre
-    lin = [t for t in fit.terms if len(t.factors) == 1]
-    if len(lin) >= 2:
-        pv = [(fit.anova.loc[t.label, "p"], t.factors[0]) for t in lin]
-        (_, i), (_, j) = sorted(pv)[:2]
-        g = np.linspace(-1, 1, 61)
-        A, B = np.meshgrid(g, g)
-        X = np.zeros((A.size, fit.X.shape[1]))
-        X[:, i], X[:, j] = A.ravel(), B.ravel()
-        Z = fit.predict(X).reshape(A.shape)
-        fi, fj = design.factors[i], design.factors[j]
-        ai = fi.center + A * fi.half_range
-        bj = fj.center + B * fj.half_range
-        fig, ax = plt.subplots(figsize=(5.5, 4.5), dpi=110)
-        cs = ax.contourf(ai, bj, Z, levels=15, cmap="viridis")
-        ax.contour(ai, bj, Z, levels=15, colors="k", linewidths=0.4)
-        fig.colorbar(cs, ax=ax, label=name)
-        ax.set_xlabel(fi.name)
-        ax.set_ylabel(fj.name)
-        ax.set_title(f"{name}: response surface (other factors at their centre)")
-        files.append(str(save_png(fig, out / f"{name}_contour.png")))
+    files.append((str(save_png(fig, out / f"{name}_pred_vs_actual.png")), "predicted vs actual"))
+    for i, j, reason in fit.significant_pairs():
+        files.append((_contour(plt, save_png, name, fit, design, i, j, at, target if solution else None, out),
+                      reason))
     return files
 
 
@@ -89,8 +113,13 @@ def write_report(out: Path, fits: dict, search: dict, verify: dict, provenance: 
         high = [x.high for x in design.factors]
         parts.append(f"<h3>Equations</h3><pre>{html.escape(fit.equation_coded(name))}\n"
                      f"{html.escape(fit.equation_actual(low, high, name))}</pre>")
-        for png in _plots(name, fit, design, out):
-            parts.append(f"<img src='{Path(png).name}' style='max-width:48%'>")
+        s = search.get(name)
+        best = s["solutions"][0]["parameters"] if s and s["solutions"] else None
+        for png, caption in _plots(name, fit, design, out, best, s["target"] if s else None):
+            parts.append(f"<figure style='display:inline-block;max-width:48%;margin:0'><img src='{Path(png).name}' "
+                         f"style='max-width:100%'><figcaption>{html.escape(caption)}</figcaption></figure>")
+        parts.append("<p>Contours: red = target, dashed = ± its uncertainty, star = best solution; "
+                     "factors not plotted held at the best solution.</p>")
         if name in search:
             s = search[name]
             sol = pd.DataFrame([{**x["parameters"], "predicted": x["predicted"], "misfit_chi2": x["misfit_chi2"],

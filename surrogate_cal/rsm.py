@@ -104,6 +104,40 @@ class RSMFit:
         cov = np.asarray(self.result.cov_params())
         return np.sqrt(np.einsum("ij,jk,ik->i", M, cov, M))
 
+    def significant_pairs(self, alpha: float = 0.05) -> list[tuple[int, int, str]]:
+        """Factor pairs worth a response-surface plot, most significant first, as (i, j, reason):
+        pairs whose interaction term has p < ``alpha``; then pairs of factors that each have a
+        significant linear or squared term; if neither exists, the two factors with the smallest
+        linear p-value (reason says so). Terms removed by backward elimination count as not
+        significant."""
+        def p_of(t):
+            return float(self.anova.loc[t.label, "p"]) if t.label in self.anova.index else 1.0
+
+        k = len(self.names)
+        out, seen = [], set()
+        inter = sorted((p_of(t), t.factors) for t in self.terms
+                       if len(t.factors) == 2 and t.factors[0] != t.factors[1])
+        for p, (i, j) in inter:
+            if p < alpha:
+                out.append((i, j, f"interaction {LETTERS[i]}{LETTERS[j]} p = {p:.3g}"))
+                seen.add((i, j))
+        best = {i: min([p_of(t) for t in self.terms if t.factors and set(t.factors) == {i}] or [1.0])
+                for i in range(k)}
+        sig = sorted((p, i) for i, p in best.items() if p < alpha)
+        for a in range(len(sig)):
+            for b in range(a + 1, len(sig)):
+                i, j = sorted((sig[a][1], sig[b][1]))
+                if (i, j) not in seen:
+                    out.append((i, j, f"{LETTERS[i]} and {LETTERS[j]} each significant "
+                                      f"(p = {best[i]:.3g}, {best[j]:.3g}), no significant interaction"))
+                    seen.add((i, j))
+        if not out and k >= 2:
+            lin = sorted((p_of(Term((i,))), i) for i in range(k))
+            i, j = sorted((lin[0][1], lin[1][1]))
+            out.append((i, j, f"no significant pair at p < {alpha:g}; the two smallest linear p-values "
+                              f"({LETTERS[i]}, {LETTERS[j]})"))
+        return out
+
     def equation_coded(self, response: str = "Y") -> str:
         parts = []
         for t, b in zip(self.terms, self.result.params):

@@ -45,7 +45,7 @@ def test_pipeline_on_a_known_truth(tmp_path):
     t = res["targets"]["toy"]
     assert abs(t["relative_error"]) < 0.02
     for f in ("report.html", "anova_toy.csv", "design_toy.csv", "solutions_toy.csv", "verification_toy.csv",
-              "toy_pred_vs_actual.png", "toy_contour.png", "summary.json"):
+              "toy_pred_vs_actual.png", "toy_contour_BC.png", "summary.json"):
         assert (tmp_path / f).exists(), f
     html = (tmp_path / "report.html").read_text()
     assert "ANOVA" in html and "Lack of Fit" in html and "Can the data decide?" in html

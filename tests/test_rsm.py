@@ -120,3 +120,17 @@ def test_backward_elimination_keeps_hierarchy():
     assert "A" in labels and "C^2" in labels
     assert "C" in labels  # kept: C^2 contains it
     assert "AB" not in labels and fit.removed
+
+
+def test_significant_pairs_for_the_contour_plots():
+    X = ccd3()
+    A, B, C = X.T
+    rng = np.random.default_rng(0)  # a seed without a chance p < 0.05 among the null terms
+    # AB interacts strongly; A and C act alone; B only through AB
+    y = 5 + 3 * A + 2 * C + 4 * A * B + rng.normal(0, 0.1, len(X))
+    pairs = fit_rsm(X, y, "ABC").significant_pairs()
+    assert [(i, j) for i, j, _ in pairs] == [(0, 1), (0, 2)]
+    assert "interaction AB" in pairs[0][2] and "each significant" in pairs[1][2]
+    # pure noise: no significant pair, the fallback says so
+    pairs = fit_rsm(X, rng.normal(0, 1, len(X)), "ABC").significant_pairs()
+    assert len(pairs) == 1 and "no significant pair" in pairs[0][2]
