@@ -146,11 +146,11 @@ calibration:
   # must recover that optimum where the data can identify it.
   targets:
     paper:
-      repose: {value: 32.1, std: 1.0, note: "engine at the optimum, seeds 1-3: 32.95, 31.00, 32.41"}
-      sliding: {value: 15.2, std: 0.12, note: "engine at the optimum, seeds 1-2: 15.29, 15.12"}
+      repose: {value: 32.1, std: 1.0, note: "NOT measured (paper tables missing): engine at the printed optimum, friction pair swapped, seeds 1-3: 32.95, 31.00, 32.41"}
+      sliding: {value: 15.2, std: 0.12, note: "NOT measured: engine at the printed optimum, seeds 1-2: 15.29, 15.12"}
     fast:
-      repose: {value: 27.0, std: 2.2, note: "engine at the optimum, fast preset, seeds 1-5"}
-      sliding: {value: 15.6, std: 0.3, note: "engine at the optimum, fast preset, seeds 1-5"}
+      repose: {value: 27.0, std: 2.2, note: "NOT measured: engine at the printed optimum (pair swapped), fast preset, seeds 1-5"}
+      sliding: {value: 15.6, std: 0.3, note: "NOT measured: engine at the printed optimum, fast preset, seeds 1-5"}
   search: {starts: 40, trials: 200, sampler: tpe, solutions: 5, seed: 0}   # sampler: tpe or cmaes
   verify_seeds: [101, 102, 103]  # full DEM at the best solution, like the paper's Table 9
 

@@ -176,6 +176,33 @@ def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=None, t
     return table
 
 
+def _provenance(raw: dict, preset: str | None, fits: dict, verify_seeds=None) -> dict:
+    """What a reader needs to reproduce the report: the config file's SHA-256, the preset's
+    targets with their notes, per design the experiment, the run config hash(es), the seeds and
+    the DEM time spent, and the verification seeds."""
+    import hashlib
+
+    cal = calibration_config(raw)
+    src = raw.get("_source")
+    sha = hashlib.sha256(Path(src).read_bytes()).hexdigest() if src and Path(src).is_file() else None
+    key = preset if preset is not None else raw.get("default_preset")
+    designs = {}
+    for name, f in fits.items():
+        secs = [r["wall_seconds"] for r in f["rows"] if r.get("wall_seconds") is not None]
+        designs[name] = {
+            "experiment": f["spec"].experiment,
+            "design": f["spec"].design,
+            "config_hash": sorted({r["config_hash"] for r in f["rows"]}),
+            "seeds": sorted({r["seed"] for r in f["rows"]}),
+            "runs_used": len(f["rows"]),
+            "dem_seconds_total": float(sum(secs)),
+            "dem_seconds_per_run": float(sum(secs) / len(secs)) if secs else None,
+        }
+    targets = {n: t.model_dump() for n, t in cal.targets.get(key, {}).items()}
+    return {"config_sha256": sha, "targets": targets, "designs": designs,
+            "verify_seeds": list(verify_seeds or cal.verify_seeds)}
+
+
 def run_pipeline(raw: dict, preset: str | None, out, workers: int | None = None, verify_seeds=None,
                  starts: int | None = None, trials: int | None = None, progress=None) -> dict:
     """Design, sweep, fit, search, verify and report, reusing every stored run. Returns the summary
@@ -213,12 +240,8 @@ def run_pipeline(raw: dict, preset: str | None, out, workers: int | None = None,
         "report": str(out / "report.html"),
     }
     provenance = {k: summary[k] for k in ("preset", "config", "sweep", "wall_seconds", "versions")}
-    provenance["verify_seeds"] = list(verify_seeds or calibration_config(raw).verify_seeds)
-    provenance["targets_note"] = ("The paper's measured angles are not in our copy: the targets are the engine's own "
-                                  "angles at the paper's printed optimum (soil-soil friction pair read as swapped), "
-                                  "per preset. The pipeline should recover that optimum where the data can "
-                                  "identify it; see 'Can the data decide?'.")
+    provenance.update(_provenance(raw, preset, fits, verify_seeds))
     write_report(out, fits, search, verify, provenance)
-    (out / "summary.json").write_text(json.dumps({**summary, "search": search, "verification": verify}, indent=1,
+    (out / "summary.json").write_text(json.dumps({**summary, "search": search, "verification": verify, "provenance": provenance}, indent=1,
                                                  default=float), encoding="utf-8")
     return summary

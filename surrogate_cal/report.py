@@ -94,13 +94,16 @@ def write_report(out: Path, fits: dict, search: dict, verify: dict, provenance: 
              "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse;"
              "margin:1em 0}td,th{border:1px solid #ccc;padding:2px 6px;font-size:90%}h2{margin-top:2em}</style>"
              "</head><body><h1>Calibration report</h1>"]
-    note = provenance.get("targets_note")
-    if note:
-        parts.append(f"<p><b>Targets.</b> {html.escape(note)}</p>")
+    targets = provenance.get("targets") or {}
+    if targets:
+        t = pd.DataFrame(targets).T.reindex(columns=["value", "std", "note"])
+        t.index.name = "target"
+        parts.append(f"<h2>Targets (preset {html.escape(str(provenance.get('preset')))})</h2>{_table(t)}")
     for name, f in fits.items():
         fit, design = f["fit"], f["design"]
         parts.append(f"<h2>{html.escape(name)}: design and responses</h2>")
-        rows = pd.DataFrame([{**r["params"], "seed": r["seed"], "value": r["value"]} for r in f["rows"]])
+        rows = pd.DataFrame([{**r["params"], "seed": r["seed"], "value": r["value"],
+                             "dem_seconds": r.get("wall_seconds")} for r in f["rows"]])
         rows.index = pd.RangeIndex(1, len(rows) + 1, name="run")
         rows.to_csv(out / f"design_{name}.csv")
         parts.append(_table(rows))

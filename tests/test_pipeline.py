@@ -49,6 +49,9 @@ def test_pipeline_on_a_known_truth(tmp_path):
         assert (tmp_path / f).exists(), f
     html = (tmp_path / "report.html").read_text()
     assert "ANOVA" in html and "Lack of Fit" in html and "Can the data decide?" in html
+    prov = json.loads((tmp_path / "summary.json").read_text())["provenance"]
+    assert len(prov["config_sha256"]) == 64 and prov["designs"]["toy"]["runs_used"] == 20
+    assert prov["designs"]["toy"]["seeds"] == [1, 2, 3, 4, 5, 6] and prov["targets"]["toy"]["std"] == 0.2
     # everything is cached on a second run
     again = run_pipeline(raw, None, tmp_path, workers=1, starts=20, trials=60)
     assert again["sweep"]["ran"] == 0 and again["parameters"] == res["parameters"]
