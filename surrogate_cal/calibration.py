@@ -26,7 +26,7 @@ from typing import Any, Literal, Optional
 from pydantic import Field
 
 from dem.errors import ConfigError
-from dem.scene import Int, Real, _Model, validate_model
+from dem.scene import Bool, Int, Real, _Model, validate_model
 
 from .doe import Design, make_design, make_factors
 from .sweep import Point
@@ -52,6 +52,25 @@ class SearchSettings(_Model):
     sampler: Literal["tpe", "cmaes"] = Field("tpe", description="Optuna sampler: tpe or cmaes")
     solutions: Int = Field(5, ge=1, description="distinct solutions reported")
     seed: Int = Field(0, ge=0, description="seed of the starts and of the sampler")
+    joint: Bool = Field(False, description="also search all designs' factors at once against all targets "
+                                           "(one parameter set, verified on every test)")
+
+
+class ValidationSpec(_Model):
+    design: dict[str, Any] = Field(description="held-out design for `compare`, e.g. {kind: latin_hypercube, runs: 8, seed: 7}")
+    seed: Int = Field(1001, ge=0, description="DEM seed of the held-out runs")
+
+
+class AdaptiveSettings(_Model):
+    designs: Optional[list[str]] = Field(None, description="designs whose targets are calibrated jointly; null = all with a target")
+    initial: dict[str, Any] = Field(default_factory=lambda: {"kind": "latin_hypercube", "runs": 12, "seed": 3},
+                                    description="space-filling start design over the union of the designs' factors")
+    batch: Optional[Int] = Field(None, ge=1, description="DEM points per round (null = the worker count)")
+    max_points: Int = Field(40, ge=2, description="budget of design points (each runs every test)")
+    tolerance: Real = Field(0.01, gt=0, description="stop when every verified relative error is at most this")
+    surrogate: str = Field("gp", description="surrogate name or kind that guides the sampling")
+    seed: Int = Field(1, ge=0, description="DEM seed of the sampled points")
+    candidates: Int = Field(4096, ge=64, description="Sobol candidates scored per round")
 
 
 class CalibrationConfig(_Model):
@@ -63,6 +82,12 @@ class CalibrationConfig(_Model):
         default_factory=dict, description="preset -> design name -> target"
     )
     search: SearchSettings = Field(default_factory=SearchSettings, description="search settings")
+    surrogate: str = Field("rsm2", description="surrogate `run` searches on: a name under surrogates or a kind")
+    surrogates: dict[str, dict[str, Any]] = Field(
+        default_factory=lambda: {"rsm2": {"kind": "rsm2"}, "gp": {"kind": "gp"}, "pce": {"kind": "pce"}},
+        description="surrogates `compare` fits: name -> {kind, settings}")
+    validation: Optional[ValidationSpec] = Field(None, description="held-out DEM runs per design for `compare`")
+    adaptive: AdaptiveSettings = Field(default_factory=AdaptiveSettings, description="`adaptive` settings")
     verify_seeds: list[int] = Field([101, 102, 103], min_length=1, description="seeds of the DEM verification")
 
 
@@ -81,6 +106,29 @@ def calibration_config(raw: dict) -> CalibrationConfig:
                 f"parameters with ranges: {', '.join(ranges)}"
             )
     return cal
+
+
+def surrogate_spec(cal: CalibrationConfig, name: str | None = None) -> tuple[str, dict]:
+    """(name, spec) of a configured surrogate, by its name under ``surrogates`` or by a kind."""
+    name = cal.surrogate if name is None else name
+    if name in cal.surrogates:
+        return name, cal.surrogates[name]
+    from .surrogates import surrogate_kinds
+
+    if name in surrogate_kinds():
+        return name, {"kind": name}
+    raise ConfigError(f"calibration.surrogate: {name!r} is neither a name under calibration.surrogates "
+                      f"({', '.join(cal.surrogates) or 'none'}) nor a kind ({', '.join(surrogate_kinds())}); "
+                      "fix: use one of those")
+
+
+def target_for(cal: CalibrationConfig, preset: str | None, design: str) -> "Target | None":
+    """A design's target for the preset: under its design name, else under its experiment's name
+    (so several designs of one test share the measured value)."""
+    targets = cal.targets.get(preset) or {}
+    if design in targets:
+        return targets[design]
+    return targets.get(cal.designs[design].experiment)
 
 
 def build_design(raw: dict, spec: DesignSpec) -> Design:

@@ -163,7 +163,8 @@ def cmd_run(args) -> int:
 
     raw = load_config(args.config)
     with _progress() as prog:
-        res = run_pipeline(raw, args.preset, args.out, workers=args.workers, progress=_sweep_bars(prog))
+        res = run_pipeline(raw, args.preset, args.out, workers=args.workers, progress=_sweep_bars(prog),
+                           joint=args.joint or None, surrogate=args.surrogate)
     if args.json:
         print(json.dumps(res, default=float))
     else:
@@ -182,11 +183,11 @@ def cmd_stage(args) -> int:
     from surrogate_cal import pipeline as pl
 
     raw = load_config(args.config)
-    fits = pl.fit_stage(raw, args.preset, args.out)
+    fits = pl.fit_stage(raw, args.preset, args.out, surrogate=args.surrogate)
     out: dict = {"fit": {n: {"stats": f["fit"].stats, "anova": json.loads(f["fit"].anova.to_json(orient="index")),
                              "warnings": f["warnings"]} for n, f in fits.items()}}
     if args.command in ("search", "verify"):
-        out["search"] = pl.search_stage(raw, args.preset, fits, args.out)
+        out["search"] = pl.search_stage(raw, args.preset, fits, args.out, joint=args.joint or None)
     if args.command == "verify":
         out["verification"] = pl.verify_stage(raw, args.preset, out["search"], args.out, workers=args.workers)
     if args.json:
@@ -201,10 +202,12 @@ def cmd_stage(args) -> int:
     for name, s in out.get("search", {}).items():
         for sol in s["solutions"]:
             pars = ", ".join(f"{k} = {v:.4g}" for k, v in sol["parameters"].items())
-            print(f"  {name} solution {sol['rank']}: {pars} -> {sol['predicted']:.2f} (target {s['target']['value']:g})")
+            pred = ", ".join(f"{k} {v:.2f} (target {s['targets'][k]['value']:g})" for k, v in sol["predictions"].items())
+            print(f"  {name} solution {sol['rank']}: {pars} -> {pred}")
     for name, rows in out.get("verification", {}).items():
         for r in rows:
-            print(f"  {name} verified: {r['simulated_mean']:.2f} vs {r['target']:g} ({100 * r['relative_error']:+.1f} %)")
+            print(f"  {name} verified {r['response']}: {r['simulated_mean']:.2f} vs {r['target']:g} "
+                  f"({100 * r['relative_error']:+.1f} %)")
     return 0
 
 
@@ -278,6 +281,10 @@ def build_parser() -> argparse.ArgumentParser:
         g.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
         g.add_argument("--out", default="out/calibration", help="output folder (store, tables, report.html)")
         g.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+        g.add_argument("--surrogate", default=None,
+                       help="surrogate to search on: a name under calibration.surrogates or a kind (rsm2, gp, pce); "
+                            "default: calibration.surrogate")
+        g.add_argument("--joint", action="store_true", help="also search all designs' factors at once against every target")
         g.add_argument("--json", action="store_true", help="print one JSON object")
         g.set_defaults(func=func)
     return p

@@ -11,6 +11,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
+
 from .calibration import calibration_config, design_points
 from .store import ResultsStore
 from .sweep import SweepSummary, run_sweep
@@ -48,8 +50,6 @@ def sweep_stage(raw: dict, preset: str | None, out: str | os.PathLike, designs=N
 
 def design_data(raw: dict, preset: str | None, out, name: str):
     """(design spec, Design, coded X, y, rows, warnings) of a design's finished runs in the store."""
-    import numpy as np
-
     from .doe import to_coded
     from .sweep import plan
 
@@ -74,11 +74,15 @@ def design_data(raw: dict, preset: str | None, out, name: str):
     return spec, design, X, y, rows, warnings
 
 
-def fit_stage(raw: dict, preset: str | None, out, backward: bool = False) -> dict:
-    """Fit the quadratic RSM of every design on its stored runs; write ANOVA, coefficients, equations."""
+def fit_stage(raw: dict, preset: str | None, out, backward: bool = False, surrogate: str | None = None) -> dict:
+    """Per design: the quadratic RSM with its ANOVA (always: the Design-Expert tables), written as
+    CSV, and the surrogate the search uses (``calibration.surrogate``, or ``surrogate``)."""
+    from .calibration import surrogate_spec
     from .rsm import fit_rsm
+    from .surrogates import make_surrogate
 
     cal = calibration_config(raw)
+    sname, sspec = surrogate_spec(cal, surrogate)
     out = Path(out)
     fits = {}
     for name in cal.designs:
@@ -90,64 +94,103 @@ def fit_stage(raw: dict, preset: str | None, out, backward: bool = False) -> dic
         fit.coefficients.to_csv(out / f"coefficients_{name}.csv")
         (out / f"equations_{name}.txt").write_text(
             fit.equation_coded(name) + "\n" + fit.equation_actual(low, high, name) + "\n", encoding="utf-8")
-        fits[name] = {"fit": fit, "design": design, "spec": spec, "rows": rows, "warnings": warnings}
+        sur = make_surrogate(sspec, f"calibration.surrogates.{sname}").fit(X, y, spec.factors)
+        fits[name] = {"fit": fit, "design": design, "spec": spec, "rows": rows, "warnings": warnings,
+                      "surrogate": sur, "surrogate_name": sname}
     return fits
 
 
-def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int | None = None,
-                 trials: int | None = None) -> dict:
-    """Per design (the paper calibrates each test on its own factors): SLSQP multistart and Optuna
-    TPE on the RSM against the preset's target; distinct ranked solutions with warnings and the
-    identifiability of each parameter."""
-    from dem.errors import ConfigError
+def _on(columns: list[int], f):
+    """A predictor of the union-coded X that reads its own factors' columns."""
+    return lambda X: f(np.atleast_2d(X)[:, columns])
 
+
+def search_problem(predictors: dict, stds: dict, targets: dict, factors: list, cfg, out, study: str) -> dict:
+    """SLSQP multistart + Optuna on ``predictors`` (name -> f(coded X)) against ``targets`` (name ->
+    Target) over ``factors`` (doe.Factor, coded box); distinct ranked solutions with warnings, and
+    the identifiability of each factor."""
     from .doe import to_actual
     from .search import distinct_solutions, identifiability, optuna_search, slsqp_multistart, solution_warnings
 
+    names = [f.name for f in factors]
+    tg = {n: (t.value, t.std) for n, t in targets.items()}
+    cands = slsqp_multistart(predictors, tg, len(names), cfg["starts"], cfg["seed"])
+    if cfg["trials"]:
+        cands += optuna_search(predictors, tg, names, cfg["trials"], cfg["seed"], cfg["sampler"],
+                               f"sqlite:///{Path(out) / 'optuna.sqlite'}", study)
+
+    def spread(x):
+        return max(float(sd(x[None, :])[0]) for sd in stds.values())
+
+    sols = distinct_solutions(cands, predictors, tg, spread, cfg["solutions"])
+    listed = []
+    for rank, s in enumerate(sols, start=1):
+        s.warnings = solution_warnings(s, names)
+        actual = to_actual(s.coded[None, :], factors)[0]
+        listed.append({"rank": rank, "parameters": dict(zip(names, map(float, actual))),
+                       "coded": dict(zip(names, map(float, s.coded))), "misfit_chi2": s.misfit,
+                       "predictions": s.predictions, "prediction_sd": s.uncertainty,
+                       "method": s.method, "warnings": s.warnings})
+    return {"solutions": listed, "identifiability": identifiability(cands, names)}
+
+
+def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int | None = None,
+                 trials: int | None = None, joint: bool | None = None) -> dict:
+    """Per design with a target (the paper calibrates each test on its own factors), and with
+    ``search.joint`` also all designs at once (the union of their factors, every target): SLSQP
+    multistart and Optuna on the surrogates. Each result: ``{"responses": {design: experiment},
+    "targets", "solutions", "identifiability"}``; a per-design solution also has ``predicted``."""
+    from dem.errors import ConfigError
+
+    from .calibration import target_for
+    from .doe import make_factors
+
     cal = calibration_config(raw)
-    cfg = cal.search
-    starts = cfg.starts if starts is None else starts
-    trials = cfg.trials if trials is None else trials
-    seed, max_solutions = cfg.seed, cfg.solutions
+    cfg = cal.search.model_dump()
+    cfg["starts"] = cfg["starts"] if starts is None else starts
+    cfg["trials"] = cfg["trials"] if trials is None else trials
+    joint = cal.search.joint if joint is None else joint
     chosen_preset = preset if preset is not None else raw.get("default_preset")
-    targets = cal.targets.get(chosen_preset)
-    if not targets:
-        raise ConfigError(f"calibration.targets.{chosen_preset}: no targets for preset {chosen_preset!r}; "
-                          f"presets with targets: {', '.join(cal.targets) or '(none)'}")
+    with_target = {n: target_for(cal, chosen_preset, n) for n in fits}
+    with_target = {n: t for n, t in with_target.items() if t is not None}
+    if not with_target:
+        raise ConfigError(f"calibration.targets.{chosen_preset}: no targets for preset {chosen_preset!r} and the "
+                          f"designs {', '.join(fits)}; presets with targets: {', '.join(cal.targets) or '(none)'}")
+    problems = {n: [n] for n in with_target}
+    if joint and len(with_target) > 1:
+        problems["joint"] = list(with_target)
     results = {}
-    for name, f in fits.items():
-        if name not in targets:
-            continue
-        t = targets[name]
-        fit, design, spec = f["fit"], f["design"], f["spec"]
-        predictors = {name: fit.predict}
-        tg = {name: (t.value, t.std)}
-        k = len(spec.factors)
-        cands = slsqp_multistart(predictors, tg, k, starts, seed)
-        if trials:
-            cands += optuna_search(predictors, tg, list(spec.factors), trials, seed, cfg.sampler,
-                                   f"sqlite:///{Path(out) / 'optuna.sqlite'}", f"{name}-{chosen_preset}-{cfg.sampler}")
-        sols = distinct_solutions(cands, predictors, tg, lambda x: float(fit.predict_se(x)[0]), max_solutions)
-        ident = identifiability(cands, list(spec.factors))
-        listed = []
-        for rank, s in enumerate(sols, start=1):
-            s.warnings = solution_warnings(s, list(spec.factors))
-            actual = to_actual(s.coded[None, :], design.factors)[0]
-            listed.append({"rank": rank, "parameters": dict(zip(spec.factors, map(float, actual))),
-                           "coded": dict(zip(spec.factors, map(float, s.coded))), "misfit_chi2": s.misfit,
-                           "predicted": s.predictions[name], "prediction_se": s.uncertainty,
-                           "method": s.method, "warnings": s.warnings})
-        results[name] = {"target": {"value": t.value, "std": t.std, "note": t.note}, "solutions": listed,
-                         "identifiability": ident}
+    for pname, members in problems.items():
+        union = []
+        for m in members:
+            union += [f for f in fits[m]["design"].factors if f.name not in [u.name for u in union]]
+        factors = list(make_factors({f.name: (f.low, f.high) for f in union}))
+        col = {f.name: i for i, f in enumerate(factors)}
+        predictors, stds = {}, {}
+        for m in members:
+            sur = fits[m]["surrogate"]
+            cols = [col[f] for f in fits[m]["spec"].factors]
+            predictors[m] = _on(cols, sur.predict)
+            stds[m] = _on(cols, lambda X, _s=sur: _s.predict(X, return_std=True)[1])
+        res = search_problem(predictors, stds, {m: with_target[m] for m in members}, factors, cfg, out,
+                             f"{pname}-{chosen_preset}-{cfg['sampler']}-{fits[members[0]]['surrogate_name']}")
+        if len(members) == 1:
+            for sol in res["solutions"]:
+                sol["predicted"] = sol["predictions"][pname]
+        res["responses"] = {m: fits[m]["spec"].experiment for m in members}
+        res["targets"] = {m: {"value": with_target[m].value, "std": with_target[m].std, "note": with_target[m].note}
+                          for m in members}
+        if len(members) == 1:
+            res["target"] = res["targets"][pname]
+        results[pname] = res
     return results
 
 
 def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=None, top: int = 1,
                  workers: int | None = None, progress=None) -> dict:
-    """Full DEM at the best ``top`` solution(s) of each design with replicate ``seeds`` (runs go to
-    the store, so a rerun is free); simulated vs target with the relative error (paper Table 9)."""
-    import numpy as np
-
+    """Full DEM at the best ``top`` solution(s) of each search result, every test the result
+    calibrated, with replicate ``seeds`` (runs go to the store, so a rerun is free); simulated vs
+    target with the relative error (paper Table 9). One row per solution and response."""
     from .sweep import Point
 
     cal = calibration_config(raw)
@@ -155,23 +198,24 @@ def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=None, t
     store = ResultsStore(Path(out) / cal.store)
     table = {}
     for name, res in search.items():
-        spec = cal.designs[name]
         rows = []
         for sol in res["solutions"][:top]:
-            pts = [Point.make(spec.experiment, sol["parameters"], s) for s in seeds]
-            summ = run_sweep(raw, pts, store, preset=preset, workers=workers or cal.workers,
-                             scheduler=cal.scheduler, progress=None if progress is None else
-                             (lambda s, rem, eta, _n=name: progress(f"verify {_n}", s, rem, eta)))
-            vals = [store.get(k)["value"] for k in summ.keys]
-            vals = np.array([v for v in vals if v is not None], float)
-            mean = float(vals.mean()) if vals.size else float("nan")
-            sd = float(vals.std(ddof=1)) if vals.size > 1 else float("nan")
-            target = res["target"]["value"]
-            rows.append({"rank": sol["rank"], "parameters": sol["parameters"], "seeds": list(seeds),
-                         "values": vals.tolist(), "simulated_mean": mean, "simulated_sd": sd,
-                         "surrogate_predicted": sol["predicted"], "target": target,
-                         "relative_error": (mean - target) / target if target else float("nan"),
-                         "failed": summ.failed})
+            for resp, experiment in res["responses"].items():
+                pts = [Point.make(experiment, sol["parameters"], s) for s in seeds]
+                summ = run_sweep(raw, pts, store, preset=preset, workers=workers or cal.workers,
+                                 scheduler=cal.scheduler, progress=None if progress is None else
+                                 (lambda s, rem, eta, _n=name: progress(f"verify {_n}", s, rem, eta)))
+                vals = [store.get(k)["value"] for k in summ.keys]
+                vals = np.array([v for v in vals if v is not None], float)
+                mean = float(vals.mean()) if vals.size else float("nan")
+                sd = float(vals.std(ddof=1)) if vals.size > 1 else float("nan")
+                target = res["targets"][resp]["value"]
+                rows.append({"rank": sol["rank"], "response": resp, "experiment": experiment,
+                             "parameters": sol["parameters"], "seeds": list(seeds),
+                             "values": vals.tolist(), "simulated_mean": mean, "simulated_sd": sd,
+                             "surrogate_predicted": sol["predictions"][resp], "target": target,
+                             "relative_error": (mean - target) / target if target else float("nan"),
+                             "failed": summ.failed})
         table[name] = rows
     return table
 
@@ -204,9 +248,11 @@ def _provenance(raw: dict, preset: str | None, fits: dict, verify_seeds=None) ->
 
 
 def run_pipeline(raw: dict, preset: str | None, out, workers: int | None = None, verify_seeds=None,
-                 starts: int | None = None, trials: int | None = None, progress=None) -> dict:
+                 starts: int | None = None, trials: int | None = None, progress=None, joint: bool | None = None,
+                 surrogate: str | None = None) -> dict:
     """Design, sweep, fit, search, verify and report, reusing every stored run. Returns the summary
-    that ``surrogate-cal run --json`` prints and writes ``report.html`` + ``summary.json``."""
+    that ``surrogate-cal run --json`` prints and writes ``report.html`` + ``summary.json``. The
+    chosen parameters are the joint solution when the search is joint, else each design's best."""
     import json
     import time
 
@@ -218,22 +264,25 @@ def run_pipeline(raw: dict, preset: str | None, out, workers: int | None = None,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     sweep = sweep_stage(raw, preset, out, workers=workers, progress=progress)
-    fits = fit_stage(raw, preset, out)
-    search = search_stage(raw, preset, fits, out, starts=starts, trials=trials)
+    fits = fit_stage(raw, preset, out, surrogate=surrogate)
+    search = search_stage(raw, preset, fits, out, starts=starts, trials=trials, joint=joint)
     verify = verify_stage(raw, preset, search, out, seeds=verify_seeds, workers=workers, progress=progress)
     chosen = {}
     targets = {}
-    for name, rows in verify.items():
-        if rows:
-            chosen.update(rows[0]["parameters"])
-            targets[name] = {"measured": rows[0]["target"], "verified": rows[0]["simulated_mean"],
-                             "verified_sd": rows[0]["simulated_sd"], "relative_error": rows[0]["relative_error"]}
+    for name, rows in ({"joint": verify["joint"]} if "joint" in verify else verify).items():
+        for r in rows:
+            if r["rank"] != 1:
+                continue
+            chosen.update(r["parameters"])
+            targets[r["response"]] = {"measured": r["target"], "verified": r["simulated_mean"],
+                                      "verified_sd": r["simulated_sd"], "relative_error": r["relative_error"]}
     summary = {
         "preset": preset if preset is not None else raw.get("default_preset"),
         "config": raw.get("_source"),
         "parameters": chosen,
         "targets": targets,
         "identifiability": {n: s["identifiability"] for n, s in search.items()},
+        "surrogate": next(iter(fits.values()))["surrogate"].describe() if fits else None,
         "sweep": {k: sweep[k] for k in ("total", "done", "cached", "failed", "ran")},
         "wall_seconds": time.perf_counter() - t0,
         "versions": software_versions(),

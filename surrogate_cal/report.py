@@ -88,6 +88,31 @@ def _plots(name: str, fit, design, out: Path, solution: dict | None = None,
     return files
 
 
+def _search_section(name: str, s: dict | None, vrows: list | None, out: Path, surrogate) -> list[str]:
+    """Solutions (Table 8), identifiability and verification (Table 9) of one search result."""
+    parts = []
+    if s is not None:
+        on = f" on the {surrogate.kind} surrogate" if surrogate is not None else ""
+        sol = pd.DataFrame([{**x["parameters"], **{f"predicted {k}": v for k, v in x["predictions"].items()},
+                             "misfit_chi2": x["misfit_chi2"], "warnings": "; ".join(x["warnings"])}
+                            for x in s["solutions"]])
+        sol.index = pd.RangeIndex(1, len(sol) + 1, name="rank")
+        sol.to_csv(out / f"solutions_{name}.csv")
+        tg = ", ".join(f"{k} {t['value']:g} ± {t['std']:g}" for k, t in s["targets"].items())
+        parts.append(f"<h3>Solutions{html.escape(on)} (targets: {html.escape(tg)})</h3>{_table(sol)}")
+        ident = pd.DataFrame(s["identifiability"]).T
+        ident.index.name = "parameter"
+        parts.append(f"<h3>Can the data decide?</h3>{_table(ident)}")
+    if vrows:
+        v = pd.DataFrame([{"rank": r["rank"], "response": r["response"], "simulated_mean": r["simulated_mean"],
+                           "simulated_sd": r["simulated_sd"], "target": r["target"],
+                           "relative_error_%": 100 * r["relative_error"], "seeds": r["seeds"]} for r in vrows]
+                         ).set_index("rank")
+        v.to_csv(out / f"verification_{name}.csv")
+        parts.append(f"<h3>Verification by full DEM</h3>{_table(v)}")
+    return parts
+
+
 def write_report(out: Path, fits: dict, search: dict, verify: dict, provenance: dict) -> Path:
     out = Path(out)
     parts = ["<!doctype html><html><head><meta charset='utf-8'><title>surrogate-cal calibration</title>",
@@ -123,22 +148,10 @@ def write_report(out: Path, fits: dict, search: dict, verify: dict, provenance: 
                          f"style='max-width:100%'><figcaption>{html.escape(caption)}</figcaption></figure>")
         parts.append("<p>Contours: red = target, dashed = ± its uncertainty, star = best solution; "
                      "factors not plotted held at the best solution.</p>")
-        if name in search:
-            s = search[name]
-            sol = pd.DataFrame([{**x["parameters"], "predicted": x["predicted"], "misfit_chi2": x["misfit_chi2"],
-                                 "warnings": "; ".join(x["warnings"])} for x in s["solutions"]])
-            sol.index = pd.RangeIndex(1, len(sol) + 1, name="rank")
-            sol.to_csv(out / f"solutions_{name}.csv")
-            parts.append(f"<h3>Solutions (target {s['target']['value']:g} ± {s['target']['std']:g})</h3>{_table(sol)}")
-            ident = pd.DataFrame(s["identifiability"]).T
-            ident.index.name = "parameter"
-            parts.append(f"<h3>Can the data decide?</h3>{_table(ident)}")
-        if name in verify:
-            v = pd.DataFrame([{"rank": r["rank"], "simulated_mean": r["simulated_mean"], "simulated_sd": r["simulated_sd"],
-                               "target": r["target"], "relative_error_%": 100 * r["relative_error"],
-                               "seeds": r["seeds"]} for r in verify[name]]).set_index("rank")
-            v.to_csv(out / f"verification_{name}.csv")
-            parts.append(f"<h3>Verification by full DEM</h3>{_table(v)}")
+        parts += _search_section(name, search.get(name), verify.get(name), out, f.get("surrogate"))
+    if "joint" in search:
+        parts.append("<h2>Joint search: every target at once</h2>")
+        parts += _search_section("joint", search["joint"], verify.get("joint"), out, None)
     parts.append(f"<h2>Provenance</h2><pre>{html.escape(json.dumps(provenance, indent=1, default=str))}</pre>")
     parts.append("</body></html>")
     path = out / "report.html"

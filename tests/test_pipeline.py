@@ -110,3 +110,24 @@ def test_cmaes_search_from_the_config(tmp_path):
     raw["calibration"]["search"] = {"sampler": "annealing"}
     with pytest.raises(Exception, match=r"(?s)calibration: 1 problem.*search.sampler.*annealing"):
         run_pipeline(raw, None, tmp_path / "b", workers=1)
+
+
+def test_joint_search_over_two_designs_sharing_a_target(tmp_path):
+    """Two designs of one test on overlapping factors, the target given once under the experiment's
+    name: the joint search works on the union of the factors and verifies every response."""
+    raw, static_truth = toy_config()
+    cal = raw["calibration"]
+    spec = cal["designs"].pop("toy")
+    cal["designs"]["d1"] = {**spec, "factors": ["soil_soil.rolling_friction", "soil_soil.static_friction"]}
+    cal["designs"]["d2"] = {**spec, "factors": ["soil_soil.restitution", "soil_soil.static_friction"]}
+    cal["targets"]["paper"] = {"analytic": cal["targets"]["paper"]["toy"]}
+    cal["search"] = {"joint": True, "starts": 10, "trials": 40}
+    res = run_pipeline(raw, None, tmp_path, workers=1, surrogate="gp")
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    joint = summary["search"]["joint"]
+    assert set(joint["responses"]) == {"d1", "d2"}
+    assert set(joint["solutions"][0]["parameters"]) == set(FACTORS)
+    assert {r["response"] for r in summary["verification"]["joint"]} == {"d1", "d2"}
+    assert set(res["targets"]) == {"d1", "d2"} and res["surrogate"]["kind"] == "gp"
+    assert res["parameters"]["soil_soil.static_friction"] == pytest.approx(static_truth, abs=0.06)
+    assert "Joint search" in (tmp_path / "report.html").read_text()

@@ -1,0 +1,11 @@
+"""Pluggable surrogates of DEM responses: one interface (`base.Surrogate`: fit, predict with
+uncertainty, Sobol indices where closed-form), chosen by ``kind`` in the config.
+
+Kinds: ``rsm2`` (quadratic response surface, `rsm2.py`), ``gp`` (Gaussian process, `gp.py`),
+``pce`` (sparse polynomial chaos, `pce.py`).
+"""
+
+from . import gp, pce, rsm2  # noqa: F401  (register the kinds)
+from .base import Surrogate, make_surrogate, register_surrogate, surrogate_kinds
+
+__all__ = ["Surrogate", "make_surrogate", "register_surrogate", "surrogate_kinds"]
