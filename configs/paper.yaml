@@ -135,11 +135,14 @@ calibration:
       factors: [soil_soil.restitution, soil_soil.rolling_friction, soil_soil.static_friction]
       design: {kind: central_composite, alpha: rotatable, center: 6, axial_within_range: true}
       seed: 1
+      # the paper's ANOVA order (Table 5): static > rolling > restitution; `compare` sets ours beside it
+      reference_order: [soil_soil.static_friction, soil_soil.rolling_friction, soil_soil.restitution]
     sliding:
       experiment: sliding
       factors: [soil_steel.restitution, soil_steel.rolling_friction, soil_steel.static_friction]
       design: {kind: central_composite, alpha: rotatable, center: 6, axial_within_range: true}
       seed: 1
+      reference_order: [soil_steel.static_friction, soil_steel.rolling_friction, soil_steel.restitution]
   # The paper's measured angles are NOT in our copy (its tables are missing). As targets we use the
   # engine's own angles at the paper's printed optimum (soil-soil friction pair read as swapped),
   # measured per preset because the angles depend on fidelity (docs/experiments.md): the pipeline
@@ -153,6 +156,14 @@ calibration:
       sliding: {value: 15.6, std: 0.3, note: "NOT measured: engine at the printed optimum, fast preset, seeds 1-5"}
   search: {starts: 40, trials: 200, sampler: tpe, solutions: 5, seed: 0}   # sampler: tpe or cmaes
   verify_seeds: [101, 102, 103]  # full DEM at the best solution, like the paper's Table 9
+  surrogate: rsm2              # what `run` searches on (the paper's quadratic); --surrogate gp|pce
+  surrogates:                  # what `compare` fits on the same runs
+    rsm2: {kind: rsm2}
+    gp: {kind: gp, nu: 2.5}
+    pce: {kind: pce, degree: 3}
+  validation:                  # held-out DEM runs per design for `compare` (not used by the fits)
+    design: {kind: latin_hypercube, n: 8, seed: 7}
+    seed: 1001
 
 default_preset: paper
 presets:

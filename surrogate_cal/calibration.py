@@ -38,6 +38,9 @@ class DesignSpec(_Model):
     design: dict[str, Any] = Field(description="design spec for surrogate_cal.doe.make_design")
     seed: Int = Field(1, ge=0, description="seed of the first replicate of each point")
     replicates: Int = Field(1, ge=1, description="seeds per design point (1 = each point once)")
+    reference_order: Optional[list[str]] = Field(
+        None, description="factors from most to least important as reported elsewhere (e.g. the paper's ANOVA); "
+                          "`compare` sets its Sobol order beside it")
 
 
 class Target(_Model):
@@ -57,13 +60,13 @@ class SearchSettings(_Model):
 
 
 class ValidationSpec(_Model):
-    design: dict[str, Any] = Field(description="held-out design for `compare`, e.g. {kind: latin_hypercube, runs: 8, seed: 7}")
+    design: dict[str, Any] = Field(description="held-out design for `compare`, e.g. {kind: latin_hypercube, n: 8, seed: 7}")
     seed: Int = Field(1001, ge=0, description="DEM seed of the held-out runs")
 
 
 class AdaptiveSettings(_Model):
     designs: Optional[list[str]] = Field(None, description="designs whose targets are calibrated jointly; null = all with a target")
-    initial: dict[str, Any] = Field(default_factory=lambda: {"kind": "latin_hypercube", "runs": 12, "seed": 3},
+    initial: dict[str, Any] = Field(default_factory=lambda: {"kind": "latin_hypercube", "n": 12, "seed": 3},
                                     description="space-filling start design over the union of the designs' factors")
     batch: Optional[Int] = Field(None, ge=1, description="DEM points per round (null = the worker count)")
     max_points: Int = Field(40, ge=2, description="budget of design points (each runs every test)")
@@ -99,6 +102,10 @@ def calibration_config(raw: dict) -> CalibrationConfig:
     cal = validate_model(CalibrationConfig, section, f"{source}: calibration")
     ranges = raw.get("parameters") or {}
     for name, d in cal.designs.items():
+        stray = [f for f in (d.reference_order or []) if f not in d.factors]
+        if stray:
+            raise ConfigError(f"{source}: calibration.designs.{name}.reference_order: {stray} are not factors of "
+                              f"the design; allowed: {', '.join(d.factors)}")
         missing = [f for f in d.factors if f not in ranges]
         if missing:
             raise ConfigError(

@@ -10,6 +10,7 @@ import argparse
 import json
 import logging
 import sys
+from pathlib import Path
 
 from . import __version__
 
@@ -211,6 +212,37 @@ def cmd_stage(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from dem.versions import software_versions
+    from experiments.config import load_config
+    from surrogate_cal.compare import compare_stage
+    from surrogate_cal.compare_report import metrics_frame, verdicts, write_compare_report
+
+    raw = load_config(args.config)
+    with _progress() as prog:
+        res = compare_stage(raw, args.preset, args.out, workers=args.workers, progress=_sweep_bars(prog),
+                            verify=not args.no_verify)
+    prov = {"config": raw.get("_source"), "preset": res["preset"], "sweep": res["sweep"],
+            "verify_seeds": None if args.no_verify else list(raw.get("calibration", {}).get("verify_seeds", [])),
+            "versions": software_versions()}
+    report = write_compare_report(Path(args.out), res, prov)
+    table = metrics_frame(res)
+    (Path(args.out) / "compare.json").write_text(json.dumps({**res, "provenance": prov}, default=float), encoding="utf-8")
+    if args.json:
+        rows = json.loads(table.to_json(orient="records"))
+        for rec, r in zip(rows, res["rows"]):
+            rec["sobol_total"] = r["sobol"]["total"]
+            rec["optimum"] = r.get("optimum", {}).get("parameters")
+        print(json.dumps({"preset": res["preset"], "rows": rows, "findings": verdicts(res), "report": str(report)},
+                         default=float))
+        return 0
+    print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    for v in verdicts(res):
+        print(f"  {v}")
+    print(f"report: {report}")
+    return 0
+
+
 def _config_seed(path) -> int:
     from experiments.config import load_config
 
@@ -268,6 +300,16 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--retry-failed", action="store_true", help="run stored failures again")
     w.add_argument("--json", action="store_true", help="print one JSON object: total, done, cached, failed, ...")
     w.set_defaults(func=cmd_sweep)
+
+    c = sub.add_parser("compare", help="fit every configured surrogate on the same runs; cross-validation, held-out "
+                                       "errors, Sobol indices, each optimum verified by DEM; compare.html")
+    c.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
+    c.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+    c.add_argument("--out", default="out/calibration", help="output folder (store shared with run/sweep)")
+    c.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    c.add_argument("--no-verify", action="store_true", help="skip the full-DEM verification of each optimum")
+    c.add_argument("--json", action="store_true", help="print one JSON object with a row per surrogate and response")
+    c.set_defaults(func=cmd_compare)
 
     stages = (
         ("run", cmd_run, "the whole calibration: designs, sweep, response surfaces, search, DEM verification, report"),

@@ -186,6 +186,15 @@ def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int | N
     return results
 
 
+def run_values(raw: dict, preset: str | None, store: ResultsStore, points, workers=None, progress=None,
+               label: str = "runs") -> tuple[list, SweepSummary]:
+    """Run (or read from the store) ``points``; their values in order (None where a run failed)."""
+    cal = calibration_config(raw)
+    summ = run_sweep(raw, points, store, preset=preset, workers=workers or cal.workers, scheduler=cal.scheduler,
+                     progress=None if progress is None else (lambda s, rem, eta: progress(label, s, rem, eta)))
+    return [(store.get(k) or {}).get("value") for k in summ.keys], summ
+
+
 def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=None, top: int = 1,
                  workers: int | None = None, progress=None) -> dict:
     """Full DEM at the best ``top`` solution(s) of each search result, every test the result
@@ -202,10 +211,7 @@ def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=None, t
         for sol in res["solutions"][:top]:
             for resp, experiment in res["responses"].items():
                 pts = [Point.make(experiment, sol["parameters"], s) for s in seeds]
-                summ = run_sweep(raw, pts, store, preset=preset, workers=workers or cal.workers,
-                                 scheduler=cal.scheduler, progress=None if progress is None else
-                                 (lambda s, rem, eta, _n=name: progress(f"verify {_n}", s, rem, eta)))
-                vals = [store.get(k)["value"] for k in summ.keys]
+                vals, summ = run_values(raw, preset, store, pts, workers, progress, f"verify {name}")
                 vals = np.array([v for v in vals if v is not None], float)
                 mean = float(vals.mean()) if vals.size else float("nan")
                 sd = float(vals.std(ddof=1)) if vals.size > 1 else float("nan")
