@@ -161,6 +161,13 @@ calibration:
     rsm2: {kind: rsm2}
     gp: {kind: gp, nu: 2.5}
     pce: {kind: pce, degree: 3}
+  adaptive:                    # `surrogate-cal adaptive`: all targets jointly over the union of the designs'
+    # factors (six here; every test runs with all six set), GP-guided batches of `workers` points
+    initial: {kind: latin_hypercube, n: 12, seed: 3}
+    max_points: 40
+    tolerance: 0.01            # verified relative error on every target
+    surrogate: gp
+    seed: 1                    # DEM seed of the sampled points (verification uses verify_seeds)
   validation:                  # held-out DEM runs per design for `compare` (not used by the fits)
     design: {kind: latin_hypercube, n: 8, seed: 7}
     seed: 1001

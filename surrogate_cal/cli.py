@@ -243,6 +243,29 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def cmd_adaptive(args) -> int:
+    from dem.versions import software_versions
+    from experiments.config import load_config
+    from surrogate_cal.adaptive import adaptive_stage, write_adaptive_report
+
+    raw = load_config(args.config)
+    with _progress() as prog:
+        res = adaptive_stage(raw, args.preset, args.out, workers=args.workers, progress=_sweep_bars(prog),
+                             max_points=args.max_points, tolerance=args.tolerance)
+    prov = {"config": raw.get("_source"), "preset": args.preset or raw.get("default_preset"),
+            "adaptive": raw.get("calibration", {}).get("adaptive"), "versions": software_versions()}
+    report = write_adaptive_report(Path(args.out), res, prov)
+    if args.json:
+        print(json.dumps({**{k: v for k, v in res.items() if k != "rounds"}, "rounds": len(res["rounds"]),
+                          "report": str(report)}, default=float))
+        return 0
+    print(f"adaptive ({res['status']}): {res['message']}")
+    print(f"  {res['dem_runs']} DEM runs, {res['points']} points; report {report}")
+    for k, v in res["parameters"].items():
+        print(f"  {k} = {v:.4g}")
+    return 0
+
+
 def _config_seed(path) -> int:
     from experiments.config import load_config
 
@@ -310,6 +333,17 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--no-verify", action="store_true", help="skip the full-DEM verification of each optimum")
     c.add_argument("--json", action="store_true", help="print one JSON object with a row per surrogate and response")
     c.set_defaults(func=cmd_compare)
+
+    a = sub.add_parser("adaptive", help="joint calibration of every target with adaptive DEM sampling "
+                                        "(GP-guided batches) until the verified error is within a tolerance")
+    a.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
+    a.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+    a.add_argument("--out", default="out/calibration", help="output folder (store shared with run/sweep)")
+    a.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    a.add_argument("--max-points", type=int, default=None, help="budget of points (default: calibration.adaptive.max_points)")
+    a.add_argument("--tolerance", type=float, default=None, help="relative error to reach (default: calibration.adaptive.tolerance)")
+    a.add_argument("--json", action="store_true", help="print one JSON object")
+    a.set_defaults(func=cmd_adaptive)
 
     stages = (
         ("run", cmd_run, "the whole calibration: designs, sweep, response surfaces, search, DEM verification, report"),

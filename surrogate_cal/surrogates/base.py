@@ -47,6 +47,11 @@ class Surrogate:
         """(mean, predictive std) at coded X (n, k)."""
         raise NotImplementedError
 
+    def noise_std(self) -> float:
+        """The run-to-run scatter the surrogate has learnt (std of a DEM run about the mean
+        response); 0 if it has none. ``latent_std`` subtracts it from the predictive std."""
+        return 0.0
+
     def sobol(self) -> dict[str, np.ndarray] | None:
         return None
 
@@ -74,6 +79,12 @@ class Surrogate:
                              f"{getattr(self, 'k', '?')} factors")
         mean, std = self._predict(X)
         return (mean, std) if return_std else mean
+
+    def latent_std(self, X) -> np.ndarray:
+        """Std of the mean response at X (the surrogate's own uncertainty, without the run noise):
+        what an acquisition function explores."""
+        _, sd = self.predict(X, return_std=True)
+        return np.sqrt(np.maximum(sd ** 2 - self.noise_std() ** 2, 0.0))
 
     def describe(self) -> dict[str, Any]:
         """Kind and settings (for reports)."""

@@ -52,6 +52,9 @@ class GP(Surrogate):
         self.length_scales = np.atleast_1d(params["k1__k2__length_scale"]).astype(float)
         self.noise_sd = float(np.sqrt(params["k2__noise_level"])) * scale
 
+    def noise_std(self):
+        return self.noise_sd
+
     def _predict(self, X):
         mean, std = self.model.predict(X, return_std=True)
         return np.asarray(mean, float), np.asarray(std, float)

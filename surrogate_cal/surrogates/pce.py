@@ -169,6 +169,9 @@ class PCE(Surrogate):
         self.loo_error = best["press"] / var_y if var_y > 0 else (0.0 if best["press"] == 0 else np.inf)
         self.sigma2 = best["rss"] / (n - p) if n > p else best["press"]
 
+    def noise_std(self):
+        return float(np.sqrt(self.sigma2))
+
     def _predict(self, X):
         M = basis(X, self.multi_indices)
         lev = (solve_triangular(self._R, M.T, trans="T") ** 2).sum(axis=0)

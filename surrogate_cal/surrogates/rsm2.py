@@ -25,6 +25,9 @@ class RSM2(Surrogate):
                             alpha_out=self.settings.alpha_out)
         self.residual_sd = float(self.fit_.stats["std_dev"])
 
+    def noise_std(self):
+        return self.residual_sd
+
     def _predict(self, X):
         mean = self.fit_.predict(X)
         se = self.fit_.predict_se(X)

@@ -1,0 +1,214 @@
+"""Adaptive calibration: fewer DEM runs than a fixed design (``surrogate-cal adaptive``).
+
+All targets are calibrated jointly over the union of their designs' factors (the paper splits
+six parameters into two 3-factor problems; here every test runs at every sampled point, with all
+six parameters set). Procedure:
+
+1. a small space-filling start design (``adaptive.initial``, e.g. a Latin hypercube);
+2. each round: fit the guiding surrogate (``adaptive.surrogate``, a GP by default) per response;
+   find the surrogate optimum x* (least predicted chi-square against the targets, SLSQP from
+   many starts); the next batch is x* plus ``batch - 1`` points of largest expected improvement
+   of the chi-square (Monte Carlo over the surrogates' latent uncertainty, with a distance
+   penalty so the batch spreads out), run in parallel;
+3. the DEM run at x* is the check: when every response is within ``tolerance`` (relative) of its
+   target, x* is verified with the replicate ``verify_seeds``; when their mean is within the
+   tolerance too, the calibration has converged; else the rounds go on until ``max_points``.
+
+Every DEM run goes to the results store (a rerun resumes, reusing every run). The history of
+rounds (runs used, optimum, checked errors) is what `docs/performance.md` compares against the
+central composite designs' fixed budget.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import qmc
+
+from dem.errors import ConfigError
+
+from .calibration import calibration_config, surrogate_spec, target_for
+from .doe import make_design, make_factors, to_actual
+from .pipeline import run_values
+from .search import identifiability, slsqp_multistart
+from .store import ResultsStore
+from .surrogates import make_surrogate
+from .sweep import Point
+
+
+def _chi2_samples(means, sds, targets, rng, draws: int) -> np.ndarray:
+    """(draws, n) chi-square samples at n candidates from independent normal responses."""
+    total = 0.0
+    for name, (value, std) in targets.items():
+        z = rng.standard_normal((draws, means[name].size))
+        total = total + ((means[name][None, :] + sds[name][None, :] * z - value) / std) ** 2
+    return total
+
+
+def expected_improvement(sur: dict, targets: dict, C: np.ndarray, best: float, rng, draws: int = 128) -> np.ndarray:
+    means = {n: s.predict(C) for n, s in sur.items()}
+    sds = {n: s.latent_std(C) for n, s in sur.items()}
+    samples = _chi2_samples(means, sds, targets, rng, draws)
+    return np.mean(np.maximum(best - samples, 0.0), axis=0)
+
+
+def next_batch(sur: dict, targets: dict, X: np.ndarray, x_star: np.ndarray, size: int, n_cand: int, seed: int,
+               spread: float = 0.15) -> np.ndarray:
+    """x* and ``size - 1`` points of largest expected improvement, penalised near chosen and
+    already-run points (Gaussian kernel of ``spread`` coded units)."""
+    k = X.shape[1]
+    rng = np.random.default_rng(seed)
+    cand = 2 * qmc.Sobol(d=k, scramble=True, seed=seed).random(n_cand) - 1
+    local = np.clip(x_star[None, :] + rng.normal(0, 0.1, (n_cand // 4, k)), -1, 1)
+    cand = np.vstack([cand, local])
+    pred = sum(((s.predict(X) - targets[n][0]) / targets[n][1]) ** 2 for n, s in sur.items())
+    best = float(np.min(pred))
+    ei = expected_improvement(sur, targets, cand, best, rng)
+    chosen = [x_star]
+
+    def penalty(points):
+        d2 = ((cand[:, None, :] - np.asarray(points)[None, :, :]) ** 2).sum(-1)
+        return np.prod(1 - np.exp(-d2 / (2 * spread ** 2)), axis=1)
+
+    base = penalty(X)
+    for _ in range(size - 1):
+        score = ei * base * penalty(chosen)
+        if not np.any(score > 0):  # nothing left to gain: fill with the most uncertain points
+            score = sum(s.latent_std(cand) for s in sur.values()) * base * penalty(chosen)
+        chosen.append(cand[int(np.argmax(score))])
+    return np.array(chosen)
+
+
+def adaptive_stage(raw: dict, preset: str | None, out, workers: int | None = None, progress=None,
+                   max_points: int | None = None, tolerance: float | None = None) -> dict:
+    """Run the adaptive calibration (module docstring); returns status (converged | budget), the
+    parameters, DEM runs used (verification included), the verified errors, the identifiability of
+    each factor at the end, and the rounds."""
+    cal = calibration_config(raw)
+    ad = cal.adaptive
+    chosen_preset = preset if preset is not None else raw.get("default_preset")
+    names = ad.designs or [n for n in cal.designs if target_for(cal, chosen_preset, n) is not None]
+    unknown = [n for n in names if n not in cal.designs]
+    if unknown:
+        raise ConfigError(f"calibration.adaptive.designs: {unknown} are not designs; allowed: {', '.join(cal.designs)}")
+    targets = {n: target_for(cal, chosen_preset, n) for n in names}
+    missing = [n for n, t in targets.items() if t is None]
+    if missing or not names:
+        raise ConfigError(f"calibration.targets.{chosen_preset}: no target for {missing or 'any design'}; "
+                          "fix: give each adaptive design a target (by design or experiment name)")
+    ranges = raw.get("parameters") or {}
+    union = list(dict.fromkeys(f for n in names for f in cal.designs[n].factors))
+    factors = make_factors({f: (ranges[f]["low"], ranges[f]["high"]) for f in union})
+    k = len(factors)
+    tg = {n: (t.value, t.std) for n, t in targets.items()}
+    tol = ad.tolerance if tolerance is None else tolerance
+    budget = ad.max_points if max_points is None else max_points
+    batch = ad.batch or workers or cal.workers or 2
+    sname, sspec = surrogate_spec(cal, ad.surrogate)
+    store = ResultsStore(Path(out) / cal.store)
+    Path(out).mkdir(parents=True, exist_ok=True)
+
+    def run(X, seeds, label):
+        """DEM values (n, responses) at coded X (row i with seeds[i]) for every response, all in
+        one parallel sweep; NaN where a run failed."""
+        A = to_actual(np.atleast_2d(X), factors)
+        pts = [Point.make(cal.designs[n].experiment, dict(zip(union, map(float, a))), int(sd))
+               for n in names for a, sd in zip(A, seeds)]
+        vals, _ = run_values(raw, preset, store, pts, workers, progress, label)
+        return np.array([np.nan if v is None else v for v in vals], float).reshape(len(names), len(A)).T
+
+    t0 = time.perf_counter()
+    X = np.asarray(make_design(ad.initial, factors).coded, float)
+    if len(X) > budget:
+        raise ConfigError(f"calibration.adaptive.initial: {len(X)} points exceed max_points = {budget}; "
+                          "fix: a smaller start design or a larger budget")
+    Y = run(X, [ad.seed] * len(X), "adaptive start")
+    runs = len(names) * len(X)
+    rounds, status, verified = [], "budget", None
+    while True:
+        ok = np.all(np.isfinite(Y), axis=1)
+        sur = {n: make_surrogate(sspec, f"calibration.surrogates.{sname}").fit(X[ok], Y[ok, j], union)
+               for j, n in enumerate(names)}
+        cands = slsqp_multistart({n: s.predict for n, s in sur.items()}, tg, k, starts=20, seed=len(rounds))
+        x_star = min(cands, key=lambda c: c.misfit).coded
+        ident = identifiability(cands, union)
+        room = budget - len(X)
+        if room <= 0:
+            break
+        B = next_batch(sur, tg, X[ok], x_star, min(batch, room), ad.candidates, seed=len(rounds))
+        VB = run(B, [ad.seed] * len(B), f"adaptive round {len(rounds) + 1}")
+        X, Y = np.vstack([X, B]), np.vstack([Y, VB])
+        runs += len(names) * len(B)
+        check = {n: float((VB[0, j] - tg[n][0]) / tg[n][0]) for j, n in enumerate(names)}
+        info = {"round": len(rounds) + 1, "points": int(len(X)), "dem_runs": runs,
+                "optimum": dict(zip(union, map(float, to_actual(x_star[None, :], factors)[0]))),
+                "predicted": {n: float(s.predict(x_star)[0]) for n, s in sur.items()},
+                "checked": {n: float(VB[0, j]) for j, n in enumerate(names)}, "checked_relative_error": check}
+        if all(np.isfinite(v) and abs(v) <= tol for v in check.values()):
+            V = run(np.repeat(x_star[None, :], len(cal.verify_seeds), 0), cal.verify_seeds, "verify")
+            runs += V.size
+            mean = np.nanmean(V, axis=0)
+            rel = {n: float((mean[j] - tg[n][0]) / tg[n][0]) for j, n in enumerate(names)}
+            info["verified"] = {n: float(mean[j]) for j, n in enumerate(names)}
+            info["verified_relative_error"] = rel
+            info["dem_runs"] = runs
+            if all(abs(v) <= tol for v in rel.values()):
+                status = "converged"
+                verified = {"parameters": info["optimum"], "seeds": list(cal.verify_seeds),
+                            "values": {n: V[:, j].tolist() for j, n in enumerate(names)},
+                            "simulated_mean": info["verified"], "relative_error": rel}
+                rounds.append(info)
+                break
+        rounds.append(info)
+    best = rounds[-1]["optimum"] if rounds else dict(zip(union, map(float, to_actual(x_star[None, :], factors)[0])))
+    return {"status": status, "tolerance": tol, "surrogate": sname, "designs": names, "factors": union,
+            "targets": {n: {"value": t.value, "std": t.std} for n, t in targets.items()},
+            "points": int(len(X)), "dem_runs": runs, "rounds": rounds, "parameters": best, "verified": verified,
+            "identifiability": ident,
+            "wall_seconds": time.perf_counter() - t0,
+            "message": ("converged: every verified relative error within the tolerance" if status == "converged" else
+                        f"stopped at the budget of {budget} points without a verified error within {tol:.1%}; "
+                        "the DEM's run-to-run scatter may exceed the tolerance (see the rounds' checked errors)")}
+
+
+def write_adaptive_report(out, res: dict, provenance: dict) -> Path:
+    """adaptive.html + adaptive.png (checked and verified relative error per round vs DEM runs)."""
+    import html
+    import json
+
+    from experiments.measure._figures import pyplot, save_png
+
+    out = Path(out)
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 3.8), dpi=110)
+    for n in res["designs"]:
+        xs = [r["dem_runs"] for r in res["rounds"]]
+        ax.plot(xs, [100 * abs(r["checked_relative_error"][n]) for r in res["rounds"]], "o-", label=f"{n} (one run at x*)")
+        v = [(r["dem_runs"], 100 * abs(r["verified_relative_error"][n])) for r in res["rounds"] if "verified_relative_error" in r]
+        if v:
+            ax.plot(*zip(*v), "k*", ms=10)
+    ax.axhline(100 * res["tolerance"], color="r", ls="--", lw=1, label="tolerance")
+    ax.set_xlabel("DEM runs used")
+    ax.set_ylabel("|relative error| at the optimum (%)")
+    ax.set_yscale("log")
+    ax.legend(fontsize=7)
+    png = save_png(fig, out / "adaptive.png")
+    rows = "".join(
+        f"<tr><td>{r['round']}</td><td>{r['dem_runs']}</td><td>{html.escape(json.dumps(r['optimum'], default=float))}</td>"
+        f"<td>{html.escape(json.dumps(r['checked_relative_error']))}</td>"
+        f"<td>{html.escape(json.dumps(r.get('verified_relative_error', '')))}</td></tr>" for r in res["rounds"])
+    body = (f"<h1>Adaptive calibration: {html.escape(res['status'])}</h1><p>{html.escape(res['message'])}</p>"
+            f"<p>{res['dem_runs']} DEM runs ({res['points']} points x {len(res['designs'])} tests + verification); "
+            f"surrogate {html.escape(res['surrogate'])}</p><img src='{Path(png).name}'>"
+            "<table border=1><tr><th>round</th><th>DEM runs</th><th>optimum</th><th>checked error</th>"
+            f"<th>verified error</th></tr>{rows}</table>"
+            f"<h2>Can the data decide?</h2><pre>{html.escape(json.dumps(res['identifiability'], indent=1))}</pre>"
+            f"<h2>Provenance</h2><pre>{html.escape(json.dumps(provenance, indent=1, default=str))}</pre>")
+    path = out / "adaptive.html"
+    path.write_text(f"<!doctype html><html><head><meta charset='utf-8'><title>adaptive</title></head><body>{body}"
+                    "</body></html>", encoding="utf-8")
+    (out / "adaptive.json").write_text(json.dumps({**res, "provenance": provenance}, indent=1, default=float),
+                                       encoding="utf-8")
+    return path

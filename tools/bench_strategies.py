@@ -1,0 +1,83 @@
+"""Benchmark (not a test): DEM runs each calibration strategy needs, against the central composite
+designs' fixed budget.
+
+Strategies, each on its own results store under OUT/<strategy> so none reuses another's runs:
+
+- ``ccd``: the paper's chain (`surrogate-cal run`): two 20-run rotatable CCDs (3 factors each),
+  RSM, search, verification with 3 seeds; its budget is fixed, the errors are what it reaches;
+- ``adaptive-<surrogate>`` (`surrogate-cal adaptive`): joint 6-factor calibration, a 12-point Latin
+  hypercube, then GP- (or PCE-) guided batches until every verified relative error is within the
+  tolerance, or the budget of points is spent.
+
+DEM runs count every test run (a 6-factor point runs both tests) and the verification runs.
+
+    python tools/bench_strategies.py --preset fast --out out/bench_strategies --markdown
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+
+def main(argv=None) -> int:
+    from experiments.config import load_config
+    from surrogate_cal.adaptive import adaptive_stage
+    from surrogate_cal.pipeline import run_pipeline
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default=str(ROOT / "configs" / "paper.yaml"))
+    ap.add_argument("--preset", default="fast")
+    ap.add_argument("--out", default="out/bench_strategies")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--tolerance", type=float, default=0.01)
+    ap.add_argument("--max-points", type=int, default=40)
+    ap.add_argument("--strategies", default="ccd,adaptive-gp", help="comma list: ccd, adaptive-gp, adaptive-pce")
+    ap.add_argument("--markdown", action="store_true", help="print the table as Markdown")
+    args = ap.parse_args(argv)
+    raw = load_config(args.config)
+    out = Path(args.out)
+    rows = []
+    for strat in args.strategies.split(","):
+        t0 = time.perf_counter()
+        if strat == "ccd":
+            res = run_pipeline(raw, args.preset, out / strat, workers=args.workers)
+            verification = json.loads((out / strat / "summary.json").read_text())["verification"]
+            runs = res["sweep"]["total"] + sum(len(r["seeds"]) for rws in verification.values() for r in rws)
+            errs = {n: t["relative_error"] for n, t in res["targets"].items()}
+            rows.append({"strategy": strat, "dem_runs": runs, "status": "fixed budget",
+                         "errors": errs, "reached": all(abs(e) <= args.tolerance for e in errs.values()),
+                         "parameters": res["parameters"], "wall_s": time.perf_counter() - t0})
+        elif strat.startswith("adaptive-"):
+            raw["calibration"].setdefault("adaptive", {})["surrogate"] = strat.split("-", 1)[1]
+            res = adaptive_stage(raw, args.preset, out / strat, workers=args.workers,
+                                 max_points=args.max_points, tolerance=args.tolerance)
+            last = res["rounds"][-1] if res["rounds"] else {}
+            errs = (res["verified"] or {}).get("relative_error") or last.get("verified_relative_error") \
+                or last.get("checked_relative_error", {})
+            rows.append({"strategy": strat, "dem_runs": res["dem_runs"], "status": res["status"],
+                         "errors": errs, "reached": res["status"] == "converged", "parameters": res["parameters"],
+                         "rounds": res["rounds"], "wall_s": time.perf_counter() - t0})
+        else:
+            ap.error(f"--strategies: {strat!r} is not known; allowed: ccd, adaptive-gp, adaptive-pce")
+        (out / "bench_strategies.json").write_text(json.dumps(rows, indent=1, default=float))
+    if args.markdown:
+        print(f"| strategy ({args.preset}) | DEM runs | status | relative errors | within {args.tolerance:.0%} | wall (s) |")
+        print("|---|---|---|---|---|---|")
+        for r in rows:
+            e = ", ".join(f"{k} {100 * v:+.1f} %" for k, v in r["errors"].items())
+            print(f"| {r['strategy']} | {r['dem_runs']} | {r['status']} | {e} | {'yes' if r['reached'] else 'no'} "
+                  f"| {r['wall_s']:.0f} |")
+    else:
+        print(json.dumps(rows, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
