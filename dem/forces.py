@@ -20,12 +20,13 @@ import math
 import numpy as np
 from numba import prange
 
+from .contact.cohesion import lens_area, wall_area
 from .contact.hertz import hertz_normal
 from .contact.mindlin import mindlin_tangential
 from .contact.models import ROLL_CDT, ROLL_TYPE_A, TANG_MINDLIN
 from .contact.rolling import cdt_torque, type_a_magnitude
 from .jit import kernel, parallel_kernel
-from .materials import P_BETA, P_ESTAR, P_GSTAR, P_MU_R, P_MU_S
+from .materials import P_BETA, P_COH, P_ESTAR, P_GSTAR, P_MU_R, P_MU_S
 from .walls.elements import TRIANGLE
 from .integrate_math import omega_from_l
 from .walls.geometry import FEATURE_EDGE, closest_point
@@ -118,9 +119,12 @@ def sphere_pair_forces(
                     hist[k, 0], hist[k, 1], hist[k, 2], vtx, vty, vtz, nx, ny, nz, dt,
                     p[P_GSTAR], a, mstar, p[P_BETA], p[P_MU_S], fn,
                 )
-            fx = fn * nx + ftx
-            fy = fn * ny + fty
-            fz = fn * nz + ftz
+            fnt = fn
+            if p[P_COH] > 0.0:
+                fnt -= p[P_COH] * lens_area(d2, ri, rj)  # attraction; friction saw the repulsive fn
+            fx = fnt * nx + ftx
+            fy = fnt * ny + fty
+            fz = fnt * nz + ftz
             # torque of the tangential force about each sphere centre: -c (n x F_t)
             cx = ny * ftz - nz * fty
             cy = nz * ftx - nx * ftz
@@ -214,9 +218,12 @@ def _wall_contact(
         ftx, fty, ftz, h0, h1, h2 = mindlin_tangential(
             h0, h1, h2, vtx, vty, vtz, nx, ny, nz, dt, p[P_GSTAR], a, mass, p[P_BETA], p[P_MU_S], fn,
         )
-    fx = fn * nx + ftx
-    fy = fn * ny + fty
-    fz = fn * nz + ftz
+    fnt = fn
+    if p[P_COH] > 0.0:
+        fnt -= p[P_COH] * wall_area(r, dist)  # adhesion; friction saw the repulsive fn
+    fx = fnt * nx + ftx
+    fy = fnt * ny + fty
+    fz = fnt * nz + ftz
     tx = -c * (ny * ftz - nz * fty)
     ty = -c * (nz * ftx - nx * ftz)
     tz = -c * (nx * fty - ny * ftx)

@@ -69,19 +69,23 @@ class Interaction:
         Coulomb coefficient, >= 0.
     rolling_friction : float
         Rolling friction coefficient (dimensionless, EDEM convention), >= 0.
+    cohesion : float
+        Linear cohesion energy density k (J/m3), >= 0: attractive F = k A over the contact area
+        (dem.contact.cohesion); 0 = none. Between a particle and a wall material it is adhesion.
     """
 
     materials: tuple[str, str]
     restitution: float
     static_friction: float
     rolling_friction: float
+    cohesion: float = 0.0
 
     def __post_init__(self):
         key = f"interactions[{self.materials[0]}-{self.materials[1]}]"
         e = self.restitution
         if not (math.isfinite(e) and 0.0 < e <= 1.0):
             raise ConfigError(f"{key}.restitution: {e!r} is not allowed; allowed: 0 < e <= 1")
-        for name in ("static_friction", "rolling_friction"):
+        for name in ("static_friction", "rolling_friction", "cohesion"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ConfigError(f"{key}.{name}: {v!r} is not allowed; allowed: a finite value >= 0")
@@ -115,6 +119,7 @@ P_GSTAR = 1  # effective shear modulus G*, Pa
 P_BETA = 2  # damping beta (<= 0)
 P_MU_S = 3  # static friction
 P_MU_R = 4  # rolling friction
+P_COH = 5  # linear cohesion energy density k, J/m3
 N_PAIR_PARAMS = 8  # spare columns for effects (cohesion, adhesion, ...)
 
 
@@ -141,6 +146,7 @@ def interaction_table(materials: list[Material], interactions: list[Interaction]
         row[P_BETA] = inter.beta
         row[P_MU_S] = inter.static_friction
         row[P_MU_R] = inter.rolling_friction
+        row[P_COH] = inter.cohesion
         table[i, j] = row
         table[j, i] = row
     return table

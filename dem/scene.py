@@ -374,6 +374,8 @@ class InteractionSpec(_Model):
     restitution: Real = Field(gt=0, le=1, description="coefficient of restitution (-)")
     static_friction: Real = Field(ge=0, description="coefficient of static (sliding) friction (-)")
     rolling_friction: Real = Field(ge=0, description="coefficient of rolling friction (-)")
+    cohesion: Real = Field(0.0, ge=0, description="linear cohesion energy density k (J/m3): attractive "
+                                                  "F = k A while in contact; 0 = none (particle-wall: adhesion)")
 
     def key(self) -> frozenset[str]:
         return frozenset(self.materials)

@@ -56,7 +56,7 @@ from dem.scene import (
     validate_model,
 )
 
-COEFFICIENTS = ("restitution", "rolling_friction", "static_friction")
+COEFFICIENTS = ("restitution", "rolling_friction", "static_friction", "cohesion")
 
 
 class ParameterRange(_Model):
