@@ -79,6 +79,9 @@ class ParameterRange(_Model):
         return self
 
 
+SIZE_CLASSES = 5  # classes of the size-spread effect (SoilSpec.size_spread)
+
+
 class SoilSpec(_Model):
     """The granular material under test: its material and particle mix (mass fractions)."""
 
@@ -86,6 +89,11 @@ class SoilSpec(_Model):
     mixture: dict[str, Fraction] = Field(
         min_length=1, description="template name -> mass fraction (-), summing to 1"
     )
+
+    size_spread: Real = Field(
+        0.0, ge=0, lt=0.5,
+        description="particle size spread w: each template's scale is uniform in [1 - w, 1 + w] by mass, "
+                    f"in {SIZE_CLASSES} equal-mass classes (0 = every particle at its template size)")
 
     _sums_to_one = field_validator("mixture")(classmethod(lambda cls, m: check_fractions(m)))
 
@@ -115,6 +123,24 @@ class CommonConfig(_Model):
     presets: dict[str, dict[str, Any]] = Field(default_factory=dict, description="preset -> overrides")
     default_preset: Optional[str] = Field(None, description="preset used when none is asked for")
     calibration: Optional[dict] = Field(None, description="designs, targets and search (surrogate_cal.calibration)")
+
+    def soil_mix(self) -> list[tuple[str, TemplateSpec, float]]:
+        """(template name, spec, mass fraction) of the particles inserted: the mixture, each
+        template split into ``SIZE_CLASSES`` scaled copies (named ``name@scale``) when
+        ``soil.size_spread`` > 0. Class k of n has scale 1 + w (2k + 1 - n) / n: the midpoints of
+        n equal parts of [1 - w, 1 + w], equal mass each."""
+        w = self.soil.size_spread
+        out = []
+        for name, f in self.soil.mixture.items():
+            spec = self.template_spec(name)
+            if w == 0:
+                out.append((name, spec, float(f)))
+                continue
+            n = SIZE_CLASSES
+            for k in range(n):
+                s = 1.0 + w * (2 * k + 1 - n) / n
+                out.append((f"{name}@{s:.4f}", spec.model_copy(update={"scale": spec.scale * s}), float(f) / n))
+        return out
 
     def template_spec(self, name: str) -> TemplateSpec:
         if name in self.templates:

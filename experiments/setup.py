@@ -64,8 +64,8 @@ def build_simulation(cfg: ResolvedConfig, domain, seed: int, threads: int | None
         seed=seed,
         threads=threads if threads is not None else c.threads,
     )
-    for name in c.soil.mixture:
-        sim.add_template(template_from_spec(name, c.template_spec(name)))
+    for name, spec, _ in c.soil_mix():
+        sim.add_template(template_from_spec(name, spec))
     return sim
 
 
@@ -83,8 +83,8 @@ def soil_particles(cfg: ResolvedConfig) -> SoilParticles:
     c = cfg.common
     rho = c.materials[c.soil.material].density
     fr, masses, bound, nsph = [], [], [], []
-    for name, f in c.soil.mixture.items():
-        tpl = template_from_spec(name, c.template_spec(name))
+    for name, spec, f in c.soil_mix():
+        tpl = template_from_spec(name, spec)
         p = mass_properties(tpl, rho)
         fr.append(f)
         masses.append(p.mass)
@@ -109,7 +109,7 @@ def soil_insertion(cfg: ResolvedConfig, name: str, region, mass: float | None, r
     if rate_kg_s is not None:
         rate = rate_kg_s / soil_particles(cfg).mean_mass
     return Insertion(
-        name=name, material=c.soil.material, mixture=dict(c.soil.mixture), region=region,
+        name=name, material=c.soil.material, mixture={n: f for n, _, f in c.soil_mix()}, region=region,
         mass=mass, count=count, rate=rate, start=start, interval=interval, velocity=tuple(velocity),
         random_orientation=random_orientation,
     )

@@ -1,0 +1,16 @@
+"""The effect library: physical effects a calibrated model may lack, each switchable, with its
+parameters and default ranges (the model-vs-measurement loop adds them one at a time).
+
+Registered effects (one module each, `registry.register_effect`):
+
+- ``cohesion``: particle-particle linear cohesion F = k A (`dem/contact/cohesion.py`);
+- ``adhesion``: particle-wall linear adhesion, its own k per particle-wall material pair;
+- ``size_spread``: particle size spread, scale uniform in [1 - w, 1 + w] by mass.
+
+Adding one: a module here with an `Effect` and ``register_effect``, imported below.
+"""
+
+from . import adhesion, cohesion, size_spread  # noqa: F401  (register)
+from .registry import Effect, effect_names, get_effect, register_effect
+
+__all__ = ["Effect", "effect_names", "get_effect", "register_effect"]
