@@ -6,7 +6,15 @@ for fast sweeps in tests. The response, in the coded units of the config's ``par
 (x = -1 at low, +1 at high), is
 
     y = intercept + sum linear[i] x_i + sum quadratic[i] x_i^2 + sum interactions["i*j"] x_i x_j
-          + sum cubic[i] x_i^3 + noise,   noise ~ N(0, noise_sd), seeded by (seed, parameters).
+          + sum cubic[i] x_i^3 + condition_linear c
+          + sum_p v_p (coef_p + per_condition_p c + per_condition2_p c^2)        (``actual`` terms)
+          + noise,   noise ~ N(0, noise_sd), seeded by (seed, parameters, condition).
+
+``c`` is the ``condition`` setting (a stand-in for a test condition such as a sample mass, which a
+measurements CSV can vary). ``actual`` terms use a parameter's actual value v_p (not coded), so an
+effect parameter contributes nothing when it is off (0): with them the analytic test stands in for
+the DEM in checks of the model-vs-measurement loop, each effect with its own known signature
+across conditions.
 
 ``delay_s`` sleeps that long (wall clock) per run; ``fail_above`` makes runs whose noiseless value
 exceeds it fail with a SimulationError, as an unstable DEM run would.
@@ -25,9 +33,15 @@ from pydantic import Field
 from dem.errors import ConfigError, SimulationError
 from dem.scene import Real, _Model
 
-from .config import ResolvedConfig
+from .config import ResolvedConfig, validated_value
 from .registry import ExperimentResult, register
 from .setup import finish
+
+
+class ActualTerm(_Model):
+    coef: Real = Field(0.0, description="coefficient of the parameter's actual value")
+    per_condition: Real = Field(0.0, description="coefficient of value x condition")
+    per_condition2: Real = Field(0.0, description="coefficient of value x condition^2")
 
 
 class AnalyticSettings(_Model):
@@ -36,6 +50,10 @@ class AnalyticSettings(_Model):
     quadratic: dict[str, Real] = Field(default_factory=dict, description="parameter name -> coefficient of x^2")
     interactions: dict[str, Real] = Field(default_factory=dict, description="'name_a*name_b' -> coefficient")
     cubic: dict[str, Real] = Field(default_factory=dict, description="parameter name -> coefficient of x^3")
+    condition: Real = Field(0.0, description="a test condition c the response may depend on")
+    condition_linear: Real = Field(0.0, description="coefficient of c")
+    actual: dict[str, ActualTerm] = Field(default_factory=dict,
+                                          description="parameter name -> terms in its actual value (effects)")
     noise_sd: Real = Field(0.0, ge=0, description="standard deviation of the seeded noise")
     delay_s: Real = Field(0.0, ge=0, description="wall-clock seconds each run sleeps")
     fail_above: Optional[Real] = Field(None, description="runs with a noiseless value above this fail")
@@ -77,6 +95,17 @@ class Analytic:
             if not sep:
                 raise ConfigError(f"experiments.analytic.interactions: {pair!r} must be 'name_a*name_b'")
             y += c * get(a, "interactions") * get(b, "interactions")
+        cond = s.condition
+        y += s.condition_linear * cond
+        values = cfg.parameters()
+        for name, t in s.actual.items():
+            if name not in values:
+                try:
+                    values[name] = float(validated_value(cfg.common, cfg.data, name))
+                except ConfigError:
+                    raise ConfigError(f"experiments.analytic.actual: {name!r} is not a parameter or numeric setting; "
+                                      f"allowed: {', '.join(values)}, or e.g. soil.size_spread") from None
+            y += values[name] * (t.coef + t.per_condition * cond + t.per_condition2 * cond * cond)
         return float(y)
 
     def run(self, cfg: ResolvedConfig, seed: int, out: Path | None = None, progress=None,
@@ -88,7 +117,8 @@ class Analytic:
             time.sleep(s.delay_s)
         if s.fail_above is not None and truth > s.fail_above:
             raise SimulationError(f"analytic: value {truth:.6g} above fail_above = {s.fail_above:g} (a simulated failure)")
-        digest = hashlib.sha256(repr(sorted(cfg.parameters().items())).encode()).digest()
+        key = sorted(cfg.parameters().items()) + ([("condition", s.condition)] if s.condition else [])
+        digest = hashlib.sha256(repr(key).encode()).digest()
         rng = np.random.default_rng([int(seed), int.from_bytes(digest[:8], "little")])
         value = truth + (float(rng.normal(0.0, s.noise_sd)) if s.noise_sd else 0.0)
         return finish(self, cfg, seed, t_start, value, None, {"noiseless": truth}, list(cfg.warnings), {}, out, s.unit)

@@ -123,6 +123,8 @@ class CommonConfig(_Model):
     presets: dict[str, dict[str, Any]] = Field(default_factory=dict, description="preset -> overrides")
     default_preset: Optional[str] = Field(None, description="preset used when none is asked for")
     calibration: Optional[dict] = Field(None, description="designs, targets and search (surrogate_cal.calibration)")
+    model: Optional[dict] = Field(None, description="model vs measurement: factors, effects, candidates "
+                                                    "(surrogate_cal.model_section)")
 
     def soil_mix(self) -> list[tuple[str, TemplateSpec, float]]:
         """(template name, spec, mass fraction) of the particles inserted: the mixture, each
@@ -218,6 +220,20 @@ def set_value(raw: dict, name: str, value: Any) -> None:
     node[path[-1]] = copy.deepcopy(value)
 
 
+def validated_value(common: "CommonConfig", data: Mapping, name: str) -> Any:
+    """The value of a dotted shared setting after validation (defaults included), e.g.
+    ``soil.size_spread`` = 0.0 when the file does not set it."""
+    path = resolve_name(data, name)
+    if path and path[0] == "experiments":
+        raise ConfigError(f"{name}: an experiment's setting is a condition, not a parameter")
+    node: Any = common
+    for part in path:
+        node = node[part] if isinstance(node, Mapping) else getattr(node, part)
+    if isinstance(node, bool) or not isinstance(node, (int, float)):
+        raise ConfigError(f"{name}: {node!r} is not a number")
+    return node
+
+
 def get_value(raw: Mapping, name: str) -> Any:
     path = resolve_name(raw, name)
     node: Any = raw
@@ -285,18 +301,22 @@ class ResolvedConfig:
         seed is recorded beside the hash; results do not depend on threads), and the output-only
         settings (``vtk``, ``movie``: files written, the run itself unchanged)."""
         skip = ("experiments", "presets", "default_preset", "_source", "parameters", "name", "seed", "threads",
-                "calibration")
+                "calibration", "model")
         keep = {k: v for k, v in self.data.items() if k not in skip}
         section = {k: v for k, v in self.data["experiments"][self.experiment].items() if k not in OUTPUT_ONLY}
         keep["experiment"] = {self.experiment: section}
         return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()
 
     def parameters(self) -> dict[str, float]:
-        """Current value of every parameter name (interaction coefficients)."""
+        """Current value of every parameter name: the interaction coefficients, and any other
+        numeric setting that ``parameters`` gives a range (e.g. ``soil.size_spread``)."""
         out = {}
         for pair, spec in self.common.interactions.items():
             for c in COEFFICIENTS:
                 out[f"{pair}.{c}"] = float(getattr(spec, c))
+        for name in self.common.parameters:
+            if name not in out:
+                out[name] = float(validated_value(self.common, self.data, name))
         return out
 
     def interaction_for(self, a: str, b: str) -> InteractionSpec:
@@ -351,9 +371,13 @@ def resolve(raw: Mapping, experiment: str, preset: str | None = None, overrides=
     values = {f"{p}.{c}": float(getattr(s, c)) for p, s in common.interactions.items() for c in COEFFICIENTS}
     for name, rng in common.parameters.items():
         if name not in values:
-            raise ConfigError(
-                f"{source}: parameters.{name}: not a parameter name; allowed: {', '.join(values)}"
-            )
+            try:
+                values[name] = float(validated_value(common, data, name))
+            except (ConfigError, AttributeError, KeyError, TypeError, ValueError):
+                raise ConfigError(
+                    f"{source}: parameters.{name}: not a parameter name; allowed: {', '.join(values)}, or any "
+                    "numeric shared setting (e.g. soil.size_spread)"
+                ) from None
         v = values[name]
         if not (rng.low <= v <= rng.high):
             warnings.append(f"{name} = {v:g} lies outside its calibration range [{rng.low:g}, {rng.high:g}]")

@@ -158,11 +158,94 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def _loop_provenance(raw, args, fit) -> dict:
+    from dem.versions import software_versions
+
+    return {"config": raw.get("_source"), "preset": args.preset or raw.get("default_preset"),
+            "measurements": str(getattr(args, "measurements", None)),
+            "measurements_sha256": fit["measurements_sha256"], "model": raw.get("model"),
+            "verify_seeds": fit["_state"]["section"].verify_seeds, "seed": fit["_state"]["section"].seed,
+            "versions": software_versions()}
+
+
+def cmd_run_measurements(args, raw) -> int:
+    from surrogate_cal.loop_report import write_loop_report
+    from surrogate_cal.measurements import load_measurements
+    from surrogate_cal.model_fit import fit_model, model_section, public
+
+    sec = model_section(raw)
+    ms = load_measurements(args.measurements, raw, std_floor=sec.std_floor, rel_std_floor=sec.rel_std_floor,
+                           preset=args.preset)
+    with _progress() as prog:
+        fit = fit_model(raw, args.preset, ms, args.out, effects=args.add_effect or [], workers=args.workers,
+                        progress=_sweep_bars(prog))
+    versions = fit["_state"]["store"].versions(fit["measurements_sha256"])
+    report = write_loop_report(args.out, fit, versions, _loop_provenance(raw, args, fit))
+    if args.json:
+        print(json.dumps({**public(fit), "report": str(report)}, default=float))
+        return 0
+    from surrogate_cal.discrepancy import overall
+
+    print(f"model {'+'.join(fit['effects']) or 'friction only'}: {overall(fit)}")
+    for k, v in fit["intervals"].items():
+        print(f"  {k} = {v['value']:.4g} (95 %: {v['low95']:.4g} .. {v['high95']:.4g})")
+    print(f"report: {report}")
+    return 0
+
+
+def cmd_diagnose(args) -> int:
+    from experiments.config import load_config
+    from surrogate_cal.diagnose import diagnose, diagnose_public
+    from surrogate_cal.loop_report import write_loop_report
+    from surrogate_cal.measurements import load_measurements
+    from surrogate_cal.model_fit import model_section
+
+    raw = load_config(args.config)
+    sec = model_section(raw)
+    ms = load_measurements(args.measurements, raw, std_floor=sec.std_floor, rel_std_floor=sec.rel_std_floor,
+                           preset=args.preset)
+    with _progress() as prog:
+        res = diagnose(raw, args.preset, ms, args.out, workers=args.workers, progress=_sweep_bars(prog),
+                       candidates=args.candidates.split(",") if args.candidates else None)
+    fit = res["fit"]
+    versions = fit["_state"]["store"].versions(fit["measurements_sha256"])
+    report = write_loop_report(args.out, fit, versions, _loop_provenance(raw, args, fit), res)
+    pub = diagnose_public(res)
+    (Path(args.out) / "diagnose.json").write_text(json.dumps(pub, default=float, indent=1), encoding="utf-8")
+    if args.json:
+        print(json.dumps({**pub, "report": str(report)}, default=float))
+        return 0
+    print(pub["failure_signs"]["overall"])
+    for e in pub["effects"]:
+        print(f"  {e['name']}: removes {e['score']:.1f} of chi-square (z = {e['z']:.1f}, dAIC = {e['delta_aic']:.1f})")
+    for t in pub["verdict"]:
+        print(t)
+    print(f"report: {report}")
+    return 0
+
+
+def cmd_synth(args) -> int:
+    from experiments.config import load_config
+    from surrogate_cal.synth import synthesize
+
+    raw = load_config(args.config)
+    with _progress() as prog:
+        res = synthesize(raw, args.truth, args.out, workers=args.workers, progress=_sweep_bars(prog))
+    print(json.dumps(res) if args.json else f"synth: {res['rows']} measurements from {res['dem_runs']} DEM runs -> {res['file']}")
+    return 0
+
+
 def cmd_run(args) -> int:
     from experiments.config import load_config
     from surrogate_cal.pipeline import run_pipeline
 
     raw = load_config(args.config)
+    if args.measurements:
+        return cmd_run_measurements(args, raw)
+    if args.add_effect:
+        from dem.errors import ConfigError
+
+        raise ConfigError("--add-effect: needs --measurements FILE (effects are calibrated against measurements)")
     with _progress() as prog:
         res = run_pipeline(raw, args.preset, args.out, workers=args.workers, progress=_sweep_bars(prog),
                            joint=args.joint or None, surrogate=args.surrogate)
@@ -345,6 +428,25 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--json", action="store_true", help="print one JSON object")
     a.set_defaults(func=cmd_adaptive)
 
+    d = sub.add_parser("diagnose", help="compare the calibrated model with measurements, show where it fails, "
+                                        "rank the effects that could be missing")
+    d.add_argument("config", help="config file with a model section")
+    d.add_argument("--measurements", required=True, help="measurements CSV (surrogate_cal/measurements.py)")
+    d.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+    d.add_argument("--out", default="out/diagnose", help="output folder (store, model.html)")
+    d.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    d.add_argument("--candidates", default=None, help="comma list of effects to try (default: model.candidates or all)")
+    d.add_argument("--json", action="store_true", help="print one JSON object: chi2_per_dof, effects (best first), ...")
+    d.set_defaults(func=cmd_diagnose)
+
+    y = sub.add_parser("synth", help="synthetic measurements from a truth model (DEM with any effects)")
+    y.add_argument("config", help="config file")
+    y.add_argument("--truth", required=True, help="truth YAML (surrogate_cal/synth.py)")
+    y.add_argument("--out", required=True, help="measurements CSV to write")
+    y.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    y.add_argument("--json", action="store_true", help="print one JSON object")
+    y.set_defaults(func=cmd_synth)
+
     stages = (
         ("run", cmd_run, "the whole calibration: designs, sweep, response surfaces, search, DEM verification, report"),
         ("fit", cmd_stage, "fit the response surfaces on the stored runs; write ANOVA, coefficients, equations"),
@@ -361,6 +463,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="surrogate to search on: a name under calibration.surrogates or a kind (rsm2, gp, pce); "
                             "default: calibration.surrogate")
         g.add_argument("--joint", action="store_true", help="also search all designs' factors at once against every target")
+        if name == "run":
+            g.add_argument("--measurements", default=None,
+                           help="calibrate the config's model section against this measurements CSV instead")
+            g.add_argument("--add-effect", action="append", default=None,
+                           help="switch on an effect (dem.effects) for this calibration (repeatable)")
         g.add_argument("--json", action="store_true", help="print one JSON object")
         g.set_defaults(func=func)
     return p

@@ -45,6 +45,13 @@ CREATE TABLE IF NOT EXISTS runs (
     pid INTEGER
 );
 CREATE INDEX IF NOT EXISTS runs_experiment ON runs (experiment, status);
+CREATE TABLE IF NOT EXISTS model_versions (
+    key TEXT PRIMARY KEY,
+    measurements TEXT NOT NULL,
+    effects TEXT NOT NULL,
+    summary TEXT NOT NULL,
+    created TEXT NOT NULL
+);
 """
 
 
@@ -81,6 +88,26 @@ class ResultsStore:
             yield con
         finally:
             con.close()
+
+    # ------------------------------------------------------------------ model versions
+    def record_version(self, key: str, measurements: str, effects: list[str], summary: dict) -> None:
+        """Keep a model version calibrated against a measurements table (``measurements``: its
+        SHA-256): its effects and summary (chi2 per dof, parameters, per-test residuals). A
+        refit of the same version replaces the summary, keeping its first creation time."""
+        with self._connect() as con:
+            con.execute(
+                "INSERT INTO model_versions (key, measurements, effects, summary, created) VALUES (?, ?, ?, ?, ?) "
+                "ON CONFLICT(key) DO UPDATE SET summary=excluded.summary",
+                (key, measurements, json.dumps(list(effects)), json.dumps(summary, default=float), _now()),
+            )
+
+    def versions(self, measurements: str) -> list[dict[str, Any]]:
+        """The model versions of a measurements table, oldest first."""
+        with self._connect() as con:
+            rows = con.execute("SELECT * FROM model_versions WHERE measurements = ? ORDER BY created, rowid",
+                               (measurements,)).fetchall()
+        return [{"key": r["key"], "effects": json.loads(r["effects"]), "created": r["created"],
+                 **json.loads(r["summary"])} for r in rows]
 
     # ------------------------------------------------------------------ writing
     def mark_running(self, key: str, experiment: str, config_hash: str, params: dict, seed: int,

@@ -34,8 +34,17 @@ class Point:
     seed: int
 
     @classmethod
-    def make(cls, experiment: str, params: Mapping[str, float], seed: int) -> "Point":
-        return cls(experiment, tuple(sorted((str(k), float(v)) for k, v in params.items())), int(seed))
+    def make(cls, experiment: str, params: Mapping[str, Any], seed: int) -> "Point":
+        """Numbers become floats; other settings (a condition such as a plate size [0.3, 0.3]) are
+        kept, lists as tuples."""
+        def norm(v):
+            if isinstance(v, (list, tuple)):
+                return tuple(norm(x) for x in v)
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                return float(v)
+            return v
+
+        return cls(experiment, tuple(sorted((str(k), norm(v)) for k, v in params.items())), int(seed))
 
     @property
     def param_dict(self) -> dict[str, float]:

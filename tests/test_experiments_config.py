@@ -28,12 +28,14 @@ def test_registry_has_both_tests():
 
 
 def test_paper_config_names_the_six_parameters_with_ranges(raw):
-    assert parameter_names(raw) == SIX
+    cohesion = ["soil_soil.cohesion", "soil_steel.cohesion"]  # the effect library's, 0 = off
+    assert sorted(parameter_names(raw)) == sorted(SIX + cohesion)
     for name in ("repose", "sliding"):
         cfg = resolve(raw, name, None, (), get_experiment(name).Settings)
         assert cfg.preset == "paper"
         assert sorted(cfg.common.parameters) == sorted(SIX)
-        assert sorted(cfg.parameters()) == sorted(SIX)
+        assert sorted(cfg.parameters()) == sorted(SIX + cohesion)
+        assert cfg.parameters()["soil_soil.cohesion"] == 0.0
     r = resolve(raw, "repose", None, (), get_experiment("repose").Settings)
     assert r.settings.sample.mass == 0.2
     s = resolve(raw, "sliding", None, (), get_experiment("sliding").Settings)

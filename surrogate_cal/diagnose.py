@@ -1,0 +1,190 @@
+"""Which physical effect is missing? (``surrogate-cal diagnose``)
+
+Starting from a calibrated model version (`model_fit.fit_model`):
+
+1. **Signature** of each candidate effect: full DEM at the solution with the effect switched on
+   at a probe strength (``model.probe_fraction`` of its range above its off value), every
+   condition set, the same seeds as the solution's runs (common random numbers: the seed noise
+   largely cancels in the difference). Standardised per measurement: g = (probe - solution) /
+   sigma_total.
+2. **What the current parameters can absorb**: the Jacobian of the standardised model with respect
+   to the current parameters, J (from the surrogates). Residuals r = (measured - model) / sigma
+   and signatures are projected onto the complement of J's column space: r_perp, g_perp.
+3. **Score**: the chi-square the effect can remove beyond what the parameters absorb, at a
+   non-negative strength t (an effect is switched on, never below off): t = max(0, g.r / g.g),
+   dchi2 = 2 t g.r - t^2 g.g (NNLS for an effect with several parameters); with an Akaike-type
+   criterion dAIC = -dchi2 + 2 q (q = its parameter count). z = g.r / |g| is the projection's
+   significance (about N(0, 1) when nothing is missing).
+4. **Confirm**: the best ``model.confirm_top`` candidates are added and the model refitted (full
+   design and DEM verification); the version with the lower AIC (chi2 + 2 parameters) wins.
+5. **Words**: the winner, the share of the misfit it explains, the tests and conditions that carry
+   the pattern; "no candidate effect is needed" when the fit is already consistent (p >= 0.01)
+   and no candidate removes a significant share (z < 3); when two candidates' signatures are
+   nearly parallel (cosine > 0.9) the data cannot tell them apart, and the report says which
+   measured conditions separate them best and what each effect's signature predicts elsewhere.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import nnls
+
+from .model_fit import _points, fit_model, public
+
+Z_NEEDED = 3.0
+PARALLEL = 0.9
+
+
+def _orth_complement(J: np.ndarray, v: np.ndarray, rel_tol: float = 1e-6) -> np.ndarray:
+    if J.size == 0:
+        return v
+    U, s, _ = np.linalg.svd(J, full_matrices=False)
+    U = U[:, s > rel_tol * (s.max() if s.size else 1.0)]
+    return v - U @ (U.T @ v)
+
+
+def signatures(fit: dict, candidates: list[str], workers=None, progress=None) -> dict:
+    """Per candidate: standardised signature matrix G (calibrate rows x its parameters), the probe
+    values, and the signature at every row (for the report)."""
+    from dem.effects import get_effect
+
+    from .pipeline import run_values
+
+    st = fit["_state"]
+    sec, sets, ms = st["section"], st["sets"], st["measurements"]
+    out = {}
+    for name in candidates:
+        eff = get_effect(name)
+        params = eff.parameters(st["raw"])
+        cols, probes = [], {}
+        for pname, (_, hi, off) in params.items():
+            if pname in sec.effect_ranges:
+                hi = sec.effect_ranges[pname].high
+            probe = off + sec.probe_fraction * (hi - off)
+            probes[pname] = probe
+            vals = {**fit["parameters"], pname: probe}
+            pts = [_points(cs, vals, s) for cs in sets for s in sec.verify_seeds]
+            vv, _ = run_values(st["raw"], st["preset"], st["store"], pts, workers, progress, f"signature {name}")
+            P = np.array([np.nan if v is None else v for v in vv], float).reshape(len(sets), len(sec.verify_seeds))
+            diff = np.nanmean(P - st["V"], axis=1)  # same seeds: common random numbers
+            diff_se = np.nanstd(P - st["V"], axis=1, ddof=1) / np.sqrt(P.shape[1])
+            col = np.array([diff[st["row_set"][i]] / fit["rows"][i]["total_sigma"] for i in range(len(ms))])
+            cols.append((pname, col, diff, diff_se))
+        out[name] = {"effect": eff, "probes": probes, "columns": cols}
+    return out
+
+
+def rank(fit: dict, sigs: dict) -> list[dict]:
+    st = fit["_state"]
+    cal = st["cal_rows"]
+    r = -np.array([fit["rows"][i]["z"] for i in cal])  # (measured - model) / sigma
+    J = st["J"][:, st["free"]]  # a parameter on a bound cannot absorb more
+    r_perp = _orth_complement(J, r)
+    ranked = []
+    for name, s in sigs.items():
+        G = np.column_stack([c[1][cal] for c in s["columns"]])
+        G_perp = np.column_stack([_orth_complement(J, G[:, k]) for k in range(G.shape[1])])
+        t, resid = nnls(G_perp, r_perp)
+        dchi2 = float(r_perp @ r_perp - resid ** 2)
+        g = G_perp @ t if np.any(t > 0) else G_perp[:, 0]
+        gn = float(np.linalg.norm(g))
+        z = float(g @ r_perp / gn) if gn > 0 else 0.0
+        contrib = (g * r_perp)
+        top = np.argsort(-contrib)[:3]
+        ranked.append({
+            "name": name, "score": dchi2, "fraction": dchi2 / float(r @ r) if r @ r > 0 else 0.0,
+            "z": z, "delta_aic": -dchi2 + 2 * G.shape[1], "strength": {c[0]: float(s["probes"][c[0]] * tk)
+                                                                         for c, tk in zip(s["columns"], t)},
+            "parameters": [c[0] for c in s["columns"]], "signature_perp": g.tolist(),
+            "carried_by": [int(cal[i]) for i in top if contrib[i] > 0],
+            "description": s["effect"].description, "signature_text": s["effect"].signature,
+        })
+    ranked.sort(key=lambda e: e["delta_aic"])
+    return ranked
+
+
+def _row_label(fit, i):
+    r = fit["rows"][i]
+    cond = ", ".join(f"{k.split('.')[-1]} {v:g}" if isinstance(v, float) else f"{k.split('.')[-1]} {v}"
+                     for k, v in r["conditions"].items())
+    return f"line {r['line']} ({r['test']}{', ' + cond if cond else ''})"
+
+
+def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
+    """The verdict in words, the winner, and whether the data can tell the candidates apart."""
+    consistent = fit["dof"] > 0 and fit["p_value"] >= 0.01
+    best = ranked[0] if ranked else None
+    lines = []
+    needed = best is not None and best["z"] >= Z_NEEDED and best["delta_aic"] < -2
+    if confirmed:
+        c = min(confirmed, key=lambda v: v["aic"])
+        needed = needed and c["aic"] < fit["chi2"] + 2 * fit["n_parameters"]
+    if consistent and not needed:
+        lines.append("No candidate effect is needed: the model fits within the uncertainties "
+                     f"(chi-square per dof {fit['chi2_per_dof']:.2f}) and no candidate explains a significant share "
+                     f"of what is left (best: {best['name']}, z = {best['z']:.1f})." if best else
+                     "No candidate effect is needed: the model fits within the uncertainties.")
+        winner = None
+    elif not needed:
+        lines.append("The model misses something that none of the candidate effects explains "
+                     + (f"(best: {best['name']}, removing {100 * best['fraction']:.0f} % of the misfit, z = "
+                        f"{best['z']:.1f})" if best else "") + ": look at the failure signs for the pattern.")
+        winner = None
+    else:
+        winner = best["name"]
+        carried = "; ".join(_row_label(fit, i) for i in best["carried_by"])
+        lines.append(f"Missing effect: {best['name']} ({best['description']}). Beyond what the current parameters "
+                     f"absorb, it removes {best['score']:.1f} of the chi-square ({100 * best['fraction']:.0f} % of the "
+                     f"misfit; z = {best['z']:.1f}, dAIC = {best['delta_aic']:.1f}). The pattern is carried by "
+                     f"{carried}. Its signature: {best['signature_text']}.")
+    apart = []
+    if len(ranked) >= 2 and ranked[0]["score"] > 0 and ranked[1]["score"] > 0:
+        a, b = np.array(ranked[0]["signature_perp"]), np.array(ranked[1]["signature_perp"])
+        cos = float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b))) if np.linalg.norm(a) * np.linalg.norm(b) else 0
+        if cos > PARALLEL:
+            cal = fit["_state"]["cal_rows"]
+            sep = int(np.argmax(np.abs(a / np.linalg.norm(a) - b / np.linalg.norm(b))))
+            apart.append(f"The data cannot tell {ranked[0]['name']} from {ranked[1]['name']}: their signatures on these "
+                         f"measurements are nearly parallel (cosine {cos:.2f}). They differ most at "
+                         f"{_row_label(fit, cal[sep])}: measure more conditions like it. "
+                         f"{ranked[0]['name']}: {ranked[0]['signature_text']}. "
+                         f"{ranked[1]['name']}: {ranked[1]['signature_text']}.")
+    return {"winner": winner, "needed": bool(winner), "text": lines + apart, "indistinguishable": bool(apart)}
+
+
+def diagnose(raw: dict, preset: str | None, measurements, out, workers=None, progress=None,
+             candidates: list[str] | None = None, fit: dict | None = None) -> dict:
+    from dem.effects import effect_names
+
+    from .discrepancy import failure_signs
+    from .model_fit import model_section
+
+    sec = model_section(raw)
+    fit = fit or fit_model(raw, preset, measurements, out, workers=workers, progress=progress)
+    on = set(fit["effects"])
+    cands = [c for c in (candidates or sec.candidates or effect_names()) if c not in on]
+    signs = failure_signs(fit)
+    sigs = signatures(fit, cands, workers, progress)
+    ranked = rank(fit, sigs)
+    confirmed = []
+    for e in ranked[: sec.confirm_top]:
+        if e["score"] <= 0:
+            continue
+        refit = fit_model(raw, preset, measurements, out, effects=fit["effects"] + [e["name"]], workers=workers,
+                          progress=progress)
+        confirmed.append({"name": e["name"], "chi2": refit["chi2"], "chi2_per_dof": refit["chi2_per_dof"],
+                          "p_value": refit["p_value"], "aic": refit["chi2"] + 2 * refit["n_parameters"],
+                          "intervals": {p: refit["intervals"][p] for p in e["parameters"]}, "fit": refit})
+        e["confirmed_chi2_per_dof"] = refit["chi2_per_dof"]
+    words = explain(fit, ranked, confirmed)
+    return {"chi2_per_dof": fit["chi2_per_dof"], "p_value": fit["p_value"], "failure_signs": signs,
+            "effects": [{k: v for k, v in e.items() if k != "signature_perp"} for e in ranked],
+            "verdict": words, "fit": fit, "confirmed": confirmed}
+
+
+def diagnose_public(res: dict) -> dict:
+    """JSON view: chi2_per_dof, effects (best first), the verdict, failure signs, confirmed refits."""
+    return {"chi2_per_dof": res["chi2_per_dof"], "p_value": res["p_value"], "effects": res["effects"],
+            "winner": res["verdict"]["winner"], "needed": res["verdict"]["needed"], "verdict": res["verdict"]["text"],
+            "failure_signs": res["failure_signs"], "model": public(res["fit"]),
+            "confirmed": [{k: v for k, v in c.items() if k != "fit"} for c in res["confirmed"]]}

@@ -1,0 +1,124 @@
+"""Where does a calibrated model fail? Failure signs of a `model_fit.fit_model` result, each in words.
+
+- **outliers**: measurements whose standardised residual z = (model - measured) / sqrt(sigma^2 +
+  band^2) is beyond 3;
+- **trends**: within one test, z against a condition with at least 3 distinct values: a weighted
+  straight line whose slope differs from 0 (t test, p < 0.01): the model misses how the
+  measurement changes with that condition;
+- **unreachable**: a measurement that no parameter set inside the ranges can reach on its own
+  (the best |z| over the whole box, from its surrogate, stays above 2);
+- **incompatible tests**: calibrated one test at a time, the tests pull the parameters to places
+  that fit jointly much worse (chi-square of the joint fit minus the sum of the separate ones,
+  p < 0.01), with the parameters each test wants.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+
+def overall(fit: dict) -> str:
+    c, dof, p = fit["chi2"], fit["dof"], fit["p_value"]
+    if dof <= 0:
+        return (f"chi-square {c:.2f} with {fit['n_calibrate']} calibration rows and {fit['n_parameters']} parameters: "
+                "no degrees of freedom left, the data cannot test this model (add conditions or tests)")
+    verdict = ("consistent with the measurement uncertainties" if p >= 0.01 else
+               "the model does not fit the measurements within their uncertainties")
+    return f"chi-square per degree of freedom {c / dof:.2f} ({c:.1f} / {dof}, p = {p:.2g}): {verdict}"
+
+
+def outliers(fit: dict, limit: float = 3.0) -> list[str]:
+    out = []
+    for r in fit["rows"]:
+        if abs(r["z"]) > limit:
+            cond = ", ".join(f"{k.split('.')[-1]} = {v:g}" if isinstance(v, float) else f"{k.split('.')[-1]} = {v}"
+                             for k, v in r["conditions"].items()) or "the config's conditions"
+            out.append(f"line {r['line']} ({r['test']}, {cond}, {r['role']}): model {r['model']:.3g} vs measured "
+                       f"{r['measured']:.3g} (z = {r['z']:+.1f})")
+    return out
+
+
+def trends(fit: dict, alpha: float = 0.01) -> list[dict]:
+    """Per test and condition with >= 3 distinct values: weighted slope of z against it."""
+    found = []
+    rows = fit["rows"]
+    for test in sorted({r["test"] for r in rows}):
+        sub = [r for r in rows if r["test"] == test]
+        keys = sorted({k for r in sub for k in r["conditions"]})
+        for k in keys:
+            pts = [(r["conditions"][k], r["z"]) for r in sub
+                   if isinstance(r["conditions"].get(k), (int, float))]
+            xs = np.array([p[0] for p in pts], float)
+            if len(np.unique(xs)) < 3:
+                continue
+            zs = np.array([p[1] for p in pts], float)
+            res = stats.linregress(xs, zs)
+            if res.pvalue < alpha:
+                found.append({"test": test, "condition": k, "slope": float(res.slope), "p": float(res.pvalue),
+                              "text": f"{test}: the residual changes with {k.split('.')[-1]} (slope of z "
+                                      f"{res.slope:+.3g} per unit, p = {res.pvalue:.2g}): the model misses how "
+                                      f"the measurement depends on it"})
+    return found
+
+
+def unreachable(fit: dict, limit: float = 2.0, n: int = 2048) -> list[str]:
+    from scipy.stats import qmc
+
+    st = fit["_state"]
+    k = len(st["factors"])
+    C = 2 * qmc.Sobol(d=k, scramble=True, seed=0).random(n) - 1
+    out = []
+    preds = [s.predict(C) for s in st["surrogates"]]
+    for i, m in enumerate(st["measurements"]):
+        p = preds[st["row_set"][i]]
+        z = np.abs(p - m.value) / fit["rows"][i]["total_sigma"]
+        if z.min() > limit:
+            side = "above" if m.value > p.max() else "below"
+            out.append(f"line {m.line} ({m.test}): measured {m.value:.3g} lies {side} everything the model reaches "
+                       f"inside the parameter ranges ({p.min():.3g} to {p.max():.3g}); no friction setting can "
+                       "produce it")
+    return out
+
+
+def incompatible(fit: dict, alpha: float = 0.01) -> list[str]:
+    """Calibrate each test alone on the surrogates; compare with the joint fit."""
+    from .doe import to_actual
+    from .search import slsqp_multistart
+
+    st = fit["_state"]
+    ms, surs, row_set = st["measurements"], st["surrogates"], st["row_set"]
+    tests = sorted({ms[i].test for i in st["cal_rows"]})
+    if len(tests) < 2:
+        return []
+    k = len(st["factors"])
+
+    def solve(rows):
+        preds = {str(i): (lambda X, _s=surs[row_set[i]]: _s.predict(X)) for i in rows}
+        tg = {str(i): (ms[i].value, fit["rows"][i]["total_sigma"]) for i in rows}
+        best = min(slsqp_multistart(preds, tg, k, 20, 0), key=lambda c: c.misfit)
+        return best.misfit, best.coded
+
+    joint, _ = solve(st["cal_rows"])
+    sep, where = 0.0, {}
+    for t in tests:
+        c, x = solve([i for i in st["cal_rows"] if ms[i].test == t])
+        sep += c
+        where[t] = dict(zip([f.name for f in st["factors"]], to_actual(x[None, :], st["factors"])[0]))
+    delta, dof = joint - sep, k * (len(tests) - 1)
+    p = float(stats.chi2.sf(delta, dof))
+    if p >= alpha:
+        return []
+    diffs = []
+    for name in where[tests[0]]:
+        vals = [where[t][name] for t in tests]
+        diffs.append((max(vals) - min(vals), name))
+    name = max(diffs)[1]
+    wants = ", ".join(f"{t} wants {where[t][name]:.3g}" for t in tests)
+    return [f"the tests pull the parameters apart: fitted alone they reach chi-square {sep:.1f}, jointly {joint:.1f} "
+            f"(p = {p:.2g}); most for {name}: {wants}"]
+
+
+def failure_signs(fit: dict) -> dict:
+    return {"overall": overall(fit), "outliers": outliers(fit), "trends": trends(fit),
+            "unreachable": unreachable(fit), "incompatible": incompatible(fit)}

@@ -1,0 +1,138 @@
+"""Report of the model-vs-measurement loop (``diagnose``, ``run --measurements``): model.html.
+
+Sections: the verdict in words; failure signs; measured vs model per row (bands, z, role) with a
+plot of z against each condition; the candidate effects ranked; parameters with 95 % intervals
+(an added effect's strength among them); the error per model version (chi2 per dof and per-test
+rms z) as a plot; provenance.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .report import _table
+
+
+def _esc(x) -> str:
+    return html.escape(str(x))
+
+
+def _rows_frame(fit: dict) -> pd.DataFrame:
+    recs = []
+    for r in fit["rows"]:
+        cond = "; ".join(f"{k.split('.')[-1]}={v:g}" if isinstance(v, float) else f"{k.split('.')[-1]}={v}"
+                         for k, v in r["conditions"].items())
+        recs.append({"line": r["line"], "test": r["test"], "conditions": cond, "role": r["role"],
+                     "measured": r["measured"], "sigma": r["sigma"], "model": r["model"], "model_band": r["model_band"],
+                     "residual": r["residual"], "z": r["z"]})
+    return pd.DataFrame(recs).set_index("line")
+
+
+def _plots(fit: dict, versions: list[dict], effects: list[dict] | None, out: Path) -> list[tuple[str, str]]:
+    from experiments.measure._figures import pyplot, save_png
+
+    plt = pyplot()
+    files = []
+    rows = fit["rows"]
+    tests = sorted({r["test"] for r in rows})
+    keys = {t: sorted({k for r in rows if r["test"] == t for k, v in r["conditions"].items()
+                       if isinstance(v, (int, float))}) for t in tests}
+    panels = [(t, k) for t in tests for k in keys[t]] or [(t, None) for t in tests]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4 * len(panels), 3.4), dpi=110, squeeze=False)
+    for ax, (t, k) in zip(axes[0], panels):
+        sub = [r for r in rows if r["test"] == t]
+        for role, mk in (("calibrate", "o"), ("validate", "^")):
+            pts = [r for r in sub if r["role"] == role]
+            if not pts:
+                continue
+            x = [r["conditions"].get(k, np.nan) if k else i for i, r in enumerate(pts)]
+            ax.plot(x, [r["z"] for r in pts], mk, label=role)
+        ax.axhspan(-2, 2, color="0.9")
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_xlabel(k.split(".")[-1] if k else "row")
+        ax.set_ylabel("z = (model - measured) / sigma")
+        ax.set_title(t, fontsize=10)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    files.append((str(save_png(fig, out / "model_residuals.png")), "standardised residuals against each condition"))
+    if len(versions) >= 1:
+        fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(versions), 3.4), dpi=110)
+        labels = ["+".join(v["effects"]) or "friction only" for v in versions]
+        vals = [v.get("chi2_per_dof") or np.nan for v in versions]
+        ax.bar(range(len(versions)), vals, color="tab:blue")
+        ax.axhline(1, color="k", ls="--", lw=0.8)
+        ax.set_xticks(range(len(versions)))
+        ax.set_xticklabels(labels, fontsize=8, rotation=15)
+        ax.set_ylabel("chi-square per dof")
+        ax.set_yscale("log")
+        ax.set_title("error per model version", fontsize=10)
+        fig.tight_layout()
+        files.append((str(save_png(fig, out / "model_versions.png")), "the error per model version"))
+    if effects:
+        fig, ax = plt.subplots(figsize=(1.5 + 1.2 * len(effects), 3.2), dpi=110)
+        ax.bar([e["name"] for e in effects], [max(e["score"], 0) for e in effects], color="tab:orange")
+        ax.set_ylabel("chi-square it can remove")
+        ax.set_title("candidate effects", fontsize=10)
+        fig.tight_layout()
+        files.append((str(save_png(fig, out / "model_effects.png")), "candidate effects ranked"))
+    return files
+
+
+def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, diagnosis: dict | None = None) -> Path:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = _rows_frame(fit)
+    rows.to_csv(out / "model_rows.csv")
+    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>surrogate-cal: model vs measurement</title>",
+             "<style>body{font-family:sans-serif;max-width:1150px;margin:2em auto}table{border-collapse:collapse;"
+             "margin:1em 0}td,th{border:1px solid #ccc;padding:2px 6px;font-size:85%}</style></head><body>",
+             "<h1>Model vs measurement</h1>",
+             f"<p>Model version: {_esc('+'.join(fit['effects']) or 'friction only')}; "
+             f"{fit['n_calibrate']} calibration rows, {fit['n_parameters']} parameters "
+             f"({fit['effective_parameters']} the data can tell apart); {fit['dem_runs']} DEM runs.</p>"]
+    if diagnosis is not None:
+        parts.append("<h2>Verdict</h2>" + "".join(f"<p><b>{_esc(t)}</b></p>" for t in diagnosis["verdict"]["text"]))
+    signs = diagnosis["failure_signs"] if diagnosis is not None else None
+    if signs is None:
+        from .discrepancy import failure_signs
+
+        signs = failure_signs(fit)
+    items = [signs["overall"]] + signs["outliers"] + [t["text"] for t in signs["trends"]] + signs["unreachable"] \
+        + signs["incompatible"]
+    parts.append("<h2>Where the model fails</h2><ul>" + "".join(f"<li>{_esc(t)}</li>" for t in items) + "</ul>")
+    parts.append("<h2>Measured vs model</h2>" + _table(rows))
+    parts.append("<p>model = mean of the DEM runs at the solution (verification seeds); model_band = their "
+                 "standard error with the surrogate's uncertainty; z uses sigma and the band together.</p>")
+    effects = diagnosis["effects"] if diagnosis is not None else None
+    for png, cap in _plots(fit, versions, effects, out):
+        parts.append(f"<figure style='display:inline-block;margin:0 1em 1em 0'><img src='{Path(png).name}'>"
+                     f"<figcaption>{_esc(cap)}</figcaption></figure>")
+    if effects:
+        ef = pd.DataFrame([{"effect": e["name"], "chi2_removed": e["score"], "share_%": 100 * e["fraction"],
+                            "z": e["z"], "dAIC": e["delta_aic"], "strength": json.dumps(e["strength"]),
+                            "refit chi2/dof": e.get("confirmed_chi2_per_dof", np.nan),
+                            "signature": e["signature_text"]} for e in effects]).set_index("effect")
+        ef.to_csv(out / "model_effects.csv")
+        parts.append("<h2>Candidate effects</h2>" + _table(ef))
+    iv = pd.DataFrame(fit["intervals"]).T[["value", "low95", "high95", "identified"]]
+    iv.index.name = "parameter"
+    parts.append("<h2>Parameters (95 % intervals, linearised)</h2>" + _table(iv))
+    if diagnosis is not None:
+        for c in diagnosis["confirmed"]:
+            ci = pd.DataFrame(c["intervals"]).T[["value", "low95", "high95"]]
+            ci.index.name = "parameter"
+            parts.append(f"<h3>With {_esc(c['name'])} added: chi-square per dof {c['chi2_per_dof']:.2f}</h3>" + _table(ci))
+    if versions:
+        vf = pd.DataFrame([{"version": "+".join(v["effects"]) or "friction only", "chi2_per_dof": v.get("chi2_per_dof"),
+                            **{f"rms z {t}": d.get("rms_z") for t, d in v.get("per_test", {}).items()},
+                            "created": v["created"]} for v in versions]).set_index("version")
+        parts.append("<h2>Model versions against these measurements</h2>" + _table(vf))
+    parts.append(f"<h2>Provenance</h2><pre>{_esc(json.dumps(provenance, indent=1, default=str))}</pre></body></html>")
+    path = out / "model.html"
+    path.write_text("\n".join(parts), encoding="utf-8")
+    return path

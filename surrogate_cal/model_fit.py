@@ -1,0 +1,264 @@
+"""Calibrate a model version against a measurements table (the model-vs-measurement loop).
+
+The ``model`` section of a config says what is calibrated against the measurements::
+
+    model:
+      factors: [soil_soil.static_friction, soil_soil.rolling_friction, soil_steel.static_friction]
+      effects: []                # switched-on effects (dem.effects); their parameters join the factors
+      candidates: null           # effects `diagnose` may propose (null = every registered one not on)
+      points: null               # design points (null = 6 per parameter); Latin hypercube
+      design_seed: 5
+      seed: 1                    # DEM seed of the design runs
+      verify_seeds: [101, 102, 103]
+      surrogate: gp
+      std_floor: 0.0             # floors of a measurement's uncertainty (surrogate_cal.measurements)
+      rel_std_floor: 0.0
+      effect_ranges: {}          # parameter -> {low, high}, overriding an effect's default range
+
+A model version = the base factors + the effects switched on. Its fit (`fit_model`):
+
+1. a Latin hypercube over its parameters (coded box of their ranges); the DEM runs every
+   distinct condition set of the measurements (test + conditions) at every point, through the
+   results store (a rerun of a version, or a run another stage made at the same settings and
+   seed, is reused);
+2. a surrogate (GP by default) per condition set;
+3. the parameters minimising chi-square = sum over the ``calibrate`` rows of ((model - value) /
+   sigma)^2 on the surrogates (SLSQP, many starts);
+4. full DEM at the solution with ``verify_seeds`` for every condition set: the model value of each
+   row is that mean, its band the DEM standard error plus the surrogate's uncertainty there;
+5. parameter 95 % intervals from the surrogates' Jacobian at the solution (linearised, chi-square
+   weights); a parameter the data cannot pin down gets an interval wider than its range.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+from pydantic import Field
+
+from dem.errors import ConfigError
+from dem.scene import Int, Real, _Model, validate_model
+
+Z95 = 1.959963984540054
+
+
+class RangeSpec(_Model):
+    low: Real = Field(description="lower end")
+    high: Real = Field(description="upper end")
+
+
+class ModelSection(_Model):
+    factors: list[str] = Field(min_length=1, description="parameters calibrated against the measurements")
+    effects: list[str] = Field(default_factory=list, description="switched-on effects (dem.effects)")
+    candidates: Optional[list[str]] = Field(None, description="effects diagnose may propose (null = all not on)")
+    points: Optional[Int] = Field(None, ge=3, description="design points (null = 6 per parameter)")
+    design_seed: Int = Field(5, ge=0, description="seed of the Latin hypercube")
+    seed: Int = Field(1, ge=0, description="DEM seed of the design runs")
+    verify_seeds: list[int] = Field([101, 102, 103], min_length=2, description="DEM seeds at the solution")
+    surrogate: str = Field("gp", description="surrogate kind or a name under calibration.surrogates")
+    std_floor: Real = Field(0.0, ge=0, description="absolute floor of a measurement's uncertainty")
+    rel_std_floor: Real = Field(0.0, ge=0, description="relative floor of a measurement's uncertainty")
+    effect_ranges: dict[str, RangeSpec] = Field(default_factory=dict,
+                                                description="parameter -> range, overriding an effect's default")
+    probe_fraction: Real = Field(0.5, gt=0, le=1, description="diagnose: an effect's probe strength, as a "
+                                                                "fraction of its range above its off value")
+    confirm_top: Int = Field(1, ge=0, description="diagnose: refit the model with the best candidates, this many")
+    starts: Int = Field(30, ge=1, description="SLSQP starts of the calibration")
+
+
+def model_section(raw: dict) -> ModelSection:
+    src = str(raw.get("_source", "config"))
+    sec = raw.get("model")
+    if sec is None:
+        raise ConfigError(f"{src}: no model section; fix: add one with at least `factors` "
+                          "(see surrogate_cal/model_fit.py or configs/paper.yaml)")
+    m = validate_model(ModelSection, sec, f"{src}: model")
+    from dem.effects import get_effect
+
+    for e in m.effects + (m.candidates or []):
+        get_effect(e, "model.effects")
+    return m
+
+
+def parameter_space(raw: dict, section: ModelSection, effects: list[str]) -> tuple[list, dict[str, float]]:
+    """(doe factors, off values) of a model version: the base factors with their ``parameters``
+    ranges, then each effect's parameters (range from ``effect_ranges``, else ``parameters``,
+    else the effect's default)."""
+    from dem.effects import get_effect
+
+    from .doe import make_factors
+
+    ranges = raw.get("parameters") or {}
+    spec, off = {}, {}
+    for f in section.factors:
+        if f not in ranges:
+            raise ConfigError(f"model.factors: {f!r} has no range under parameters; "
+                              f"parameters with ranges: {', '.join(ranges)}")
+        spec[f] = (ranges[f]["low"], ranges[f]["high"])
+    for e in effects:
+        for name, (lo, hi, o) in get_effect(e).parameters(raw).items():
+            if name in section.effect_ranges:
+                lo, hi = section.effect_ranges[name].low, section.effect_ranges[name].high
+            elif name in ranges:
+                lo, hi = ranges[name]["low"], ranges[name]["high"]
+            spec[name] = (lo, hi)
+            off[name] = o
+    return list(make_factors(spec)), off
+
+
+def with_parameters(raw: dict, factors) -> dict:
+    """A copy of ``raw`` whose ``parameters`` give every factor its range (effect parameters
+    included), so runs resolve and reports label them."""
+    out = copy.deepcopy(raw)
+    params = dict(out.get("parameters") or {})
+    for f in factors:
+        params.setdefault(f.name, {"low": f.low, "high": f.high})
+    out["parameters"] = params
+    return out
+
+
+def _points(cset, values: dict, seed: int):
+    from .sweep import Point
+
+    test, conditions = cset
+    return Point.make(test, {**values, **dict(conditions)}, seed)
+
+
+def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[str] | None = None,
+              workers: int | None = None, progress=None) -> dict:
+    """Fit one model version (module docstring). Returns a dict with the version's effects,
+    parameters, intervals, per-row comparison and the objects later stages need (``_state``)."""
+    from scipy.stats import chi2 as chi2_dist
+
+    from .calibration import calibration_config, surrogate_spec
+    from .doe import make_design, to_actual
+    from .measurements import condition_sets
+    from .pipeline import run_values
+    from .search import slsqp_multistart
+    from .store import ResultsStore
+    from .surrogates import make_surrogate
+
+    sec = model_section(raw)
+    effects = list(dict.fromkeys(sec.effects + list(effects or [])))
+    factors, off = parameter_space(raw, sec, effects)
+    raw_v = with_parameters(raw, factors)
+    names = [f.name for f in factors]
+    d = len(factors)
+    ms = list(measurements)
+    sets = condition_sets(ms)
+    cal_rows = [i for i, m in enumerate(ms) if m.role == "calibrate"]
+    if not cal_rows:
+        raise ConfigError("measurements: no row has role 'calibrate'; fix: mark the rows to fit as calibrate")
+    n_pts = sec.points or 6 * d
+    X = np.asarray(make_design({"kind": "latin_hypercube", "n": n_pts, "seed": sec.design_seed}, factors).coded)
+    A = to_actual(X, factors)
+    store_name = calibration_config(raw).store if raw.get("calibration") else "results.sqlite"
+    store = ResultsStore(Path(out) / store_name)
+    pts = [_points(cs, dict(zip(names, map(float, a))), sec.seed) for cs in sets for a in A]
+    vals, _ = run_values(raw_v, preset, store, pts, workers, progress, "model design")
+    Y = np.array([np.nan if v is None else v for v in vals], float).reshape(len(sets), len(A))
+    sname, sspec = surrogate_spec(calibration_config(raw), sec.surrogate) if raw.get("calibration") else \
+        (sec.surrogate, {"kind": sec.surrogate})
+    surs = []
+    for j, cs in enumerate(sets):
+        ok = np.isfinite(Y[j])
+        if ok.sum() < d + 2:
+            raise ConfigError(f"model: only {int(ok.sum())} of {len(A)} design runs of {cs[0]} {dict(cs[1])} "
+                              "succeeded; fix: check the failed runs in the store")
+        surs.append(make_surrogate(sspec, "model.surrogate").fit(X[ok], Y[j, ok], names))
+    set_of = {cs: j for j, cs in enumerate(sets)}
+    row_set = [set_of[m.key] for m in ms]
+    preds = {str(i): (lambda Xc, _s=surs[row_set[i]]: _s.predict(Xc)) for i in cal_rows}
+    targets = {str(i): (ms[i].value, ms[i].sigma) for i in cal_rows}
+    cands = slsqp_multistart(preds, targets, d, sec.starts, sec.design_seed)
+    x_hat = min(cands, key=lambda c: c.misfit).coded
+    params = dict(zip(names, map(float, to_actual(x_hat[None, :], factors)[0])))
+    # full DEM at the solution
+    vpts = [_points(cs, params, s) for cs in sets for s in sec.verify_seeds]
+    vv, _ = run_values(raw_v, preset, store, vpts, workers, progress, "model verify")
+    V = np.array([np.nan if v is None else v for v in vv], float).reshape(len(sets), len(sec.verify_seeds))
+    dem_mean = np.nanmean(V, axis=1)
+    dem_se = np.nanstd(V, axis=1, ddof=1) / np.sqrt(np.isfinite(V).sum(axis=1))
+    latent = np.array([float(s.latent_std(x_hat)[0]) for s in surs])
+    band = np.sqrt(dem_se ** 2 + latent ** 2)
+    rows = []
+    for i, m in enumerate(ms):
+        j = row_set[i]
+        total = float(np.sqrt(m.sigma ** 2 + band[j] ** 2))
+        res = float(dem_mean[j] - m.value)
+        rows.append({"line": m.line, "test": m.test, "quantity": m.quantity, "conditions": dict(m.conditions),
+                     "role": m.role, "measured": m.value, "sigma": m.sigma, "model": float(dem_mean[j]),
+                     "model_band": float(band[j]), "surrogate": float(surs[j].predict(x_hat)[0]),
+                     "residual": res, "z": res / total, "total_sigma": total, "set": j})
+    z_cal = np.array([rows[i]["z"] for i in cal_rows])
+    chi2 = float(np.sum(z_cal ** 2))
+    # linearised parameter intervals (coded -> actual)
+    J = _jacobian(surs, row_set, cal_rows, x_hat) / np.array([rows[i]["total_sigma"] for i in cal_rows])[:, None]
+    sv = np.linalg.svd(J, compute_uv=False)
+    rank = int(np.sum(sv > 1e-3 * sv.max())) if sv.size and sv.max() > 0 else 0
+    dof = len(cal_rows) - rank  # parameters the data cannot tell apart count once
+    cov = np.linalg.pinv(J.T @ J)
+    sd_coded = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    intervals = {}
+    for k, f in enumerate(factors):
+        half = 0.5 * (f.high - f.low)
+        sd = float(sd_coded[k] * half)
+        intervals[f.name] = {"value": params[f.name], "sd": sd, "low95": params[f.name] - Z95 * sd,
+                             "high95": params[f.name] + Z95 * sd, "identified": bool(sd_coded[k] < 0.5),
+                             "range": [f.low, f.high]}
+    meas_sha = measurements_sha(ms)
+    per_test = {}
+    for t in sorted({m.test for m in ms}):
+        zs = [rows[i]["z"] for i in cal_rows if ms[i].test == t]
+        zv = [r["z"] for r in rows if r["test"] == t and r["role"] == "validate"]
+        per_test[t] = {"rms_z": float(np.sqrt(np.mean(np.square(zs)))) if zs else None,
+                       "rms_z_validate": float(np.sqrt(np.mean(np.square(zv)))) if zv else None}
+    vkey = hashlib.sha256(json.dumps([meas_sha, sorted(effects), preset, names, sec.model_dump()],
+                                     sort_keys=True, default=str).encode()).hexdigest()
+    store.record_version(vkey, meas_sha, effects, {
+        "chi2": chi2, "dof": dof, "chi2_per_dof": chi2 / dof if dof > 0 else None, "parameters": params,
+        "intervals": intervals, "per_test": per_test, "preset": preset})
+    return {
+        "version": vkey, "measurements_sha256": meas_sha, "per_test": per_test,
+        "effects": effects, "parameters": params, "intervals": intervals, "rows": rows,
+        "chi2": chi2, "dof": dof, "chi2_per_dof": chi2 / dof if dof > 0 else float("nan"),
+        "p_value": float(chi2_dist.sf(chi2, dof)) if dof > 0 else float("nan"),
+        "n_calibrate": len(cal_rows), "n_parameters": d, "effective_parameters": rank, "points": int(len(A)),
+        "sets": [{"test": t, "conditions": dict(c)} for t, c in sets],
+        "dem_runs": int(len(pts) + len(vpts)), "surrogate": sname,
+        "_state": {"raw": raw_v, "factors": factors, "off": off, "surrogates": surs, "x_hat": x_hat, "sets": sets,
+                   "row_set": row_set, "cal_rows": cal_rows, "measurements": ms, "V": V, "store": store,
+                   "section": sec, "J": J, "preset": preset,
+                   "free": np.abs(x_hat) < 1 - 1e-6},
+    }
+
+
+def measurements_sha(ms) -> str:
+    """SHA-256 of a measurements table's content (test, conditions, value, sigma, role per row)."""
+    text = json.dumps([[m.test, m.quantity, [list(c) for c in m.conditions], m.value, m.sigma, m.role] for m in ms],
+                      default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _jacobian(surs, row_set, rows, x, h: float = 0.02) -> np.ndarray:
+    """d(surrogate of each row's set)/d(coded x) by central differences (one-sided at a bound)."""
+    d = x.size
+    J = np.zeros((len(rows), d))
+    for k in range(d):
+        lo, hi = x.copy(), x.copy()
+        lo[k] = max(-1.0, x[k] - h)
+        hi[k] = min(1.0, x[k] + h)
+        for r, i in enumerate(rows):
+            s = surs[row_set[i]]
+            J[r, k] = (s.predict(hi)[0] - s.predict(lo)[0]) / (hi[k] - lo[k])
+    return J
+
+
+def public(fit: dict) -> dict[str, Any]:
+    """The fit without its internal state (for JSON)."""
+    return {k: v for k, v in fit.items() if not k.startswith("_")}

@@ -1,0 +1,32 @@
+# analytic loop, hidden effect: none
+set:
+  soil_soil.static_friction: 0.55
+  soil_soil.rolling_friction: 0.3
+  soil_steel.static_friction: 0.33
+replicates: 5
+seed: 11
+noise:
+  sd: 0.3
+rows:
+- test: analytic
+  experiments.analytic.condition: -1.0
+- test: analytic
+  experiments.analytic.condition: -0.7
+- test: analytic
+  experiments.analytic.condition: -0.4
+- test: analytic
+  experiments.analytic.condition: -0.1
+- test: analytic
+  experiments.analytic.condition: 0.2
+- test: analytic
+  experiments.analytic.condition: 0.5
+- test: analytic
+  experiments.analytic.condition: 0.8
+- test: analytic
+  experiments.analytic.condition: 1.0
+- test: analytic
+  experiments.analytic.condition: -0.85
+  role: validate
+- test: analytic
+  experiments.analytic.condition: 0.65
+  role: validate
