@@ -86,6 +86,14 @@ class Plate(_Model):
     material: str = Field(description="plate material")
 
 
+class Base(_Model):
+    """The fixed-base method: the pile forms on a disc smaller than the heap would be; the excess
+    falls off its edge (and leaves the domain), so the heap's toe is the disc's rim."""
+
+    radius: Real = Field(gt=0, description="radius of the base disc (m)")
+    material: Optional[str] = Field(None, description="disc material; null = the plate's")
+
+
 class Fill(_Model):
     rate: Real = Field(0.5, gt=0, description="factory rate (kg/s)")
     interval: Real = Field(0.01, gt=0, description="time between factory batches (s)")
@@ -119,6 +127,7 @@ class ReposeSettings(OutputSettings):
     sample: ReposeSample = Field(default_factory=ReposeSample)
     funnel: Funnel
     plate: Plate
+    base: Optional[Base] = Field(None, description="fixed-base method: a disc instead of the plate; null = plate")
     fill: Fill = Field(default_factory=Fill)
     settle: SettleSettings = Field(default_factory=SettleSettings)
     measure: ReposeMeasure = Field(default_factory=ReposeMeasure)
@@ -140,14 +149,21 @@ class Repose:
         z_top = f.outlet_height + f.height
         r_top = 0.5 * f.top_diameter
         # particles whose centre leaves the domain are removed: those that roll off the plate
-        hx = max(0.5 * s.plate.size[0], r_top) + 0.02
-        hy = max(0.5 * s.plate.size[1], r_top) + 0.02
+        if s.base is not None:
+            hx = hy = max(s.base.radius, r_top) + 0.02
+        else:
+            hx = max(0.5 * s.plate.size[0], r_top) + 0.02
+            hy = max(0.5 * s.plate.size[1], r_top) + 0.02
         lower = (-hx, -hy, -0.02)
         z_region = s.fill.region_bottom if s.fill.region_bottom is not None else z_top + 0.002
         upper = (hx, hy, max(z_top, z_region + s.fill.region_height) + 0.03)
         sim = build_simulation(cfg, (lower, upper), seed, threads)
-        sim.add_wall(P.rectangle("plate", s.plate.material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0),
-                                 tuple(s.plate.size)))
+        if s.base is not None:
+            sim.add_wall(P.disc("plate", s.base.material or s.plate.material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0),
+                                s.base.radius))
+        else:
+            sim.add_wall(P.rectangle("plate", s.plate.material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0),
+                                     tuple(s.plate.size)))
         sim.add_wall(P.cone("funnel", f.material, (0.0, 0.0, f.outlet_height), (0.0, 0.0, 1.0), f.height,
                             0.5 * f.outlet_diameter, r_top))
         soil = soil_particles(cfg)
@@ -195,7 +211,7 @@ class Repose:
         inserted = sim.inserted_mass
         mass_on_plate = float(np.sum(sim.bmass[sim.balive]))
         lost = inserted - mass_on_plate
-        if lost > 0.05 * inserted:
+        if lost > 0.05 * inserted and s.base is None:
             warnings.append(f"{lost * 1e3:.1f} g of {inserted * 1e3:.1f} g fell off the plate; the pile's toe may be "
                             f"cut: enlarge experiments.repose.plate.size (now {list(s.plate.size)} m)")
         files = {}
