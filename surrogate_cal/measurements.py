@@ -54,10 +54,9 @@ Every other column is a *condition* of the measurement, a setting of the row's t
   Conversions are exact in decimal (``200`` g gives the same 0.2 kg as writing ``0.2`` in the
   dotted-path column, so both name the same DEM set-up).
 
-  An alias is valid on a row only where its test has that setting in its ``Settings`` schema: the
-  repose test has no disc base yet (it pours onto a square plate), so ``base_radius_mm`` is
-  reported as not supported; no ``draft`` test is registered, so ``speed_kmh`` is invalid on every
-  row. Both become valid, unchanged, once a test defines the setting.
+  An alias is valid on a row only where its test has that setting in its ``Settings`` schema
+  (``base_radius_mm`` switches the repose test to the fixed-base method); no ``draft`` test is
+  registered yet, so ``speed_kmh`` is invalid on every row until one defines the setting.
 
 An empty condition cell means "the config's value" (after its preset), so one table can mix tests
 with different conditions. A given cell is a condition of that row: it is applied *after* the

@@ -187,21 +187,22 @@ def test_aliases_are_checked_against_the_tests_settings(tmp_path, raw):
     assert ALIASES["mass_g"].paths == {"repose": MASS_R, "sliding": MASS_S}
     assert ALIASES["outlet_diameter_mm"].paths["repose"] == OUTLET and ALIASES["outlet_diameter_mm"].factor == 1e-3
     assert ALIASES["tilt_speed_deg_s"].paths["sliding"] == TILT
-    assert aliases_for("repose") == ["mass_g", "outlet_diameter_mm"]  # no disc base in the repose test yet
+    assert aliases_for("repose") == ["mass_g", "outlet_diameter_mm", "base_radius_mm"]  # fixed-base method
     assert aliases_for("sliding") == ["mass_g", "tilt_speed_deg_s"]
     help_text = alias_help()
     for alias in ALIASES:
         assert alias in help_text
-    assert "experiments.repose.base.radius [not a setting of this test yet]" in help_text
     assert "[no such test registered]" in help_text
+    ok = load_measurements(_write(tmp_path, "test,quantity,value,std,n,base_radius_mm\n"
+                                            "repose,angle_of_repose,30,1,3,40\n", "base.csv"), raw)
+    assert ok[0].conditions == (("experiments.repose.base.radius", pytest.approx(0.04)),)
     text = ("test,quantity,value,std,n,base_radius_mm,speed_kmh\n"
-            "repose,angle_of_repose,30,1,3,100,\n"
+            "sliding,sliding_angle,15,1,3,40,\n"
             "repose,angle_of_repose,30,1,3,,5\n")
     with pytest.raises(ConfigError) as err:
         load_measurements(_write(tmp_path, text), raw)
     msg = str(err.value)
-    assert ":2: column base_radius_mm:" in msg and "experiments.repose.base.radius" in msg
-    assert "repose test does not support" in msg
+    assert ":2: column base_radius_mm:" in msg
     assert ":3: column speed_kmh:" in msg and "draft" in msg and "no such test is registered" in msg
 
 
