@@ -26,6 +26,42 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
+def analytic_config(raw: dict, noise_sd: float) -> dict:
+    """The paper's designs and targets on the analytic test: both 'tests' are one smooth function
+    of their own three parameters (plus a weak dependence on the other three), so the DEM's
+    noise is replaced by a known ``noise_sd``; the targets are its values at coded 0.3."""
+    import copy
+
+    raw = copy.deepcopy(raw)
+    cal = raw["calibration"]
+    responses = {}
+    for name, d in cal["designs"].items():
+        f = d["factors"]
+        others = [x for d2 in cal["designs"].values() for x in d2["factors"] if x not in f]
+        responses[name] = {"intercept": 30.0 if name == "repose" else 15.0,
+                           "linear": {f[2]: 6.0, f[1]: 2.0, f[0]: 0.3, **{o: 0.2 for o in others}},
+                           "quadratic": {f[2]: -0.8}, "interactions": {f"{f[1]}*{f[2]}": 0.5},
+                           "noise_sd": noise_sd}
+    # one analytic experiment per design: the experiment name is the design's, registered below
+    from experiments.analytic import Analytic
+    from experiments.registry import register
+
+    for name in responses:
+        exp = f"analytic_{name}"
+        register(type(exp, (Analytic,), {"name": exp}))
+        raw["experiments"][exp] = responses[name]
+        cal["designs"][name]["experiment"] = exp
+    x = 0.3
+    targets = {}
+    for name, r in responses.items():
+        value = r["intercept"] + sum(r["linear"].values()) * x + sum(r["quadratic"].values()) * x * x \
+            + sum(r["interactions"].values()) * x * x
+        targets[name] = {"value": value, "std": max(noise_sd, 0.01), "note": "analytic truth at coded 0.3"}
+    cal["targets"] = {p: dict(targets) for p in (raw.get("presets") or {"paper": {}})}
+    cal.setdefault("adaptive", {})["batch"] = 2  # as with two DEM workers
+    return raw
+
+
 def main(argv=None) -> int:
     from experiments.config import load_config
     from surrogate_cal.adaptive import adaptive_stage
@@ -40,8 +76,13 @@ def main(argv=None) -> int:
     ap.add_argument("--max-points", type=int, default=40)
     ap.add_argument("--strategies", default="ccd,adaptive-gp", help="comma list: ccd, adaptive-gp, adaptive-pce")
     ap.add_argument("--markdown", action="store_true", help="print the table as Markdown")
+    ap.add_argument("--analytic", type=float, default=None, metavar="NOISE_SD",
+                    help="instead of the DEM: the analytic test (a known smooth response in the six parameters, "
+                         "seeded noise of this sd per run, targets at a known optimum)")
     args = ap.parse_args(argv)
     raw = load_config(args.config)
+    if args.analytic is not None:
+        raw = analytic_config(raw, args.analytic)
     out = Path(args.out)
     rows = []
     for strat in args.strategies.split(","):
@@ -68,7 +109,8 @@ def main(argv=None) -> int:
             ap.error(f"--strategies: {strat!r} is not known; allowed: ccd, adaptive-gp, adaptive-pce")
         (out / "bench_strategies.json").write_text(json.dumps(rows, indent=1, default=float))
     if args.markdown:
-        print(f"| strategy ({args.preset}) | DEM runs | status | relative errors | within {args.tolerance:.0%} | wall (s) |")
+        case = args.preset if args.analytic is None else f"analytic, noise sd {args.analytic:g}"
+        print(f"| strategy ({case}) | DEM runs | status | relative errors | within {args.tolerance:.0%} | wall (s) |")
         print("|---|---|---|---|---|---|")
         for r in rows:
             e = ", ".join(f"{k} {100 * v:+.1f} %" for k, v in r["errors"].items())
