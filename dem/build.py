@@ -63,7 +63,8 @@ def build_simulation(scene: Scene, threads: int | None = None) -> Simulation:
     """The simulation a scene describes (walls, templates and insertions added, not yet run)."""
     materials = [Material(n, m.density, m.shear_modulus, m.poisson_ratio) for n, m in scene.materials.items()]
     interactions = [
-        Interaction(tuple(i.materials), i.restitution, i.static_friction, i.rolling_friction, i.cohesion)
+        Interaction(tuple(i.materials), i.restitution, i.static_friction, i.rolling_friction, i.cohesion,
+                    i.rolling_damping)
         for i in scene.interactions
     ]
     sim = Simulation(

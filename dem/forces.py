@@ -23,10 +23,10 @@ from numba import prange
 from .contact.cohesion import lens_area, wall_area
 from .contact.hertz import hertz_normal
 from .contact.mindlin import mindlin_tangential
-from .contact.models import ROLL_CDT, ROLL_TYPE_A, TANG_MINDLIN
-from .contact.rolling import cdt_torque, type_a_magnitude
+from .contact.models import ROLL_CDT, ROLL_TYPE_A, ROLL_TYPE_C, TANG_MINDLIN
+from .contact.rolling import cdt_torque, type_a_magnitude, type_c_torque
 from .jit import kernel, parallel_kernel
-from .materials import P_BETA, P_COH, P_ESTAR, P_GSTAR, P_MU_R, P_MU_S
+from .materials import P_BETA, P_COH, P_ESTAR, P_ETA_R, P_GSTAR, P_MU_R, P_MU_S
 from .walls.elements import TRIANGLE
 from .integrate_math import omega_from_l
 from .walls.geometry import FEATURE_EDGE, closest_point
@@ -36,6 +36,7 @@ ERR_NAN = 1
 ERR_OVERLAP = 2
 ERR_SPEED = 4
 PJ_WIDTH = 12  # columns of the per-pair partner slot (see sphere_pair_forces)
+HIST_WIDTH = 6  # per contact: tangential displacement (0:3, m), type C rolling moment (3:6, N m)
 
 
 @parallel_kernel
@@ -82,10 +83,10 @@ def sphere_pair_forces(
             rj = rs[j]
             rsum = ri + rj
             if d2 >= rsum * rsum:
-                if hist[k, 0] != 0.0 or hist[k, 1] != 0.0 or hist[k, 2] != 0.0:
-                    hist[k, 0] = 0.0
-                    hist[k, 1] = 0.0
-                    hist[k, 2] = 0.0
+                if hist[k, 0] != 0.0 or hist[k, 1] != 0.0 or hist[k, 2] != 0.0 or hist[k, 3] != 0.0 \
+                        or hist[k, 4] != 0.0 or hist[k, 5] != 0.0:
+                    for c in range(HIST_WIDTH):
+                        hist[k, c] = 0.0
                 continue
             d = math.sqrt(d2)
             delta = rsum - d
@@ -148,6 +149,15 @@ def sphere_pair_forces(
                     ws[i, 0] - ws[j, 0], ws[i, 1] - ws[j, 1], ws[i, 2] - ws[j, 2], nx, ny, nz,
                     p[P_MU_R], fel, rstar,
                 )
+            elif roll_code == ROLL_TYPE_C:
+                ai = bmass[bi] * ri * ri
+                aj = bmass[bj] * rj * rj
+                tcx, tcy, tcz, hist[k, 3], hist[k, 4], hist[k, 5] = type_c_torque(
+                    hist[k, 3], hist[k, 4], hist[k, 5], ws[i, 0] - ws[j, 0], ws[i, 1] - ws[j, 1],
+                    ws[i, 2] - ws[j, 2], nx, ny, nz, dt, p[P_MU_R], fel, delta, rstar,
+                    1.4 * ai * aj / (ai + aj), p[P_ETA_R],
+                )
+                rx, ry, rz = -tcx, -tcy, -tcz  # as cdt: i gets -r, j gets +r
             sfx += fx
             sfy += fy
             sfz += fz
@@ -184,7 +194,7 @@ def sphere_pair_forces(
 @kernel
 def _wall_contact(
     cx, cy, cz, nx, ny, nz, dist, sx, sy, sz, vx, vy, vz, ox, oy, oz, r, bx, by, bz, mass,
-    wvx, wvy, wvz, wox, woy, woz, px, py, pz, p, h0, h1, h2, tang_code, roll_code, dt,
+    wvx, wvy, wvz, wox, woy, woz, px, py, pz, p, h0, h1, h2, h3, h4, h5, tang_code, roll_code, dt,
 ):
     """Force of a wall element on a sphere (a pure function of the contact's state).
 
@@ -192,11 +202,11 @@ def _wall_contact(
     sphere centre from c (m); sphere centre s, velocity v, angular velocity o, radius r; its body's
     centre of mass b and mass (kg); the wall's velocity field (velocity
     wv, angular velocity wo about the point p); the interaction row p (dem.materials); the stored
-    tangential displacement h.
+    tangential displacement h0-h2 and type C rolling moment h3-h5.
 
-    Returns (fx, fy, fz, tx, ty, tz, m_roll, rx, ry, rz, h0, h1, h2): force on the sphere,
-    tangential torque about its centre, type A rolling moment, cdt rolling torque and the updated
-    displacement.
+    Returns (fx, fy, fz, tx, ty, tz, m_roll, rx, ry, rz, h0, ..., h5): force on the sphere,
+    tangential torque about its centre, type A rolling moment, cdt or type C rolling torque on the
+    sphere and the updated history.
     """
     delta = r - dist
     c = r - 0.5 * delta
@@ -237,7 +247,12 @@ def _wall_contact(
     elif roll_code == ROLL_CDT:
         rx, ry, rz = cdt_torque(ox, oy, oz, nx, ny, nz, p[P_MU_R], fel, r)
         rx, ry, rz = -rx, -ry, -rz
-    return fx, fy, fz, tx, ty, tz, m_roll, rx, ry, rz, h0, h1, h2
+    elif roll_code == ROLL_TYPE_C:
+        rx, ry, rz, h3, h4, h5 = type_c_torque(
+            h3, h4, h5, ox - wox, oy - woy, oz - woz, nx, ny, nz, dt, p[P_MU_R], fel, delta, r,
+            1.4 * mass * r * r, p[P_ETA_R],
+        )
+    return fx, fy, fz, tx, ty, tz, m_roll, rx, ry, rz, h0, h1, h2, h3, h4, h5
 
 
 @kernel
@@ -255,6 +270,8 @@ def _capped_rolling(
     it a body at rest rocks for ever (period-2 chatter). A cdt torque that drives the body
     (omega . h <= 0, a neighbour's rotation passed on) is applied as it is.
     """
+    if roll_code == ROLL_TYPE_C:  # an elastic spring-dashpot: no reversal cap
+        return tx + rtx, ty + rty, tz + rtz
     if roll_code == ROLL_TYPE_A:
         if mroll <= 0.0:
             return tx, ty, tz
@@ -354,10 +371,8 @@ def body_forces(
                     is_edge = etype[e] == TRIANGLE and feature == FEATURE_EDGE
                     wtouch[k] = 0
                     if dist >= r:
-                        if whist[k, 0] != 0.0 or whist[k, 1] != 0.0 or whist[k, 2] != 0.0:
-                            whist[k, 0] = 0.0
-                            whist[k, 1] = 0.0
-                            whist[k, 2] = 0.0
+                        for c in range(HIST_WIDTH):
+                            whist[k, c] = 0.0
                         continue
                     if sweep == 0 and is_edge:
                         wtouch[k] = 2  # mesh edge or vertex: decided in the second sweep
@@ -378,22 +393,22 @@ def body_forces(
                                     dup = True
                                     break
                         if dup:
-                            whist[k, 0] = 0.0
-                            whist[k, 1] = 0.0
-                            whist[k, 2] = 0.0
+                            for c in range(HIST_WIDTH):
+                                whist[k, c] = 0.0
                             continue
                     if r - dist > max_overlap * r:
                         err[0] |= ERR_OVERLAP
                         err[1] = s
                     w = ewall[e]
                     (cfx, cfy, cfz, ctx, cty, ctz, cm, crx, cry, crz,
-                     whist[k, 0], whist[k, 1], whist[k, 2]) = _wall_contact(
+                     whist[k, 0], whist[k, 1], whist[k, 2], whist[k, 3], whist[k, 4], whist[k, 5]) = _wall_contact(
                         cx, cy, cz, nx, ny, nz, dist, xs[s, 0], xs[s, 1], xs[s, 2],
                         vs[s, 0], vs[s, 1], vs[s, 2], ws[s, 0], ws[s, 1], ws[s, 2], r,
                         xb[b, 0], xb[b, 1], xb[b, 2], bmass[b],
                         wvel[w, 0], wvel[w, 1], wvel[w, 2], wom[w, 0], wom[w, 1], wom[w, 2],
                         wpivot[w, 0], wpivot[w, 1], wpivot[w, 2], table[smat[s], wmat[w]],
-                        whist[k, 0], whist[k, 1], whist[k, 2], tang_code, roll_code, dt,
+                        whist[k, 0], whist[k, 1], whist[k, 2], whist[k, 3], whist[k, 4], whist[k, 5],
+                        tang_code, roll_code, dt,
                     )
                     wf[k, 0] = cfx
                     wf[k, 1] = cfy

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .forces import PJ_WIDTH, body_forces, sphere_pair_forces, wall_totals
+from .forces import HIST_WIDTH, PJ_WIDTH, body_forces, sphere_pair_forces, wall_totals
 from .integrate import drift, kick
 from .jit import kernel
 from .neighbors import build_sphere_pairs, build_wall_pairs, grid_dims, reverse_index, transfer_history
@@ -39,11 +39,11 @@ def empty_lists(ns, nw):
     """A neighbour state that forces a build at the first step."""
     z = np.zeros(ns + 1, dtype=np.int64)
     e = np.empty(0, dtype=np.int64)
-    h = np.empty((0, 3))
+    h = np.empty((0, HIST_WIDTH))
     return (
         z, e, h, z.copy(), e.copy(), np.empty((0, PJ_WIDTH)), np.zeros((ns, 3)), np.zeros((ns, 3)),
         np.zeros((ns, 3)), np.zeros(ns),
-        z.copy(), e.copy(), h.copy(), np.empty(0, dtype=np.uint8), h.copy(), h.copy(),
+        z.copy(), e.copy(), h.copy(), np.empty(0, dtype=np.uint8), np.empty((0, 3)), np.empty((0, 3)),
         np.full((ns, 3), np.inf), np.zeros((nw, 4)), np.zeros((nw, 3)),
     )
 
@@ -90,12 +90,12 @@ def rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, r_max, ety
      wstart, welem, whist, _wt, _wf, _wcp, _xr, _qr, _tr) = nl
     ns = xs.shape[0]
     n_start, n_nbr = build_sphere_pairs(xs, rs, sbody, salive, skin, lower, cell_size, dims)
-    n_hist = np.empty((n_nbr.shape[0], 3))
+    n_hist = np.empty((n_nbr.shape[0], HIST_WIDTH))
     transfer_history(start, nbr, hist, n_start, n_nbr, n_hist)
     rstart, rpair = reverse_index(n_start, n_nbr, ns)
     np_ = n_nbr.shape[0]
     w_start, w_elem = build_wall_pairs(xs, rs, salive, skin, etype, geo, lower, upper, cell_size, dims, r_max)
-    w_hist = np.empty((w_elem.shape[0], 3))
+    w_hist = np.empty((w_elem.shape[0], HIST_WIDTH))
     transfer_history(wstart, welem, whist, w_start, w_elem, w_hist)
     nw_ = w_elem.shape[0]
     return (

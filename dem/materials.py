@@ -72,6 +72,9 @@ class Interaction:
     cohesion : float
         Linear cohesion energy density k (J/m3), >= 0: attractive F = k A over the contact area
         (dem.contact.cohesion); 0 = none. Between a particle and a wall material it is adhesion.
+    rolling_damping : float
+        Viscous damping ratio eta_r of the type C rolling model (LIGGGHTS
+        coefficientRollingViscousDamping), >= 0; unused by the other rolling models.
     """
 
     materials: tuple[str, str]
@@ -79,13 +82,14 @@ class Interaction:
     static_friction: float
     rolling_friction: float
     cohesion: float = 0.0
+    rolling_damping: float = 0.3
 
     def __post_init__(self):
         key = f"interactions[{self.materials[0]}-{self.materials[1]}]"
         e = self.restitution
         if not (math.isfinite(e) and 0.0 < e <= 1.0):
             raise ConfigError(f"{key}.restitution: {e!r} is not allowed; allowed: 0 < e <= 1")
-        for name in ("static_friction", "rolling_friction", "cohesion"):
+        for name in ("static_friction", "rolling_friction", "cohesion", "rolling_damping"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ConfigError(f"{key}.{name}: {v!r} is not allowed; allowed: a finite value >= 0")
@@ -120,6 +124,7 @@ P_BETA = 2  # damping beta (<= 0)
 P_MU_S = 3  # static friction
 P_MU_R = 4  # rolling friction
 P_COH = 5  # linear cohesion energy density k, J/m3
+P_ETA_R = 6  # type C rolling damping ratio
 N_PAIR_PARAMS = 8  # spare columns for effects (cohesion, adhesion, ...)
 
 
@@ -147,6 +152,7 @@ def interaction_table(materials: list[Material], interactions: list[Interaction]
         row[P_MU_S] = inter.static_friction
         row[P_MU_R] = inter.rolling_friction
         row[P_COH] = inter.cohesion
+        row[P_ETA_R] = inter.rolling_damping
         table[i, j] = row
         table[j, i] = row
     return table

@@ -376,6 +376,7 @@ class InteractionSpec(_Model):
     rolling_friction: Real = Field(ge=0, description="coefficient of rolling friction (-)")
     cohesion: Real = Field(0.0, ge=0, description="linear cohesion energy density k (J/m3): attractive "
                                                   "F = k A while in contact; 0 = none (particle-wall: adhesion)")
+    rolling_damping: Real = Field(0.3, ge=0, description="viscous damping ratio of the type C rolling model (-)")
 
     def key(self) -> frozenset[str]:
         return frozenset(self.materials)

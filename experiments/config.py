@@ -56,7 +56,7 @@ from dem.scene import (
     validate_model,
 )
 
-COEFFICIENTS = ("restitution", "rolling_friction", "static_friction", "cohesion")
+COEFFICIENTS = ("restitution", "rolling_friction", "static_friction", "cohesion", "rolling_damping")
 
 
 class ParameterRange(_Model):

@@ -26,6 +26,8 @@ Starting from a calibrated model version (`model_fit.fit_model`):
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 from scipy.optimize import nnls
 
@@ -57,6 +59,17 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
         eff = get_effect(name)
         params = eff.parameters(st["raw"])
         cols, probes = [], {}
+        if not params:  # a model switch: its signature is the switched-on model at the solution
+            raw_on = copy.deepcopy(st["raw"])
+            eff.switch_on(raw_on)
+            pts = [_points(cs, fit["parameters"], s) for cs in sets for s in sec.verify_seeds]
+            vv, _ = run_values(raw_on, st["preset"], st["store"], pts, workers, progress, f"signature {name}")
+            P = np.array([np.nan if v is None else v for v in vv], float).reshape(len(sets), len(sec.verify_seeds))
+            diff = np.nanmean(P - st["V"], axis=1)
+            diff_se = np.nanstd(P - st["V"], axis=1, ddof=1) / np.sqrt(P.shape[1])
+            col = np.array([diff[st["row_set"][i]] / fit["rows"][i]["total_sigma"] for i in range(len(ms))])
+            out[name] = {"effect": eff, "probes": {}, "columns": [("switch", col, diff, diff_se)], "switch": True}
+            continue
         for pname, (_, hi, off) in params.items():
             if pname in sec.effect_ranges:
                 hi = sec.effect_ranges[pname].high
@@ -84,8 +97,13 @@ def rank(fit: dict, sigs: dict) -> list[dict]:
     for name, s in sigs.items():
         G = np.column_stack([c[1][cal] for c in s["columns"]])
         G_perp = np.column_stack([_orth_complement(J, G[:, k]) for k in range(G.shape[1])])
-        t, resid = nnls(G_perp, r_perp)
-        dchi2 = float(r_perp @ r_perp - resid ** 2)
+        if s.get("switch"):  # on or off: strength 1, no parameter added
+            t = np.ones(1)
+            dchi2 = float(r_perp @ r_perp - np.sum((r_perp - G_perp[:, 0]) ** 2))
+        else:
+            t, resid = nnls(G_perp, r_perp)
+            dchi2 = float(r_perp @ r_perp - resid ** 2)
+        q = 0 if s.get("switch") else G.shape[1]
         g = G_perp @ t if np.any(t > 0) else G_perp[:, 0]
         gn = float(np.linalg.norm(g))
         z = float(g @ r_perp / gn) if gn > 0 else 0.0
@@ -93,9 +111,10 @@ def rank(fit: dict, sigs: dict) -> list[dict]:
         top = np.argsort(-contrib)[:3]
         ranked.append({
             "name": name, "score": dchi2, "fraction": dchi2 / float(r @ r) if r @ r > 0 else 0.0,
-            "z": z, "delta_aic": -dchi2 + 2 * G.shape[1], "strength": {c[0]: float(s["probes"][c[0]] * tk)
-                                                                         for c, tk in zip(s["columns"], t)},
-            "parameters": [c[0] for c in s["columns"]], "signature_perp": g.tolist(),
+            "z": z, "delta_aic": -dchi2 + 2 * q,
+            "strength": ({"switch": "on"} if s.get("switch") else
+                         {c[0]: float(s["probes"][c[0]] * tk) for c, tk in zip(s["columns"], t)}),
+            "parameters": [] if s.get("switch") else [c[0] for c in s["columns"]], "signature_perp": g.tolist(),
             "carried_by": [int(cal[i]) for i in top if contrib[i] > 0],
             "description": s["effect"].description, "signature_text": s["effect"].signature,
         })

@@ -6,7 +6,8 @@ The ``model`` section of a config says what is calibrated against the measuremen
       factors: [soil_soil.static_friction, soil_soil.rolling_friction, soil_steel.static_friction]
       effects: []                # switched-on effects (dem.effects); their parameters join the factors
       candidates: null           # effects `diagnose` may propose (null = every registered one not on)
-      points: null               # design points (null = 6 per parameter); Latin hypercube
+      points: null               # design points (null = points_per_parameter x parameters); Latin hypercube
+      points_per_parameter: 6
       design_seed: 5
       seed: 1                    # DEM seed of the design runs
       verify_seeds: [101, 102, 103]
@@ -25,7 +26,10 @@ A model version = the base factors + the effects switched on. Its fit (`fit_mode
 3. the parameters minimising chi-square = sum over the ``calibrate`` rows of ((model - value) /
    sigma)^2 on the surrogates (SLSQP, many starts);
 4. full DEM at the solution with ``verify_seeds`` for every condition set: the model value of each
-   row is that mean, its band the DEM standard error plus the surrogate's uncertainty there;
+   row is that mean, its band the mean's standard error (the run-to-run scatter the surrogate
+   learnt from all the set's design runs, over sqrt(seeds)) with the surrogate's uncertainty;
+   ``refine`` times, those runs join the surrogates' data (replicates at the solution) and steps
+   3-4 repeat: the surrogates are then right where it matters;
 5. parameter 95 % intervals from the surrogates' Jacobian at the solution (linearised, chi-square
    weights); a parameter the data cannot pin down gets an interval wider than its range.
 """
@@ -56,7 +60,9 @@ class ModelSection(_Model):
     factors: list[str] = Field(min_length=1, description="parameters calibrated against the measurements")
     effects: list[str] = Field(default_factory=list, description="switched-on effects (dem.effects)")
     candidates: Optional[list[str]] = Field(None, description="effects diagnose may propose (null = all not on)")
-    points: Optional[Int] = Field(None, ge=3, description="design points (null = 6 per parameter)")
+    points: Optional[Int] = Field(None, ge=3, description="design points of every version (null = "
+                                                         "points_per_parameter x its parameter count)")
+    points_per_parameter: Int = Field(6, ge=2, description="design points per parameter when points is null")
     design_seed: Int = Field(5, ge=0, description="seed of the Latin hypercube")
     seed: Int = Field(1, ge=0, description="DEM seed of the design runs")
     verify_seeds: list[int] = Field([101, 102, 103], min_length=2, description="DEM seeds at the solution")
@@ -69,6 +75,8 @@ class ModelSection(_Model):
                                                                 "fraction of its range above its off value")
     confirm_top: Int = Field(1, ge=0, description="diagnose: refit the model with the best candidates, this many")
     starts: Int = Field(30, ge=1, description="SLSQP starts of the calibration")
+    refine: Int = Field(1, ge=0, description="rounds that add the DEM runs at the solution to the surrogates and "
+                                             "search again (corrects the surrogate near the optimum)")
 
 
 def model_section(raw: dict) -> ModelSection:
@@ -111,10 +119,17 @@ def parameter_space(raw: dict, section: ModelSection, effects: list[str]) -> tup
     return list(make_factors(spec)), off
 
 
-def with_parameters(raw: dict, factors) -> dict:
-    """A copy of ``raw`` whose ``parameters`` give every factor its range (effect parameters
-    included), so runs resolve and reports label them."""
+def with_parameters(raw: dict, factors, effects: list[str] = ()) -> dict:
+    """A copy of ``raw`` with the switches of ``effects`` on (e.g. the rolling model) and whose
+    ``parameters`` give every factor its range (effect parameters included), so runs resolve and
+    reports label them."""
+    from dem.effects import get_effect
+
     out = copy.deepcopy(raw)
+    for e in effects:
+        eff = get_effect(e)
+        if eff.switch_on is not None:
+            eff.switch_on(out)
     params = dict(out.get("parameters") or {})
     for f in factors:
         params.setdefault(f.name, {"low": f.low, "high": f.high})
@@ -146,7 +161,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     sec = model_section(raw)
     effects = list(dict.fromkeys(sec.effects + list(effects or [])))
     factors, off = parameter_space(raw, sec, effects)
-    raw_v = with_parameters(raw, factors)
+    raw_v = with_parameters(raw, factors, effects)
     names = [f.name for f in factors]
     d = len(factors)
     ms = list(measurements)
@@ -154,7 +169,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     cal_rows = [i for i, m in enumerate(ms) if m.role == "calibrate"]
     if not cal_rows:
         raise ConfigError("measurements: no row has role 'calibrate'; fix: mark the rows to fit as calibrate")
-    n_pts = sec.points or 6 * d
+    n_pts = sec.points or sec.points_per_parameter * d
     X = np.asarray(make_design({"kind": "latin_hypercube", "n": n_pts, "seed": sec.design_seed}, factors).coded)
     A = to_actual(X, factors)
     store_name = calibration_config(raw).store if raw.get("calibration") else "results.sqlite"
@@ -164,26 +179,36 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     Y = np.array([np.nan if v is None else v for v in vals], float).reshape(len(sets), len(A))
     sname, sspec = surrogate_spec(calibration_config(raw), sec.surrogate) if raw.get("calibration") else \
         (sec.surrogate, {"kind": sec.surrogate})
-    surs = []
-    for j, cs in enumerate(sets):
-        ok = np.isfinite(Y[j])
-        if ok.sum() < d + 2:
-            raise ConfigError(f"model: only {int(ok.sum())} of {len(A)} design runs of {cs[0]} {dict(cs[1])} "
-                              "succeeded; fix: check the failed runs in the store")
-        surs.append(make_surrogate(sspec, "model.surrogate").fit(X[ok], Y[j, ok], names))
     set_of = {cs: j for j, cs in enumerate(sets)}
     row_set = [set_of[m.key] for m in ms]
-    preds = {str(i): (lambda Xc, _s=surs[row_set[i]]: _s.predict(Xc)) for i in cal_rows}
     targets = {str(i): (ms[i].value, ms[i].sigma) for i in cal_rows}
-    cands = slsqp_multistart(preds, targets, d, sec.starts, sec.design_seed)
-    x_hat = min(cands, key=lambda c: c.misfit).coded
-    params = dict(zip(names, map(float, to_actual(x_hat[None, :], factors)[0])))
-    # full DEM at the solution
-    vpts = [_points(cs, params, s) for cs in sets for s in sec.verify_seeds]
-    vv, _ = run_values(raw_v, preset, store, vpts, workers, progress, "model verify")
-    V = np.array([np.nan if v is None else v for v in vv], float).reshape(len(sets), len(sec.verify_seeds))
+    Xs, Ys = [X.copy() for _ in sets], [Y[j].copy() for j in range(len(sets))]
+    verify_runs = 0
+    for round_ in range(1 + sec.refine):
+        surs = []
+        for j, cs in enumerate(sets):
+            ok = np.isfinite(Ys[j])
+            if ok.sum() < d + 2:
+                raise ConfigError(f"model: only {int(ok.sum())} of {len(A)} design runs of {cs[0]} {dict(cs[1])} "
+                                  "succeeded; fix: check the failed runs in the store")
+            surs.append(make_surrogate(sspec, "model.surrogate").fit(Xs[j][ok], Ys[j][ok], names))
+        preds = {str(i): (lambda Xc, _s=surs[row_set[i]]: _s.predict(Xc)) for i in cal_rows}
+        cands = slsqp_multistart(preds, targets, d, sec.starts, sec.design_seed + round_)
+        x_hat = min(cands, key=lambda c: c.misfit).coded
+        params = dict(zip(names, map(float, to_actual(x_hat[None, :], factors)[0])))
+        # full DEM at the solution; all but the last round feed it back into the surrogates
+        vpts = [_points(cs, params, s) for cs in sets for s in sec.verify_seeds]
+        vv, _ = run_values(raw_v, preset, store, vpts, workers, progress, "model verify")
+        verify_runs += len(vpts)
+        V = np.array([np.nan if v is None else v for v in vv], float).reshape(len(sets), len(sec.verify_seeds))
+        if round_ < sec.refine:
+            for j in range(len(sets)):
+                Xs[j] = np.vstack([Xs[j], np.repeat(x_hat[None, :], V.shape[1], 0)])
+                Ys[j] = np.concatenate([Ys[j], V[j]])
     dem_mean = np.nanmean(V, axis=1)
-    dem_se = np.nanstd(V, axis=1, ddof=1) / np.sqrt(np.isfinite(V).sum(axis=1))
+    # the mean's standard error from the run-to-run scatter the surrogate learnt over all design
+    # runs of the set (a pooled estimate: the sd of 3 seeds alone is itself very uncertain)
+    dem_se = np.array([s.noise_std() for s in surs]) / np.sqrt(np.isfinite(V).sum(axis=1))
     latent = np.array([float(s.latent_std(x_hat)[0]) for s in surs])
     band = np.sqrt(dem_se ** 2 + latent ** 2)
     rows = []
@@ -230,7 +255,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         "p_value": float(chi2_dist.sf(chi2, dof)) if dof > 0 else float("nan"),
         "n_calibrate": len(cal_rows), "n_parameters": d, "effective_parameters": rank, "points": int(len(A)),
         "sets": [{"test": t, "conditions": dict(c)} for t, c in sets],
-        "dem_runs": int(len(pts) + len(vpts)), "surrogate": sname,
+        "dem_runs": int(len(pts) + verify_runs), "surrogate": sname,
         "_state": {"raw": raw_v, "factors": factors, "off": off, "surrogates": surs, "x_hat": x_hat, "sets": sets,
                    "row_set": row_set, "cal_rows": cal_rows, "measurements": ms, "V": V, "store": store,
                    "section": sec, "J": J, "preset": preset,

@@ -50,8 +50,19 @@ def slsqp_multistart(predictors, targets, k: int, starts: int = 40, seed: int = 
     sampler = qmc.LatinHypercube(d=k, seed=seed)
     x0s = 2.0 * sampler.random(starts) - 1.0
     out = []
+    h = 1e-6
+
+    def fun_and_grad(x):
+        # the value and a forward-difference gradient from one batched call per predictor
+        # (k + 1 points at once; a surrogate's predict costs mostly per call, not per point)
+        P = np.repeat(x[None, :], k + 1, axis=0)
+        steps = np.where(x + h <= 1.0, h, -h)
+        P[1:][np.arange(k), np.arange(k)] += steps
+        v = chi2(predictors, targets, P)
+        return float(v[0]), (v[1:] - v[0]) / steps
+
     for x0 in x0s:
-        res = minimize(lambda x: float(chi2(predictors, targets, x)[0]), x0, method="SLSQP",
+        res = minimize(fun_and_grad, x0, jac=True, method="SLSQP",
                        bounds=[(-1.0, 1.0)] * k, options={"ftol": 1e-12, "maxiter": 300})
         x = np.clip(res.x, -1.0, 1.0)
         out.append(Solution(x, float(chi2(predictors, targets, x)[0]), {}, math.nan, "slsqp"))

@@ -28,7 +28,7 @@ def test_registry_has_both_tests():
 
 
 def test_paper_config_names_the_six_parameters_with_ranges(raw):
-    cohesion = ["soil_soil.cohesion", "soil_steel.cohesion"]  # the effect library's, 0 = off
+    cohesion = ["soil_soil.cohesion", "soil_steel.cohesion", "soil_soil.rolling_damping", "soil_steel.rolling_damping"]
     assert sorted(parameter_names(raw)) == sorted(SIX + cohesion)
     for name in ("repose", "sliding"):
         cfg = resolve(raw, name, None, (), get_experiment(name).Settings)

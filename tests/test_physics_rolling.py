@@ -127,3 +127,56 @@ def test_type_a_pair_torque_twice_cdt(mu_r):
     assert np.allclose(t0c, [0, -mu_r * fel * R / 2, 0], rtol=1e-10, atol=1e-30)
     assert np.allclose(t1c, -t0c, rtol=1e-12, atol=1e-30)
     assert abs(t0a[1] / t0c[1]) == pytest.approx(2.0, rel=3e-3)
+
+
+def test_type_c_spring_loads_linearly_then_caps_at_the_rolling_limit():
+    """EPSD kernel: under a constant relative rolling velocity w perpendicular to n, the stored
+    moment grows by k_r w dt per step (k_r = 2.25 (F_el/delta) mu_r^2 R*^2) until it reaches
+    mu_r R* F_el, then stays there; below the cap the torque adds the dashpot -C_r w with
+    C_r = eta_r 2 sqrt(I_r k_r), at the cap it is the stored moment alone. A torsion component of
+    w (along n) is ignored."""
+    from dem.contact.rolling import type_c_torque
+
+    mu_r, fel, delta, rstar, ir, eta, dt = 0.2, 0.05, 1e-5, 1e-3, 1e-10, 0.3, 1e-5
+    kr = 2.25 * (fel / delta) * mu_r ** 2 * rstar ** 2
+    mmax = mu_r * rstar * fel
+    cr = eta * 2 * math.sqrt(ir * kr)
+    w = 3.0
+    m = np.zeros(3)
+    steps_to_cap = mmax / (kr * w * dt)
+    for step in range(1, int(steps_to_cap) + 5):
+        tx, ty, tz, *m = type_c_torque(*m, 0.0, w, 7.0, 0.0, 0.0, 1.0, dt, mu_r, fel, delta, rstar, ir, eta)
+        if step < steps_to_cap:
+            assert m[1] == pytest.approx(-kr * w * dt * step, rel=1e-9)
+            assert ty == pytest.approx(m[1] - cr * w, rel=1e-9)
+        else:
+            assert m[1] == pytest.approx(-mmax, rel=1e-12) and ty == pytest.approx(-mmax, rel=1e-12)
+        assert m[0] == m[2] == 0.0 and tx == tz == 0.0
+
+
+@pytest.mark.parametrize("mu_r,v0", [(0.1, 0.1), (0.3, 0.05)])
+def test_type_c_on_wall_same_deceleration_and_holds(mu_r, v0):
+    """Type C, fully mobilised while rolling, gives the constant moment mu_r R F_n: the same
+    dv/dt = -(5/7) mu_r g within 3 %, a stop within 5 % of v0 / (5/7 mu_r g). At the stop the
+    spring holds M_max = mu_r R F_n and gives it back: an elastic rebound whose rate cannot exceed
+    the undamped M_max / sqrt(k_r I_c) (I_c = 7/5 m R^2 about the contact point), and eta_r = 0.3
+    damps it (the last tenth of the record rings at under half the bound; measured 5 % and 11 %
+    for mu_r = 0.1 and 0.3, whose record after the stop is shorter); the sphere moves back by at
+    most twice the spring's elastic travel R M_max / k_r (= delta / (2.25 mu_r), 12 um here)."""
+    sim, rows, t_stop = _roll("type_c", mu_r, v0)
+    t, x, v, wy, _ = rows.T
+    a = _deceleration(rows, v0)
+    assert a == pytest.approx(5.0 / 7.0 * mu_r * G, rel=0.03)
+    stopped = np.nonzero(wy <= 0.0)[0]
+    assert stopped.size > 0
+    assert t[stopped[0]] == pytest.approx(t_stop, rel=0.05)
+    m = float(sim.bmass[0])
+    es = float(sim.table[0, 1, 0])
+    fn = m * G
+    delta = (fn / (4.0 / 3.0 * es * math.sqrt(R))) ** (2.0 / 3.0)
+    kr = 2.25 * (fn / delta) * mu_r ** 2 * R ** 2
+    w_reb = mu_r * R * fn / math.sqrt(kr * 1.4 * m * R * R)
+    after = wy[stopped[0]:]
+    assert np.min(after) >= -1.05 * w_reb
+    assert np.max(np.abs(after[-len(after) // 10:])) < 0.5 * w_reb
+    assert np.ptp(x[stopped[0]:]) < 2.0 * R * mu_r * R * fn / kr

@@ -18,11 +18,12 @@ from ..errors import ConfigError
 # kernel constants: compiled code reads the values below (see dem/jit.py, cache key)
 NORMAL_MODELS = {"hertz": 0}
 TANGENTIAL_MODELS = {"mindlin": 0, "none": 1}
-ROLLING_MODELS = {"none": 0, "type_a": 1, "cdt": 2}
+ROLLING_MODELS = {"none": 0, "type_a": 1, "cdt": 2, "type_c": 3}
 
 ROLL_NONE = 0
 ROLL_TYPE_A = 1
 ROLL_CDT = 2
+ROLL_TYPE_C = 3
 TANG_MINDLIN = 0
 TANG_NONE = 1
 
@@ -35,8 +36,10 @@ class ContactModel:
     ----------
     normal : {'hertz'}
     tangential : {'mindlin', 'none'}
-    rolling : {'type_a', 'cdt', 'none'}
-        'type_a' is EDEM's standard rolling friction (default); 'cdt' is LIGGGHTS-compatible.
+    rolling : {'type_a', 'cdt', 'type_c', 'none'}
+        'type_a' is EDEM's standard rolling friction (default); 'cdt' is LIGGGHTS-compatible;
+        'type_c' the elastic-plastic spring-dashpot (EPSD, LIGGGHTS epsd), damping ratio from the
+        interaction's ``rolling_damping``.
     """
 
     normal: str = "hertz"

@@ -75,3 +75,61 @@ def cdt_torque(wx, wy, wz, nx, ny, nz, mu_r, fn_elastic, rstar):
     tz = mag * wz
     tn = tx * nx + ty * ny + tz * nz
     return tx - tn * nx, ty - tn * ny, tz - tn * nz
+
+
+@kernel
+def type_c_torque(mx, my, mz, wx, wy, wz, nx, ny, nz, dt, mu_r, fn_elastic, delta, rstar, inertia_r, eta_r):
+    """EPSD / type C rolling resistance (Ai et al. 2011; LIGGGHTS ``epsd``, EDEM "Type C").
+
+    An elastic-plastic spring-dashpot on the relative rolling rotation::
+
+        k_r = 2.25 k_n mu_r^2 R*^2,  k_n = F_n^el / delta (the secant Hertz stiffness)
+        M_k <- M_k - k_r w_r dt,      |M_k| <= M_max = mu_r R* F_n^el (then fully mobilised)
+        M_d = -C_r w_r while |M_k| < M_max, else 0;  C_r = eta_r 2 sqrt(I_r k_r)
+        torque on i = M_k + M_d, on j the opposite
+
+    w_r = omega_i - omega_j with its normal (torsion) component removed; the stored moment is
+    turned into the current tangent plane each step, keeping its magnitude.
+
+    Parameters: stored moment (mx, my, mz) (N m), relative angular velocity (rad/s), unit
+    normal, step (s), mu_r, elastic normal force (N), overlap (m), R* (m), the equivalent
+    rolling inertia I_r (kg m2) and the damping ratio eta_r.
+
+    Returns (tx, ty, tz, mx, my, mz): the torque on i and the updated stored moment.
+    """
+    if fn_elastic <= 0.0 or delta <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    m2 = mx * mx + my * my + mz * mz
+    if m2 < 1e-60:
+        mx = my = mz = 0.0
+        m2 = 0.0
+    mn = mx * nx + my * ny + mz * nz
+    mx -= mn * nx
+    my -= mn * ny
+    mz -= mn * nz
+    if m2 > 0.0:
+        p2 = mx * mx + my * my + mz * mz
+        if p2 > 0.0:
+            sc = math.sqrt(m2 / p2)
+            mx *= sc
+            my *= sc
+            mz *= sc
+    wn = wx * nx + wy * ny + wz * nz
+    wx -= wn * nx
+    wy -= wn * ny
+    wz -= wn * nz
+    kr = 2.25 * (fn_elastic / delta) * mu_r * mu_r * rstar * rstar
+    mx -= kr * wx * dt
+    my -= kr * wy * dt
+    mz -= kr * wz * dt
+    mmax = mu_r * rstar * fn_elastic
+    mag = math.sqrt(mx * mx + my * my + mz * mz)
+    if mag >= mmax:
+        if mag > 0.0:
+            sc = mmax / mag
+            mx *= sc
+            my *= sc
+            mz *= sc
+        return mx, my, mz, mx, my, mz
+    cr = eta_r * 2.0 * math.sqrt(inertia_r * kr)
+    return mx - cr * wx, my - cr * wy, mz - cr * wz, mx, my, mz

@@ -47,6 +47,10 @@ class Surrogate:
         """(mean, predictive std) at coded X (n, k)."""
         raise NotImplementedError
 
+    def _mean(self, X: np.ndarray) -> np.ndarray:
+        """The mean alone (override where it is cheaper than mean and std together)."""
+        return self._predict(X)[0]
+
     def noise_std(self) -> float:
         """The run-to-run scatter the surrogate has learnt (std of a DEM run about the mean
         response); 0 if it has none. ``latent_std`` subtracts it from the predictive std."""
@@ -77,8 +81,9 @@ class Surrogate:
         if X.shape[1] != getattr(self, "k", -1):
             raise ValueError(f"{self.kind}.predict: X has {X.shape[1]} columns; the surrogate was fitted on "
                              f"{getattr(self, 'k', '?')} factors")
-        mean, std = self._predict(X)
-        return (mean, std) if return_std else mean
+        if not return_std:
+            return self._mean(X)
+        return self._predict(X)
 
     def latent_std(self, X) -> np.ndarray:
         """Std of the mean response at X (the surrogate's own uncertainty, without the run noise):

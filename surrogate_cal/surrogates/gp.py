@@ -55,6 +55,9 @@ class GP(Surrogate):
     def noise_std(self):
         return self.noise_sd
 
+    def _mean(self, X):
+        return np.asarray(self.model.predict(X), float)
+
     def _predict(self, X):
         mean, std = self.model.predict(X, return_std=True)
         return np.asarray(mean, float), np.asarray(std, float)

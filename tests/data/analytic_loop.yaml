@@ -13,8 +13,13 @@ experiments:
       soil_steel.cohesion: {coef: 2.0e-4, per_condition: 2.0e-4}
       soil.size_spread: {coef: -8.0, per_condition2: 10.0}
     noise_sd: 0.3
+calibration:
+  surrogates:
+    gp_quick: {kind: gp, restarts: 2}
 model:
   factors: [soil_soil.static_friction, soil_soil.rolling_friction, soil_steel.static_friction]
   effects: []
-  points: 18
+  points_per_parameter: 8
+  surrogate: gp_quick   # 2 optimizer restarts instead of 8: the analytic runs cost nothing, the GP fits do
+  std_floor: 0.15      # the sd of 5 readings is itself uncertain: no row weighs more than +-0.15
   verify_seeds: [101, 102, 103]

@@ -12,21 +12,36 @@ rows:
 - test: analytic
   experiments.analytic.condition: -1.0
 - test: analytic
-  experiments.analytic.condition: -0.7
+  experiments.analytic.condition: -0.846
 - test: analytic
-  experiments.analytic.condition: -0.4
+  experiments.analytic.condition: -0.692
 - test: analytic
-  experiments.analytic.condition: -0.1
+  experiments.analytic.condition: -0.538
 - test: analytic
-  experiments.analytic.condition: 0.2
+  experiments.analytic.condition: -0.385
 - test: analytic
-  experiments.analytic.condition: 0.5
+  experiments.analytic.condition: -0.231
 - test: analytic
-  experiments.analytic.condition: 0.8
+  experiments.analytic.condition: -0.077
+- test: analytic
+  experiments.analytic.condition: 0.077
+- test: analytic
+  experiments.analytic.condition: 0.231
+- test: analytic
+  experiments.analytic.condition: 0.385
+- test: analytic
+  experiments.analytic.condition: 0.538
+- test: analytic
+  experiments.analytic.condition: 0.692
+- test: analytic
+  experiments.analytic.condition: 0.846
 - test: analytic
   experiments.analytic.condition: 1.0
 - test: analytic
   experiments.analytic.condition: -0.85
+  role: validate
+- test: analytic
+  experiments.analytic.condition: 0.1
   role: validate
 - test: analytic
   experiments.analytic.condition: 0.65
