@@ -307,6 +307,20 @@ class ResolvedConfig:
         keep["experiment"] = {self.experiment: section}
         return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()
 
+    def key_parameters(self) -> dict[str, float]:
+        """The parameters whose values the config states (in the file, a preset or an override):
+        what a results-store key lists beside the config hash. A coefficient left at its default
+        (an effect switched off, e.g. cohesion 0) is not listed, so adding a default never
+        changes the keys of stored runs."""
+        out = {}
+        for name, value in self.parameters().items():
+            try:
+                get_value(self.data, name)
+            except (ConfigError, KeyError, TypeError):
+                continue
+            out[name] = value
+        return out
+
     def parameters(self) -> dict[str, float]:
         """Current value of every parameter name: the interaction coefficients, and any other
         numeric setting that ``parameters`` gives a range (e.g. ``soil.size_spread``)."""

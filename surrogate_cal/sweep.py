@@ -87,7 +87,7 @@ def plan(raw: Mapping, points, preset: str | None = None, sets=()) -> list[Plann
     for p in points:
         exp = get_experiment(p.experiment)
         cfg = resolve(raw, p.experiment, preset, tuple(sets) + p.params, exp.Settings)
-        params = cfg.parameters()
+        params = cfg.key_parameters()
         out.append(Planned(p, run_key(p.experiment, cfg.config_hash, params, p.seed), cfg.config_hash, cfg.preset))
     return out
 

@@ -167,3 +167,18 @@ def test_parallel_sweep_after_the_engine_ran_in_this_process(tmp_path):
     pts = [Point.make("sliding", {"soil_steel.static_friction": mu}, 1) for mu in (0.3, 0.4)]
     s = run_sweep(paper, pts, st, preset="fast", sets=tiny, workers=2)
     assert (s.done, s.failed) == (2, 0), s.errors
+
+
+def test_store_keys_list_the_stated_parameters_only():
+    """A key is (experiment, config hash, the parameters the config states, seed): a coefficient
+    left at its default (an effect switched off) is not in it, so adding a new default coefficient
+    to the engine keeps every stored run reusable; setting it makes a new key."""
+    from surrogate_cal.sweep import plan
+
+    raw = load_config(os.path.join(ROOT, "configs", "paper.yaml"))
+    six = {"soil_soil.restitution": 0.48, "soil_soil.rolling_friction": 0.24, "soil_soil.static_friction": 0.56,
+           "soil_steel.restitution": 0.5, "soil_steel.rolling_friction": 0.1, "soil_steel.static_friction": 0.31}
+    p = plan(raw, [Point.make("repose", {}, 1)], "fast")[0]
+    assert p.key == run_key("repose", p.config_hash, six, 1)
+    q = plan(raw, [Point.make("repose", {"soil_soil.cohesion": 0.0}, 1)], "fast")[0]
+    assert q.key != p.key  # stated, even at 0: a different set-up as far as the store knows
