@@ -48,7 +48,7 @@ def test_bad_material_is_refused(kw, pattern):
 
 def test_unknown_contact_model_suggests_the_right_name():
     with pytest.raises(ConfigError, match=r"contact.rolling.*Did you mean 'type_a'"):
-        ContactModel(rolling="type_b")
+        ContactModel(rolling="type-a")
 
 
 def test_time_step_above_allowed_fraction_names_the_safe_step():
