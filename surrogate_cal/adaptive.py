@@ -31,7 +31,7 @@ from dem.errors import ConfigError
 
 from .calibration import calibration_config, surrogate_spec, target_for
 from .doe import make_design, make_factors, to_actual
-from .pipeline import run_values
+from .pipeline import run_grid
 from .search import identifiability, slsqp_multistart
 from .store import ResultsStore
 from .surrogates import make_surrogate
@@ -116,8 +116,7 @@ def adaptive_stage(raw: dict, preset: str | None, out, workers: int | None = Non
         A = to_actual(np.atleast_2d(X), factors)
         pts = [Point.make(cal.designs[n].experiment, dict(zip(union, map(float, a))), int(sd))
                for n in names for a, sd in zip(A, seeds)]
-        vals, _ = run_values(raw, preset, store, pts, workers, progress, label)
-        return np.array([np.nan if v is None else v for v in vals], float).reshape(len(names), len(A)).T
+        return run_grid(raw, preset, store, pts, (len(names), len(A)), workers, progress, label).T
 
     t0 = time.perf_counter()
     X = np.asarray(make_design(ad.initial, factors).coded, float)

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .calibration import calibration_config, surrogate_spec, target_for
-from .pipeline import design_data, run_values, search_problem, sweep_stage
+from .pipeline import design_data, run_values, search_problem, sweep_stage, verify_stage
 from .store import ResultsStore
 from .surrogates import make_surrogate
 
@@ -161,16 +161,11 @@ def compare_stage(raw: dict, preset: str | None, out, workers: int | None = None
                 row["optimum"] = {"parameters": best["parameters"], "predicted": best["predictions"][name],
                                   "misfit_chi2": best["misfit_chi2"], "warnings": best["warnings"]}
                 if verify:
-                    from .sweep import Point
-
-                    pts = [Point.make(spec.experiment, best["parameters"], s) for s in cal.verify_seeds]
-                    vals, _ = run_values(raw, preset, store, pts, workers, progress, f"verify {sname} {name}")
-                    v = np.array([x for x in vals if x is not None], float)
-                    mean = float(v.mean()) if v.size else float("nan")
-                    row["verification"] = {"seeds": list(cal.verify_seeds), "values": v.tolist(), "simulated_mean": mean,
-                                           "simulated_sd": float(v.std(ddof=1)) if v.size > 1 else float("nan"),
-                                           "target": target.value,
-                                           "relative_error": (mean - target.value) / target.value}
+                    res["responses"] = {name: spec.experiment}
+                    res["targets"] = {name: {"value": target.value, "std": target.std, "note": target.note}}
+                    (v,) = verify_stage(raw, preset, {name: res}, out, workers=workers, progress=progress)[name]
+                    row["verification"] = {k: v[k] for k in ("seeds", "values", "simulated_mean", "simulated_sd",
+                                                             "target", "relative_error")}
             rows.append(row)
     return {"preset": chosen_preset, "rows": rows, "designs": designs,
             "sweep": {k: sweep[k] for k in ("total", "done", "cached", "failed", "ran")}}

@@ -50,39 +50,39 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
     values, and the signature at every row (for the report)."""
     from dem.effects import get_effect
 
-    from .pipeline import run_values
+    from .pipeline import run_grid
 
     st = fit["_state"]
     sec, sets, ms = st["section"], st["sets"], st["measurements"]
+
+    def column(raw, values, label):
+        """(standardised signature per row, mean difference per set, its standard error): the
+        model at the solution with ``values`` and ``raw`` against the solution's own runs, same
+        seeds (common random numbers)."""
+        pts = [_points(cs, values, s) for cs in sets for s in sec.verify_seeds]
+        P = run_grid(raw, st["preset"], st["store"], pts, (len(sets), len(sec.verify_seeds)), workers, progress,
+                     f"signature {label}")
+        diff = np.nanmean(P - st["V"], axis=1)
+        diff_se = np.nanstd(P - st["V"], axis=1, ddof=1) / np.sqrt(P.shape[1])
+        col = np.array([diff[st["row_set"][i]] / fit["rows"][i]["total_sigma"] for i in range(len(ms))])
+        return col, diff, diff_se
+
     out = {}
     for name in candidates:
         eff = get_effect(name)
         params = eff.parameters(st["raw"])
-        cols, probes = [], {}
         if not params:  # a model switch: its signature is the switched-on model at the solution
             raw_on = copy.deepcopy(st["raw"])
             eff.switch_on(raw_on)
-            pts = [_points(cs, fit["parameters"], s) for cs in sets for s in sec.verify_seeds]
-            vv, _ = run_values(raw_on, st["preset"], st["store"], pts, workers, progress, f"signature {name}")
-            P = np.array([np.nan if v is None else v for v in vv], float).reshape(len(sets), len(sec.verify_seeds))
-            diff = np.nanmean(P - st["V"], axis=1)
-            diff_se = np.nanstd(P - st["V"], axis=1, ddof=1) / np.sqrt(P.shape[1])
-            col = np.array([diff[st["row_set"][i]] / fit["rows"][i]["total_sigma"] for i in range(len(ms))])
-            out[name] = {"effect": eff, "probes": {}, "columns": [("switch", col, diff, diff_se)], "switch": True}
+            out[name] = {"effect": eff, "probes": {}, "switch": True,
+                         "columns": [("switch", *column(raw_on, fit["parameters"], name))]}
             continue
+        cols, probes = [], {}
         for pname, (_, hi, off) in params.items():
             if pname in sec.effect_ranges:
                 hi = sec.effect_ranges[pname].high
-            probe = off + sec.probe_fraction * (hi - off)
-            probes[pname] = probe
-            vals = {**fit["parameters"], pname: probe}
-            pts = [_points(cs, vals, s) for cs in sets for s in sec.verify_seeds]
-            vv, _ = run_values(st["raw"], st["preset"], st["store"], pts, workers, progress, f"signature {name}")
-            P = np.array([np.nan if v is None else v for v in vv], float).reshape(len(sets), len(sec.verify_seeds))
-            diff = np.nanmean(P - st["V"], axis=1)  # same seeds: common random numbers
-            diff_se = np.nanstd(P - st["V"], axis=1, ddof=1) / np.sqrt(P.shape[1])
-            col = np.array([diff[st["row_set"][i]] / fit["rows"][i]["total_sigma"] for i in range(len(ms))])
-            cols.append((pname, col, diff, diff_se))
+            probes[pname] = off + sec.probe_fraction * (hi - off)
+            cols.append((pname, *column(st["raw"], {**fit["parameters"], pname: probes[pname]}, name)))
         out[name] = {"effect": eff, "probes": probes, "columns": cols}
     return out
 

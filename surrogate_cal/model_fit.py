@@ -153,7 +153,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     from .calibration import calibration_config, surrogate_spec
     from .doe import make_design, to_actual
     from .measurements import condition_sets
-    from .pipeline import run_values
+    from .pipeline import run_grid
     from .search import slsqp_multistart
     from .store import ResultsStore
     from .surrogates import make_surrogate
@@ -175,8 +175,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     store_name = calibration_config(raw).store if raw.get("calibration") else "results.sqlite"
     store = ResultsStore(Path(out) / store_name)
     pts = [_points(cs, dict(zip(names, map(float, a))), sec.seed) for cs in sets for a in A]
-    vals, _ = run_values(raw_v, preset, store, pts, workers, progress, "model design")
-    Y = np.array([np.nan if v is None else v for v in vals], float).reshape(len(sets), len(A))
+    Y = run_grid(raw_v, preset, store, pts, (len(sets), len(A)), workers, progress, "model design")
     sname, sspec = surrogate_spec(calibration_config(raw), sec.surrogate) if raw.get("calibration") else \
         (sec.surrogate, {"kind": sec.surrogate})
     set_of = {cs: j for j, cs in enumerate(sets)}
@@ -198,9 +197,9 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         params = dict(zip(names, map(float, to_actual(x_hat[None, :], factors)[0])))
         # full DEM at the solution; all but the last round feed it back into the surrogates
         vpts = [_points(cs, params, s) for cs in sets for s in sec.verify_seeds]
-        vv, _ = run_values(raw_v, preset, store, vpts, workers, progress, "model verify")
+        V = run_grid(raw_v, preset, store, vpts, (len(sets), len(sec.verify_seeds)), workers, progress,
+                     "model verify")
         verify_runs += len(vpts)
-        V = np.array([np.nan if v is None else v for v in vv], float).reshape(len(sets), len(sec.verify_seeds))
         if round_ < sec.refine:
             for j in range(len(sets)):
                 Xs[j] = np.vstack([Xs[j], np.repeat(x_hat[None, :], V.shape[1], 0)])

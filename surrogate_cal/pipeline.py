@@ -195,6 +195,13 @@ def run_values(raw: dict, preset: str | None, store: ResultsStore, points, worke
     return [(store.get(k) or {}).get("value") for k in summ.keys], summ
 
 
+def run_grid(raw: dict, preset: str | None, store: ResultsStore, points, shape, workers=None, progress=None,
+             label: str = "runs") -> np.ndarray:
+    """`run_values` as a float array of ``shape`` (points in row-major order), NaN where a run failed."""
+    vals, _ = run_values(raw, preset, store, points, workers, progress, label)
+    return np.array([np.nan if v is None else v for v in vals], float).reshape(shape)
+
+
 def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=None, top: int = 1,
                  workers: int | None = None, progress=None) -> dict:
     """Full DEM at the best ``top`` solution(s) of each search result, every test the result

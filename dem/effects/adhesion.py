@@ -1,12 +1,11 @@
 """``adhesion``: particle-wall linear adhesion, F = k A with k of each particle-wall pair."""
 
-from .cohesion import K_RANGE
+from .cohesion import k_parameters
 from .registry import Effect, particle_pairs, register_effect
 
 
 def _parameters(raw):
-    _, pw = particle_pairs(raw)
-    return {f"{p}.cohesion": (K_RANGE[0], K_RANGE[1], 0.0) for p in pw}
+    return k_parameters(particle_pairs(raw)[1])
 
 
 register_effect(Effect(

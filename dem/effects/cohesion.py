@@ -5,9 +5,13 @@ from .registry import Effect, particle_pairs, register_effect
 K_RANGE = (0.0, 3.0e4)  # J/m3; the fast preset's angle of repose rises from 26 to 37 deg at 1e4
 
 
+def k_parameters(pairs) -> dict:
+    """The cohesion energy density k of each interaction: range K_RANGE, off at 0."""
+    return {f"{p}.cohesion": (K_RANGE[0], K_RANGE[1], 0.0) for p in pairs}
+
+
 def _parameters(raw):
-    pp, _ = particle_pairs(raw)
-    return {f"{p}.cohesion": (K_RANGE[0], K_RANGE[1], 0.0) for p in pp}
+    return k_parameters(particle_pairs(raw)[0])
 
 
 register_effect(Effect(
