@@ -64,7 +64,7 @@ def build_simulation(scene: Scene, threads: int | None = None) -> Simulation:
     materials = [Material(n, m.density, m.shear_modulus, m.poisson_ratio) for n, m in scene.materials.items()]
     interactions = [
         Interaction(tuple(i.materials), i.restitution, i.static_friction, i.rolling_friction, i.cohesion,
-                    i.rolling_damping)
+                    i.rolling_damping, i.surface_energy)
         for i in scene.interactions
     ]
     sim = Simulation(

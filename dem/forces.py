@@ -21,12 +21,13 @@ import numpy as np
 from numba import prange
 
 from .contact.cohesion import lens_area, wall_area
+from .contact.jkr import jkr_attraction
 from .contact.hertz import hertz_normal
 from .contact.mindlin import mindlin_tangential
 from .contact.models import ROLL_CDT, ROLL_TYPE_A, ROLL_TYPE_C, TANG_MINDLIN
 from .contact.rolling import cdt_torque, type_a_magnitude, type_c_torque
 from .jit import kernel, parallel_kernel
-from .materials import P_BETA, P_COH, P_ESTAR, P_ETA_R, P_GSTAR, P_MU_R, P_MU_S
+from .materials import P_BETA, P_COH, P_ESTAR, P_ETA_R, P_GAMMA, P_GSTAR, P_MU_R, P_MU_S
 from .walls.elements import TRIANGLE
 from .integrate_math import omega_from_l
 from .walls.geometry import FEATURE_EDGE, closest_point
@@ -123,6 +124,8 @@ def sphere_pair_forces(
             fnt = fn
             if p[P_COH] > 0.0:
                 fnt -= p[P_COH] * lens_area(d2, ri, rj)  # attraction; friction saw the repulsive fn
+            if p[P_GAMMA] > 0.0:
+                fnt -= jkr_attraction(delta, rstar, p[P_ESTAR], p[P_GAMMA])
             fx = fnt * nx + ftx
             fy = fnt * ny + fty
             fz = fnt * nz + ftz
@@ -231,6 +234,8 @@ def _wall_contact(
     fnt = fn
     if p[P_COH] > 0.0:
         fnt -= p[P_COH] * wall_area(r, dist)  # adhesion; friction saw the repulsive fn
+    if p[P_GAMMA] > 0.0:
+        fnt -= jkr_attraction(delta, r, p[P_ESTAR], p[P_GAMMA])
     fx = fnt * nx + ftx
     fy = fnt * ny + fty
     fz = fnt * nz + ftz

@@ -75,6 +75,9 @@ class Interaction:
     rolling_damping : float
         Viscous damping ratio eta_r of the type C rolling model (LIGGGHTS
         coefficientRollingViscousDamping), >= 0; unused by the other rolling models.
+    surface_energy : float
+        JKR surface energy gamma (J/m2), >= 0: the JKR attraction (dem.contact.jkr) while the
+        surfaces overlap; 0 = none. Independent of ``cohesion`` (both may be on).
     """
 
     materials: tuple[str, str]
@@ -83,13 +86,14 @@ class Interaction:
     rolling_friction: float
     cohesion: float = 0.0
     rolling_damping: float = 0.3
+    surface_energy: float = 0.0
 
     def __post_init__(self):
         key = f"interactions[{self.materials[0]}-{self.materials[1]}]"
         e = self.restitution
         if not (math.isfinite(e) and 0.0 < e <= 1.0):
             raise ConfigError(f"{key}.restitution: {e!r} is not allowed; allowed: 0 < e <= 1")
-        for name in ("static_friction", "rolling_friction", "cohesion", "rolling_damping"):
+        for name in ("static_friction", "rolling_friction", "cohesion", "rolling_damping", "surface_energy"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ConfigError(f"{key}.{name}: {v!r} is not allowed; allowed: a finite value >= 0")
@@ -125,6 +129,7 @@ P_MU_S = 3  # static friction
 P_MU_R = 4  # rolling friction
 P_COH = 5  # linear cohesion energy density k, J/m3
 P_ETA_R = 6  # type C rolling damping ratio
+P_GAMMA = 7  # JKR surface energy gamma, J/m2
 N_PAIR_PARAMS = 8  # spare columns for effects (cohesion, adhesion, ...)
 
 
@@ -153,6 +158,7 @@ def interaction_table(materials: list[Material], interactions: list[Interaction]
         row[P_MU_R] = inter.rolling_friction
         row[P_COH] = inter.cohesion
         row[P_ETA_R] = inter.rolling_damping
+        row[P_GAMMA] = inter.surface_energy
         table[i, j] = row
         table[j, i] = row
     return table

@@ -377,6 +377,8 @@ class InteractionSpec(_Model):
     cohesion: Real = Field(0.0, ge=0, description="linear cohesion energy density k (J/m3): attractive "
                                                   "F = k A while in contact; 0 = none (particle-wall: adhesion)")
     rolling_damping: Real = Field(0.3, ge=0, description="viscous damping ratio of the type C rolling model (-)")
+    surface_energy: Real = Field(0.0, ge=0, description="JKR surface energy gamma (J/m2): the JKR attraction while "
+                                                        "in contact (dem.contact.jkr); 0 = none")
 
     def key(self) -> frozenset[str]:
         return frozenset(self.materials)

@@ -56,7 +56,7 @@ from dem.scene import (
     validate_model,
 )
 
-COEFFICIENTS = ("restitution", "rolling_friction", "static_friction", "cohesion", "rolling_damping")
+COEFFICIENTS = ("restitution", "rolling_friction", "static_friction", "cohesion", "rolling_damping", "surface_energy")
 
 
 class ParameterRange(_Model):
@@ -265,14 +265,37 @@ def parse_assignment(text: str) -> tuple[str, Any]:
 # --------------------------------------------------------------------------------------------------
 
 
-def load_config(path: str | os.PathLike) -> dict:
-    """Read a config file (raw mapping, not yet resolved); checks only that it is a mapping."""
+def load_config(path: str | os.PathLike, _chain: tuple = ()) -> dict:
+    """Read a config file (raw mapping, not yet resolved); checks only that it is a mapping.
+
+    ``extends: OTHER.yaml`` (a path relative to the file) starts from that config and merges this
+    file's sections into it, mapping by mapping (a list or a value replaces the base's), so a
+    small config can change a few settings of ``configs/paper.yaml``."""
     data, p = read_yaml(path, "config")
     if not isinstance(data, Mapping):
         raise ConfigError(f"config file {p}: expected a mapping of sections, got {type(data).__name__}")
     data = dict(data)
+    base = data.pop("extends", None)
+    if base is not None:
+        if not isinstance(base, str) or not base:
+            raise ConfigError(f"config file {p}: extends: {base!r} is not a file name; allowed: the path of "
+                              "another config, relative to this file (e.g. extends: paper.yaml)")
+        bpath = (p.parent / base).resolve()
+        if str(bpath) in _chain or bpath == p.resolve():
+            raise ConfigError(f"config file {p}: extends: {base!r} extends itself through "
+                              f"{' -> '.join(_chain + (str(bpath),))}; fix: remove the cycle")
+        parent = load_config(bpath, _chain + (str(p.resolve()),))
+        parent.pop("_source", None)
+        data = _merge(parent, data)
     data.setdefault("_source", str(p))
     return data
+
+
+def _merge(base: dict, over: Mapping) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) else v
+    return out
 
 
 # Settings of an experiment's section that choose which files are written, never the result

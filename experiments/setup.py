@@ -49,7 +49,7 @@ def build_simulation(cfg: ResolvedConfig, domain, seed: int, threads: int | None
     mats = [Material(n, m.density, m.shear_modulus, m.poisson_ratio) for n, m in c.materials.items()]
     inters = [
         Interaction(tuple(i.materials), i.restitution, i.static_friction, i.rolling_friction, i.cohesion,
-                    i.rolling_damping)
+                    i.rolling_damping, i.surface_energy)
         for i in c.interactions.values()
     ]
     ts = c.time_step

@@ -195,12 +195,27 @@ def cmd_run_measurements(args, raw) -> int:
 
 def cmd_diagnose(args) -> int:
     from experiments.config import load_config
+
+    pub = _diagnose(load_config(args.config), args)
+    if args.json:
+        print(json.dumps(pub, default=float))
+        return 0
+    print(pub["failure_signs"]["overall"])
+    for e in pub["effects"]:
+        print(f"  {e['name']}: removes {e['score']:.1f} of chi-square (z = {e['z']:.1f}, dAIC = {e['delta_aic']:.1f})")
+    for t in pub["verdict"]:
+        print(t)
+    print(f"report: {pub['report']}")
+    return 0
+
+
+def _diagnose(raw, args) -> dict:
+    """Load the measurements, diagnose, write model.html and diagnose.json; the public result."""
     from surrogate_cal.diagnose import diagnose, diagnose_public
     from surrogate_cal.loop_report import write_loop_report
     from surrogate_cal.measurements import load_measurements
     from surrogate_cal.model_fit import model_section
 
-    raw = load_config(args.config)
     sec = model_section(raw)
     ms = load_measurements(args.measurements, raw, std_floor=sec.std_floor, rel_std_floor=sec.rel_std_floor,
                            preset=args.preset)
@@ -210,17 +225,50 @@ def cmd_diagnose(args) -> int:
     fit = res["fit"]
     versions = fit["_state"]["store"].versions(fit["measurements_sha256"])
     report = write_loop_report(args.out, fit, versions, _loop_provenance(raw, args, fit), res)
-    pub = diagnose_public(res)
+    pub = {**diagnose_public(res), "report": str(report)}
     (Path(args.out) / "diagnose.json").write_text(json.dumps(pub, default=float, indent=1), encoding="utf-8")
+    return pub
+
+
+ROOT = Path(__file__).resolve().parents[1]
+DEMO_CONFIG = ROOT / "configs" / "loop_sliding.yaml"
+DEMO_DATA = ROOT / "tests" / "data" / "dem_sliding_adhesion.csv"
+DEMO_TRUTH = ROOT / "tests" / "data" / "truth_dem_sliding_adhesion.yaml"
+
+
+def cmd_demo(args) -> int:
+    """The model-vs-measurement loop on a shipped data set with a hidden effect (docs/model_loop.md)."""
+    from dem.errors import ConfigError
+    from experiments.config import load_config
+
+    for what, path in (("--config", args.config), ("--measurements", args.measurements)):
+        if not Path(path).is_file():
+            raise ConfigError(f"demo: {what} {path} not found (the demo data ship with the source checkout); "
+                              f"fix: run from a checkout (pip install -e .) or pass {what} FILE")
+    raw = load_config(args.config)
+    args.candidates = None
+    if not args.json:
+        print(f"demo: measurements {args.measurements} (synthetic: the DEM with an effect the friction-only "
+              f"model lacks; the truth is in {DEMO_TRUTH.name}, read it afterwards)")
+        print(f"      config {args.config}; every DEM run goes to {Path(args.out) / 'results.sqlite'} "
+              "(a rerun is free)")
+    pub = _diagnose(raw, args)
     if args.json:
-        print(json.dumps({**pub, "report": str(report)}, default=float))
+        print(json.dumps(pub, default=float))
         return 0
-    print(pub["failure_signs"]["overall"])
+    print("1. calibrate the friction-only model against the measurements: " + pub["failure_signs"]["overall"])
+    for key in ("outliers", "trends", "unreachable", "incompatible"):
+        for item in pub["failure_signs"].get(key) or []:
+            print("   - " + (item["text"] if isinstance(item, dict) else str(item)))
+    print("2. which effect is missing (chi-square each removes beyond what the parameters absorb):")
     for e in pub["effects"]:
-        print(f"  {e['name']}: removes {e['score']:.1f} of chi-square (z = {e['z']:.1f}, dAIC = {e['delta_aic']:.1f})")
-    for t in pub["verdict"]:
-        print(t)
-    print(f"report: {report}")
+        print(f"   {e['name']}: {e['score']:.1f} (z = {e['z']:.1f})")
+    print("3. " + " ".join(pub["verdict"]))
+    for c in pub["confirmed"]:
+        iv = "; ".join(f"{k} = {v['value']:.4g} (95 %: {v['low95']:.4g} .. {v['high95']:.4g})"
+                       for k, v in c["intervals"].items())
+        print(f"4. with {c['name']} added: chi2/dof {pub['chi2_per_dof']:.2f} -> {c['chi2_per_dof']:.2f}; {iv}")
+    print(f"report: {pub['report']}")
     return 0
 
 
@@ -438,6 +486,16 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--candidates", default=None, help="comma list of effects to try (default: model.candidates or all)")
     d.add_argument("--json", action="store_true", help="print one JSON object: chi2_per_dof, effects (best first), ...")
     d.set_defaults(func=cmd_diagnose)
+
+    m = sub.add_parser("demo", help="the model-vs-measurement loop on a shipped data set with a hidden effect: "
+                                    "calibrate, see where it fails, find the missing effect, add it (a few minutes)")
+    m.add_argument("--config", default=str(DEMO_CONFIG), help="config with a model section (default: %(default)s)")
+    m.add_argument("--measurements", default=str(DEMO_DATA), help="measurements CSV (default: %(default)s)")
+    m.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+    m.add_argument("--out", default="out/demo", help="output folder (store, model.html)")
+    m.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    m.add_argument("--json", action="store_true", help="print one JSON object (as diagnose --json)")
+    m.set_defaults(func=cmd_demo)
 
     y = sub.add_parser("synth", help="synthetic measurements from a truth model (DEM with any effects)")
     y.add_argument("config", help="config file")

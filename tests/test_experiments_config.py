@@ -28,7 +28,8 @@ def test_registry_has_both_tests():
 
 
 def test_paper_config_names_the_six_parameters_with_ranges(raw):
-    cohesion = ["soil_soil.cohesion", "soil_steel.cohesion", "soil_soil.rolling_damping", "soil_steel.rolling_damping"]
+    cohesion = ["soil_soil.cohesion", "soil_steel.cohesion", "soil_soil.rolling_damping", "soil_steel.rolling_damping",
+                "soil_soil.surface_energy", "soil_steel.surface_energy"]
     assert sorted(parameter_names(raw)) == sorted(SIX + cohesion)
     for name in ("repose", "sliding"):
         cfg = resolve(raw, name, None, (), get_experiment(name).Settings)
@@ -140,3 +141,34 @@ def test_config_hash_ignores_what_does_not_change_a_result(raw):
     out_only = (("experiments.repose.vtk", False), ("experiments.repose.movie", 0.01))
     assert resolve(raw, "repose", None, out_only, settings).config_hash == base
     assert resolve(raw, "repose", None, (("experiments.repose.sample.mass", 0.15),), settings).config_hash != base
+
+
+def test_extends_merges_a_small_config_over_its_base(tmp_path):
+    base = tmp_path / "base.yaml"
+    base.write_text(open(PAPER).read())
+    child = tmp_path / "sub" / "child.yaml"
+    child.parent.mkdir()
+    child.write_text("extends: ../base.yaml\ndefault_preset: fast\n"
+                     "interactions:\n  soil_soil: {cohesion: 5000.0}\n"
+                     "model: {factors: [soil_soil.static_friction]}\n")
+    raw = load_config(child)
+    assert raw["_source"] == str(child.absolute()) and "extends" not in raw
+    assert raw["interactions"]["soil_soil"]["cohesion"] == 5000.0
+    assert raw["interactions"]["soil_soil"]["static_friction"] == 0.56  # kept from the base
+    assert raw["default_preset"] == "fast" and raw["model"]["factors"] == ["soil_soil.static_friction"]
+    cfg = resolve(raw, "repose")
+    assert cfg.common.interactions["soil_soil"].cohesion == 5000.0
+
+
+def test_extends_errors_name_the_problem(tmp_path):
+    a, b = tmp_path / "a.yaml", tmp_path / "b.yaml"
+    a.write_text("extends: b.yaml\n")
+    b.write_text("extends: a.yaml\n")
+    with pytest.raises(ConfigError, match="extends itself"):
+        load_config(a)
+    a.write_text("extends: [b.yaml]\n")
+    with pytest.raises(ConfigError, match="not a file name"):
+        load_config(a)
+    a.write_text("extends: missing.yaml\n")
+    with pytest.raises(ConfigError, match="not found"):
+        load_config(a)

@@ -4,6 +4,7 @@ parameters and default ranges (the model-vs-measurement loop adds them one at a 
 Registered effects (one module each, `registry.register_effect`):
 
 - ``cohesion``: particle-particle linear cohesion F = k A (`dem/contact/cohesion.py`);
+- ``jkr_cohesion``: particle-particle JKR cohesion with surface energy gamma (`dem/contact/jkr.py`);
 - ``adhesion``: particle-wall linear adhesion, its own k per particle-wall material pair;
 - ``size_spread``: particle size spread, scale uniform in [1 - w, 1 + w] by mass;
 - ``rolling_type_c``: rolling resistance type C (EPSD) instead of type A, a switch.
@@ -11,7 +12,7 @@ Registered effects (one module each, `registry.register_effect`):
 Adding one: a module here with an `Effect` and ``register_effect``, imported below.
 """
 
-from . import adhesion, cohesion, rolling_type_c, size_spread  # noqa: F401  (register)
+from . import adhesion, cohesion, jkr_cohesion, rolling_type_c, size_spread  # noqa: F401  (register)
 from .registry import Effect, effect_names, get_effect, register_effect
 
 __all__ = ["Effect", "effect_names", "get_effect", "register_effect"]

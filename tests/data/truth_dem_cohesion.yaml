@@ -1,0 +1,16 @@
+# DEM loop (configs/loop_repose.yaml), hidden effect: particle-particle cohesion
+preset: fast
+set:
+  soil_soil.static_friction: 0.65
+  soil_soil.rolling_friction: 0.35
+  soil_steel.static_friction: 0.31
+  soil_soil.cohesion: 30000.0      # J/m3, linear cohesion F = k A
+replicates: 5
+seed: 11
+noise:
+  sd: 0.3              # reading noise of the protractor (deg)
+rows:
+- {test: repose, mass_g: 100}
+- {test: repose, mass_g: 200}
+- {test: repose, mass_g: 300}
+- {test: sliding, mass_g: 30}

@@ -1,0 +1,14 @@
+# DEM loop, sliding test (tests/data/dem_loop_sliding.yaml), hidden effect: adhesion
+preset: fast
+set:
+  soil_steel.static_friction: 0.31
+  soil_steel.cohesion: 20000.0     # J/m3, particle-65Mn linear adhesion
+replicates: 5
+seed: 11
+noise:
+  sd: 0.2              # reading noise of the protractor (deg)
+rows:
+- {test: sliding, mass_g: 20}
+- {test: sliding, mass_g: 30}
+- {test: sliding, mass_g: 50}
+- {test: sliding, mass_g: 40, role: validate}

@@ -1,0 +1,78 @@
+"""The model-vs-measurement loop on DEM data (fast preset): the acceptance data sets of
+tests/data, each made by `surrogate-cal synth` from the truth file beside it.
+
+1. hidden particle-particle cohesion (configs/loop_repose.yaml, dem_cohesion.csv): the
+   friction-only model fails (chi2/dof >= 5), diagnose ranks cohesion first, adding it brings
+   chi2/dof <= 2 and the truth k lies in its 95 % interval. `.ci/run` runs it end to end.
+2. hidden particle-wall adhesion (configs/loop_sliding.yaml, dem_sliding_adhesion.csv, the
+   `surrogate-cal demo` data): adhesion ranked first, chi2/dof <= 2 with it.
+3. no hidden effect (dem_sliding_none.csv): no candidate effect is needed.
+
+Slow (minutes of DEM each): `python -m pytest -m slow tests/test_model_loop_dem.py`.
+"""
+
+import json
+import os
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from surrogate_cal.cli import main
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DATA = os.path.join(ROOT, "tests", "data")
+REPOSE = os.path.join(ROOT, "configs", "loop_repose.yaml")
+SLIDING = os.path.join(ROOT, "configs", "loop_sliding.yaml")
+
+pytestmark = pytest.mark.slow
+
+
+def run_json(capsys, argv):
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+
+
+def assert_same_measurements(a, b):
+    """synth is reproducible: the file it writes now equals the shipped one."""
+    x, y = pd.read_csv(a, comment="#"), pd.read_csv(b, comment="#")
+    assert list(x.columns) == list(y.columns) and len(x) == len(y)
+    np.testing.assert_allclose(x["value"], y["value"], rtol=1e-9)
+    np.testing.assert_allclose(x["std"], y["std"], rtol=1e-9)
+
+
+def test_dem_hidden_cohesion_end_to_end(tmp_path, capsys):
+    meas = tmp_path / "cohesion.csv"
+    run_json(capsys, ["synth", REPOSE, "--truth", os.path.join(DATA, "truth_dem_cohesion.yaml"),
+                      "--out", str(meas), "--json"])
+    assert_same_measurements(meas, os.path.join(DATA, "dem_cohesion.csv"))
+    out = tmp_path / "d"
+    d = run_json(capsys, ["diagnose", REPOSE, "--measurements", str(meas), "--out", str(out), "--json"])
+    assert d["chi2_per_dof"] >= 5  # the friction-only model fails
+    assert d["effects"][0]["name"] == "cohesion" and d["winner"] == "cohesion"
+    conf = d["confirmed"][0]
+    assert conf["name"] == "cohesion" and conf["chi2_per_dof"] <= 2
+    k = conf["intervals"]["soil_soil.cohesion"]
+    assert k["low95"] <= 3.0e4 <= k["high95"]  # the truth
+    # add it with --add-effect: every run is in the store already; the same version, the error fell
+    r = run_json(capsys, ["run", REPOSE, "--measurements", str(meas), "--add-effect", "cohesion",
+                          "--out", str(out), "--json"])
+    assert r["chi2_per_dof"] <= 2 and r["effects"] == ["cohesion"]
+    assert (out / "model.html").exists() and (out / "model_versions.png").exists()
+
+
+def test_dem_hidden_adhesion_demo(tmp_path, capsys):
+    d = run_json(capsys, ["demo", "--out", str(tmp_path / "demo"), "--json"])
+    assert d["effects"][0]["name"] == "adhesion" and d["winner"] == "adhesion"
+    conf = d["confirmed"][0]
+    assert conf["chi2_per_dof"] <= 2
+    k = conf["intervals"]["soil_steel.cohesion"]
+    assert k["low95"] <= 2.0e4 <= k["high95"]
+    assert (tmp_path / "demo" / "model.html").exists()
+
+
+def test_dem_no_hidden_effect(tmp_path, capsys):
+    d = run_json(capsys, ["diagnose", SLIDING, "--measurements", os.path.join(DATA, "dem_sliding_none.csv"),
+                          "--out", str(tmp_path / "d"), "--json"])
+    assert d["chi2_per_dof"] < 2.5 and not d["needed"] and d["winner"] is None
+    assert any("No candidate effect is needed" in t for t in d["verdict"])
