@@ -28,8 +28,9 @@ A model version = the base factors + the effects switched on. Its fit (`fit_mode
 4. full DEM at the solution with ``verify_seeds`` for every condition set: the model value of each
    row is that mean, its band the mean's standard error (the run-to-run scatter the surrogate
    learnt from all the set's design runs, over sqrt(seeds)) with the surrogate's uncertainty;
+   while the DEM there disagrees with a surrogate (beyond ``refine_z`` bands) and at most
    ``refine`` times, those runs join the surrogates' data (replicates at the solution) and steps
-   3-4 repeat: the surrogates are then right where it matters;
+   3-4 repeat: the surrogates are then right where it matters (``refine_rounds`` in the result);
 5. parameter 95 % intervals from the surrogates' Jacobian at the solution (linearised, chi-square
    weights); a parameter the data cannot pin down gets an interval wider than its range.
 """
@@ -75,8 +76,12 @@ class ModelSection(_Model):
                                                                 "fraction of its range above its off value")
     confirm_top: Int = Field(1, ge=0, description="diagnose: refit the model with the best candidates, this many")
     starts: Int = Field(30, ge=1, description="SLSQP starts of the calibration")
-    refine: Int = Field(1, ge=0, description="rounds that add the DEM runs at the solution to the surrogates and "
-                                             "search again (corrects the surrogate near the optimum)")
+    refine: Int = Field(3, ge=0, description="at most this many rounds that add the DEM runs at the solution to "
+                                             "the surrogates and search again, until the DEM there agrees with "
+                                             "the surrogates (corrects them near the optimum)")
+    refine_z: Real = Field(2.0, gt=0, description="agreement of DEM and surrogate at the solution that ends the "
+                                                  "refinement: |DEM mean - prediction| <= refine_z x its band, "
+                                                  "every condition set")
 
 
 def model_section(raw: dict) -> ModelSection:
@@ -183,6 +188,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     targets = {str(i): (ms[i].value, ms[i].sigma) for i in cal_rows}
     Xs, Ys = [X.copy() for _ in sets], [Y[j].copy() for j in range(len(sets))]
     verify_runs = 0
+    rounds = []
     for round_ in range(1 + sec.refine):
         surs = []
         for j, cs in enumerate(sets):
@@ -200,10 +206,14 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         V = run_grid(raw_v, preset, store, vpts, (len(sets), len(sec.verify_seeds)), workers, progress,
                      "model verify")
         verify_runs += len(vpts)
-        if round_ < sec.refine:
+        agree = _agreement(surs, x_hat, V)
+        rounds.append({"round": round_, "parameters": params, "max_z": float(np.max(np.abs(agree)))})
+        if round_ < sec.refine and np.max(np.abs(agree)) > sec.refine_z:
             for j in range(len(sets)):
                 Xs[j] = np.vstack([Xs[j], np.repeat(x_hat[None, :], V.shape[1], 0)])
                 Ys[j] = np.concatenate([Ys[j], V[j]])
+        else:
+            break
     dem_mean = np.nanmean(V, axis=1)
     # the mean's standard error from the run-to-run scatter the surrogate learnt over all design
     # runs of the set (a pooled estimate: the sd of 3 seeds alone is itself very uncertain)
@@ -254,12 +264,23 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         "p_value": float(chi2_dist.sf(chi2, dof)) if dof > 0 else float("nan"),
         "n_calibrate": len(cal_rows), "n_parameters": d, "effective_parameters": rank, "points": int(len(A)),
         "sets": [{"test": t, "conditions": dict(c)} for t, c in sets],
-        "dem_runs": int(len(pts) + verify_runs), "surrogate": sname,
+        "dem_runs": int(len(pts) + verify_runs), "surrogate": sname, "refine_rounds": rounds,
         "_state": {"raw": raw_v, "factors": factors, "off": off, "surrogates": surs, "x_hat": x_hat, "sets": sets,
                    "row_set": row_set, "cal_rows": cal_rows, "measurements": ms, "V": V, "store": store,
                    "section": sec, "J": J, "preset": preset,
                    "free": np.abs(x_hat) < 1 - 1e-6},
     }
+
+
+def _agreement(surs, x, V) -> np.ndarray:
+    """Per condition set: (DEM mean at x - surrogate prediction) / band, the band the mean's
+    standard error (the surrogate's learnt run scatter over sqrt(runs)) with its latent std."""
+    n = np.maximum(np.isfinite(V).sum(axis=1), 1)
+    out = []
+    for j, s in enumerate(surs):
+        band = np.hypot(s.noise_std() / np.sqrt(n[j]), float(s.latent_std(x)[0]))
+        out.append((np.nanmean(V[j]) - float(s.predict(x)[0])) / max(band, 1e-12))
+    return np.array(out)
 
 
 def measurements_sha(ms) -> str:

@@ -1,12 +1,14 @@
 """The model-vs-measurement loop on DEM data (fast preset): the acceptance data sets of
 tests/data, each made by `surrogate-cal synth` from the truth file beside it.
 
-1. hidden particle-particle cohesion (configs/loop_repose.yaml, dem_cohesion.csv): the
-   friction-only model fails (chi2/dof >= 5), diagnose ranks cohesion first, adding it brings
-   chi2/dof <= 2 and the truth k lies in its 95 % interval. `.ci/run` runs it end to end.
-2. hidden particle-wall adhesion (configs/loop_sliding.yaml, dem_sliding_adhesion.csv, the
-   `surrogate-cal demo` data): adhesion ranked first, chi2/dof <= 2 with it.
-3. no hidden effect (dem_sliding_none.csv): no candidate effect is needed.
+All on configs/loop.yaml (repose at 100 and 200 g, sliding at 20 and 40 g):
+
+1. hidden particle-particle cohesion (dem_cohesion.csv): the friction-only model fails
+   (chi2/dof >= 5), diagnose ranks cohesion first, adding it brings chi2/dof <= 2 and the truth k
+   lies in its 95 % interval. `.ci/run` runs it end to end, synth included.
+2. hidden particle-65Mn adhesion (dem_adhesion.csv, the `surrogate-cal demo` data): adhesion
+   ranked first, chi2/dof <= 2 with it, the truth k in its interval.
+3. no hidden effect (dem_none.csv): no candidate effect is needed.
 
 Slow (minutes of DEM each): `python -m pytest -m slow tests/test_model_loop_dem.py`.
 """
@@ -22,8 +24,7 @@ from surrogate_cal.cli import main
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.path.join(ROOT, "tests", "data")
-REPOSE = os.path.join(ROOT, "configs", "loop_repose.yaml")
-SLIDING = os.path.join(ROOT, "configs", "loop_sliding.yaml")
+LOOP = os.path.join(ROOT, "configs", "loop.yaml")
 
 pytestmark = pytest.mark.slow
 
@@ -43,11 +44,11 @@ def assert_same_measurements(a, b):
 
 def test_dem_hidden_cohesion_end_to_end(tmp_path, capsys):
     meas = tmp_path / "cohesion.csv"
-    run_json(capsys, ["synth", REPOSE, "--truth", os.path.join(DATA, "truth_dem_cohesion.yaml"),
+    run_json(capsys, ["synth", LOOP, "--truth", os.path.join(DATA, "truth_dem_cohesion.yaml"),
                       "--out", str(meas), "--json"])
     assert_same_measurements(meas, os.path.join(DATA, "dem_cohesion.csv"))
     out = tmp_path / "d"
-    d = run_json(capsys, ["diagnose", REPOSE, "--measurements", str(meas), "--out", str(out), "--json"])
+    d = run_json(capsys, ["diagnose", LOOP, "--measurements", str(meas), "--out", str(out), "--json"])
     assert d["chi2_per_dof"] >= 5  # the friction-only model fails
     assert d["effects"][0]["name"] == "cohesion" and d["winner"] == "cohesion"
     conf = d["confirmed"][0]
@@ -55,7 +56,7 @@ def test_dem_hidden_cohesion_end_to_end(tmp_path, capsys):
     k = conf["intervals"]["soil_soil.cohesion"]
     assert k["low95"] <= 3.0e4 <= k["high95"]  # the truth
     # add it with --add-effect: every run is in the store already; the same version, the error fell
-    r = run_json(capsys, ["run", REPOSE, "--measurements", str(meas), "--add-effect", "cohesion",
+    r = run_json(capsys, ["run", LOOP, "--measurements", str(meas), "--add-effect", "cohesion",
                           "--out", str(out), "--json"])
     assert r["chi2_per_dof"] <= 2 and r["effects"] == ["cohesion"]
     assert (out / "model.html").exists() and (out / "model_versions.png").exists()
@@ -67,12 +68,12 @@ def test_dem_hidden_adhesion_demo(tmp_path, capsys):
     conf = d["confirmed"][0]
     assert conf["chi2_per_dof"] <= 2
     k = conf["intervals"]["soil_steel.cohesion"]
-    assert k["low95"] <= 2.0e4 <= k["high95"]
+    assert k["low95"] <= 2.5e4 <= k["high95"]
     assert (tmp_path / "demo" / "model.html").exists()
 
 
 def test_dem_no_hidden_effect(tmp_path, capsys):
-    d = run_json(capsys, ["diagnose", SLIDING, "--measurements", os.path.join(DATA, "dem_sliding_none.csv"),
+    d = run_json(capsys, ["diagnose", LOOP, "--measurements", os.path.join(DATA, "dem_none.csv"),
                           "--out", str(tmp_path / "d"), "--json"])
     assert d["chi2_per_dof"] < 2.5 and not d["needed"] and d["winner"] is None
     assert any("No candidate effect is needed" in t for t in d["verdict"])

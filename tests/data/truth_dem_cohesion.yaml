@@ -1,8 +1,7 @@
-# DEM loop (configs/loop_repose.yaml), hidden effect: particle-particle cohesion
+# DEM loop (configs/loop.yaml), hidden effect: particle-particle cohesion
 preset: fast
 set:
   soil_soil.static_friction: 0.65
-  soil_soil.rolling_friction: 0.35
   soil_steel.static_friction: 0.31
   soil_soil.cohesion: 30000.0      # J/m3, linear cohesion F = k A
 replicates: 5
@@ -12,5 +11,5 @@ noise:
 rows:
 - {test: repose, mass_g: 100}
 - {test: repose, mass_g: 200}
-- {test: repose, mass_g: 300}
-- {test: sliding, mass_g: 30}
+- {test: sliding, mass_g: 20}
+- {test: sliding, mass_g: 40}
