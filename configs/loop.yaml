@@ -1,4 +1,4 @@
-# The model-vs-measurement loop on DEM data (fast preset): the funnel repose test at 100 and 200 g
+# The model-vs-measurement loop on DEM data (fast preset): the funnel repose test at 200 and 300 g
 # and the tilting-plate sliding test at 20 and 40 g, the paper's set-up otherwise.
 #
 # The friction-only model calibrates the two Coulomb coefficients (soil-soil for the heap,
@@ -15,12 +15,12 @@ default_preset: fast
 model:
   factors: [soil_soil.static_friction, soil_steel.static_friction]
   effects: []
-  # the two effects the loop compares here (each candidate costs 12 DEM runs; null = all five)
+  # the two effects the loop compares here (each candidate costs 20 DEM runs; null = all five)
   candidates: [cohesion, adhesion]
-  points_per_parameter: 5
+  points_per_parameter: 6
   design_seed: 5
   seed: 1
-  verify_seeds: [101, 102, 103]
+  verify_seeds: [101, 102, 103, 104, 105]   # 5: one repose run scatters 2-3 deg; the model's band is the mean's
   surrogate: gp_loop
   std_floor: 0.3                   # the sd of 5 readings is itself uncertain: no row weighs more than +-0.3 deg
   refine: 3            # at most 3 rounds of surrogate refinement at the solution (until the DEM agrees)

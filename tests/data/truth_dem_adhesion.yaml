@@ -9,7 +9,7 @@ seed: 11
 noise:
   sd: 0.3              # reading noise of the protractor (deg)
 rows:
-- {test: repose, mass_g: 100}
 - {test: repose, mass_g: 200}
+- {test: repose, mass_g: 300}
 - {test: sliding, mass_g: 20}
 - {test: sliding, mass_g: 40}
