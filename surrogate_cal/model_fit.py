@@ -215,11 +215,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         else:
             break
     dem_mean = np.nanmean(V, axis=1)
-    # the mean's standard error from the run-to-run scatter the surrogate learnt over all design
-    # runs of the set (a pooled estimate: the sd of 3 seeds alone is itself very uncertain)
-    dem_se = np.array([s.noise_std() for s in surs]) / np.sqrt(np.isfinite(V).sum(axis=1))
-    latent = np.array([float(s.latent_std(x_hat)[0]) for s in surs])
-    band = np.sqrt(dem_se ** 2 + latent ** 2)
+    band = _bands(surs, x_hat, V)
     rows = []
     for i, m in enumerate(ms):
         j = row_set[i]
@@ -272,15 +268,19 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     }
 
 
+def _bands(surs, x, V) -> np.ndarray:
+    """Per condition set, the band of the DEM mean at x: the mean's standard error (the run-to-run
+    scatter the surrogate learnt from all the set's runs, a pooled estimate: the sd of a few seeds
+    alone is itself very uncertain, over sqrt(runs)) with the surrogate's latent std."""
+    dem_se = np.array([s.noise_std() for s in surs]) / np.sqrt(np.isfinite(V).sum(axis=1))
+    latent = np.array([float(s.latent_std(x)[0]) for s in surs])
+    return np.sqrt(dem_se ** 2 + latent ** 2)
+
+
 def _agreement(surs, x, V) -> np.ndarray:
-    """Per condition set: (DEM mean at x - surrogate prediction) / band, the band the mean's
-    standard error (the surrogate's learnt run scatter over sqrt(runs)) with its latent std."""
-    n = np.maximum(np.isfinite(V).sum(axis=1), 1)
-    out = []
-    for j, s in enumerate(surs):
-        band = np.hypot(s.noise_std() / np.sqrt(n[j]), float(s.latent_std(x)[0]))
-        out.append((np.nanmean(V[j]) - float(s.predict(x)[0])) / max(band, 1e-12))
-    return np.array(out)
+    """Per condition set: (DEM mean at x - surrogate prediction) / its band (`_bands`)."""
+    pred = np.array([float(s.predict(x)[0]) for s in surs])
+    return (np.nanmean(V, axis=1) - pred) / np.maximum(_bands(surs, x, V), 1e-12)
 
 
 def measurements_sha(ms) -> str:

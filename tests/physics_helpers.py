@@ -128,3 +128,17 @@ def nl_field(sim: Simulation, name: str) -> np.ndarray:
     state = sim.neighbour_state()
     assert name in state, f"no neighbour state entry {name!r}; entries: {sorted(state)}"
     return state[name]
+
+
+def drop_two_spheres(sim: Simulation, r: float, duration: float = 0.1) -> np.ndarray:
+    """Two spheres (template "s", material "soil") dropped onto a steel floor at z = 0, the upper one
+    off-centre so that they collide; the body positions after ``duration``. The scene of the
+    "an effect switched off is bit-identical" checks."""
+    from dem.walls import primitives as P
+
+    sim.add_wall(P.plane("floor", "steel", (0, 0, 0), (0, 0, 1)))
+    sim.add_body("s", "soil", (0, 0, 3 * r))
+    sim.add_body("s", "soil", (0.5 * r, 0, 5.5 * r))
+    sim.run(duration)
+    return sim.xb.copy()
+

@@ -21,7 +21,7 @@ from dem.materials import Interaction
 from dem.simulation import Simulation, TimeStep
 from dem.templates import ClumpTemplate
 from dem.walls import primitives as P
-from physics_helpers import materials
+from physics_helpers import drop_two_spheres, materials
 
 R = 0.002
 G = 9.81
@@ -84,19 +84,9 @@ def test_two_spheres_stick_where_hertz_balances_cohesion():
 def test_zero_cohesion_is_the_hertz_trajectory_bit_for_bit():
     runs = []
     for k in (0.0, 0.0):
-        sim = sim_with(k_pp=k, k_pw=k)
-        sim.add_wall(P.plane("floor", "steel", (0, 0, 0), (0, 0, 1)))
-        sim.add_body("s", "soil", (0, 0, 3 * R))
-        sim.add_body("s", "soil", (0.5 * R, 0, 5.5 * R))
-        sim.run(0.1)
-        runs.append(sim.xb.copy())
+        runs.append(drop_two_spheres(sim_with(k_pp=k, k_pw=k), R))
     np.testing.assert_array_equal(runs[0], runs[1])
-    sim = sim_with(k_pp=1e5, k_pw=1e5)
-    sim.add_wall(P.plane("floor", "steel", (0, 0, 0), (0, 0, 1)))
-    sim.add_body("s", "soil", (0, 0, 3 * R))
-    sim.add_body("s", "soil", (0.5 * R, 0, 5.5 * R))
-    sim.run(0.1)
-    assert not np.array_equal(sim.xb, runs[0])  # and cohesion does change it
+    assert not np.array_equal(drop_two_spheres(sim_with(k_pp=1e5, k_pw=1e5), R), runs[0])  # and cohesion does change it
 
 
 @pytest.mark.parametrize("k,held", [(0.0, False), (4e4, True)])

@@ -21,7 +21,7 @@ from dem.materials import Interaction
 from dem.simulation import Simulation, TimeStep
 from dem.templates import ClumpTemplate
 from dem.walls import primitives as P
-from physics_helpers import materials
+from physics_helpers import drop_two_spheres, materials
 
 R = 0.002
 G = 9.81
@@ -102,10 +102,5 @@ def test_two_free_spheres_stick_at_the_jkr_zero_force_overlap():
 def test_zero_surface_energy_is_bit_identical():
     runs = []
     for set_zero in (True, False):
-        sim = sim_with(set_zero=set_zero)
-        sim.add_wall(P.plane("floor", "steel", (0, 0, 0), (0, 0, 1)))
-        sim.add_body("s", "soil", (0, 0, 3 * R))
-        sim.add_body("s", "soil", (0.5 * R, 0, 5.5 * R))
-        sim.run(0.1)
-        runs.append(sim.xb.copy())
+        runs.append(drop_two_spheres(sim_with(set_zero=set_zero), R))
     np.testing.assert_array_equal(runs[0], runs[1])
