@@ -50,6 +50,17 @@ def _roll(model: str, mu_r: float, v0: float):
     return sim, rows, t_stop
 
 
+def _decelerates_and_stops(rows, mu_r, v0, t_stop):
+    """dv/dt = -(5/7) mu_r g within 3 % and the spin stops within 5 % of t_stop; the indices of the
+    record from the stop on."""
+    t, wy = rows[:, 0], rows[:, 3]
+    assert _deceleration(rows, v0) == pytest.approx(5.0 / 7.0 * mu_r * G, rel=0.03)
+    stopped = np.nonzero(wy <= 0.0)[0]
+    assert stopped.size > 0
+    assert t[stopped[0]] == pytest.approx(t_stop, rel=0.05)
+    return stopped
+
+
 def _deceleration(rows, v0):
     t, _, v, _, _ = rows.T
     mid = (v > 0.2 * v0) & (v < 0.8 * v0)
@@ -89,11 +100,7 @@ def test_cdt_on_wall_same_deceleration(mu_r, v0):
     rotation stays below 1 % of omega_0 (measured 0.04 % and 0.22 %) and the sphere moves less than 1e-6 m after stopping."""
     sim, rows, t_stop = _roll("cdt", mu_r, v0)
     t, x, v, wy, _ = rows.T
-    a = _deceleration(rows, v0)
-    assert a == pytest.approx(5.0 / 7.0 * mu_r * G, rel=0.03)
-    stopped = np.nonzero(wy <= 0.0)[0]
-    assert stopped.size > 0
-    assert t[stopped[0]] == pytest.approx(t_stop, rel=0.05)
+    stopped = _decelerates_and_stops(rows, mu_r, v0, t_stop)
     assert np.min(wy) > -1e-2 * v0 / R
     assert np.ptp(x[stopped[0]:]) < 1e-6
 
@@ -165,11 +172,7 @@ def test_type_c_on_wall_same_deceleration_and_holds(mu_r, v0):
     most twice the spring's elastic travel R M_max / k_r (= delta / (2.25 mu_r), 12 um here)."""
     sim, rows, t_stop = _roll("type_c", mu_r, v0)
     t, x, v, wy, _ = rows.T
-    a = _deceleration(rows, v0)
-    assert a == pytest.approx(5.0 / 7.0 * mu_r * G, rel=0.03)
-    stopped = np.nonzero(wy <= 0.0)[0]
-    assert stopped.size > 0
-    assert t[stopped[0]] == pytest.approx(t_stop, rel=0.05)
+    stopped = _decelerates_and_stops(rows, mu_r, v0, t_stop)
     m = float(sim.bmass[0])
     es = float(sim.table[0, 1, 0])
     fn = m * G
