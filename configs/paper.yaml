@@ -122,6 +122,34 @@ experiments:
       sample_every_deg: 0.1
       stop_after_deg: 1.0      # keep tilting this far past the crossing (for the plot), then stop
     vtk: true
+  draft:
+    # The paper's field validation (Table 10): a layered-fertilisation furrow opener in a
+    # 1500 x 500 x 300 mm soil bin at 5, 6 and 7 km/h. That bin with 2-3 mm particles holds about a
+    # million clumps: far beyond 2 cores. DEFAULT = SCALED (ASSUMPTION, see experiments/draft.py):
+    # a 800 x 300 mm bin, 120 mm of soil, particles 2.5x the calibrated ones (contact parameters
+    # unchanged) and a small parametric opener; one speed runs in minutes here. The paper's opener
+    # (imported CAD) and its dimensions are not in our copy: give yours as an STL (tool.shape: stl).
+    # Paper scale: bin {length: 1.5, width: 0.5, soil_depth: 0.3}, scale.particles: 1, your tool.
+    speed_kmh: 6               # paper: 5, 6 and 7 km/h (--set speed_kmh=5)
+    depth: 0.06                # m, tip below the surface (ASSUMPTION: half the scaled bed)
+    bin: {length: 0.8, width: 0.3, soil_depth: 0.12, material: steel_65mn}   # ASSUMPTION: steel bin walls
+    scale: {particles: 2.5}
+    fill: {packing: 0.5, surplus: 0.15, gap: 0.02, height: 0.06, speed: 1.0}
+    tool:
+      shape: opener            # or stl, with stl: FILE, stl_scale: 0.001 for mm, rotate_deg: [rx, ry, rz]
+      shank_width: 0.04        # ASSUMPTION: a scaled opener, 40 mm wide, raked 70 deg, wedge point
+      shank_length: 0.08
+      height: 0.12
+      rake_angle_deg: 70
+      point: wedge
+      wedge_half_angle_deg: 30
+      material: steel_65mn     # paper: 65Mn openers
+    entry_length: 0.18         # m of travel down a 21 deg ramp to the depth
+    steady_skip: 0.05          # m of travel after the entry left out of the mean
+    start_gap: 0.02
+    end_gap: 0.12              # the soil pushed ahead must not jam against the far wall
+    sample_interval: 0.002
+    vtk: true
 
 calibration:
   store: results.sqlite        # in the output folder (surrogate-cal sweep/run --out DIR)

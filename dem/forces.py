@@ -63,7 +63,7 @@ def sphere_pair_forces(
     pj (np, PJ_WIDTH) : per pair, what acts on j: force (0:3), tangential torque about j's centre
         (3:6), type A rolling moment (6), 1.0 if the pair is in contact else 0.0 (7), cdt rolling
         torque (8:11)
-    err (4,) int64 : [flags, sphere index, -, -]
+    err (4,) int64 : [flags, sphere index, -, overlap partner: sphere + 1, or -(wall + 1)]
     """
     ns = xs.shape[0]
     for i in prange(ns):
@@ -98,6 +98,7 @@ def sphere_pair_forces(
             if delta > max_overlap * min(ri, rj):
                 err[0] |= ERR_OVERLAP
                 err[1] = i
+                err[3] = j + 1  # the partner: sphere j (walls: -(wall + 1))
             ci = ri - 0.5 * delta
             cj = rj - 0.5 * delta
             # relative velocity of the contact points: v_i - v_j - (c_i w_i + c_j w_j) x n
@@ -404,6 +405,7 @@ def body_forces(
                     if r - dist > max_overlap * r:
                         err[0] |= ERR_OVERLAP
                         err[1] = s
+                        err[3] = -(ewall[e] + 1)
                     w = ewall[e]
                     (cfx, cfy, cfz, ctx, cty, ctz, cm, crx, cry, crz,
                      whist[k, 0], whist[k, 1], whist[k, 2], whist[k, 3], whist[k, 4], whist[k, 5]) = _wall_contact(

@@ -220,6 +220,40 @@ class Simulation:
                             np.asarray(velocity, float), np.asarray(angular_velocity, float))
         return self.n_bodies - 1
 
+    def add_bodies(self, templates, material: str, positions, quaternions, velocities=None,
+                   angular_velocities=None) -> None:
+        """Place many bodies at once (a saved packing): ``templates`` (n,) template names or ids,
+        ``positions`` (n, 3) m, ``quaternions`` (n, 4), ``velocities`` and ``angular_velocities``
+        (n, 3) (default zero)."""
+        pos = np.asarray(positions, float).reshape(-1, 3)
+        n = pos.shape[0]
+        quat = np.asarray(quaternions, float).reshape(n, 4)
+        vel = np.zeros((n, 3)) if velocities is None else np.asarray(velocities, float).reshape(n, 3)
+        omg = np.zeros((n, 3)) if angular_velocities is None else np.asarray(angular_velocities, float).reshape(n, 3)
+        tids = []
+        for t in templates:
+            if isinstance(t, (int, np.integer)):
+                tids.append(int(t))
+            elif t in self.template_index:
+                tids.append(self.template_index[t])
+            else:
+                raise ConfigError(f"add_bodies: template {t!r} is not known; known: {', '.join(self.template_index)}")
+        if len(tids) != n:
+            raise ConfigError(f"add_bodies: {len(tids)} templates for {n} positions; give one per body")
+        mid = self.material_index[material]
+        self._check_pairs(material)
+        self._append_bodies(list(zip(tids, pos, quat)), mid, vel, omg)
+
+    def remove_bodies(self, mask) -> int:
+        """Remove the live bodies where ``mask`` (n_bodies,) is True (e.g. levelling a bed);
+        returns how many were removed. They stay in the arrays as dead bodies."""
+        m = np.asarray(mask, dtype=np.bool_) & self.balive
+        self.balive[m] = False
+        dead = m[self.sbody]
+        self.salive[dead] = False
+        self._force_rebuild = True
+        return int(m.sum())
+
     def _check_pairs(self, particle_material: str) -> None:
         i = self.material_index[particle_material]
         needed = [m.name for m in self.materials if m.name == particle_material] + [w.material for w in self.walls]
@@ -281,12 +315,17 @@ class Simulation:
         nb0 = self.n_bodies
         rows = {k: [] for k in ("xb", "vb", "lb", "wb", "bq", "bprin", "bmass", "bclump", "btemplate")}
         soff, srad, sbody = [], [], []
+        velocity = np.broadcast_to(np.asarray(velocity, float), (len(placed), 3))
+        omega = np.broadcast_to(np.asarray(omega, float), (len(placed), 3))
+        cache: dict[int, object] = {}
         for n, (tid, pos, q) in enumerate(placed):
-            props = mass_properties(self.templates[tid], mat.density)
+            if tid not in cache:
+                cache[tid] = mass_properties(self.templates[tid], mat.density)
+            props = cache[tid]
             clump = props.body_offsets.shape[0] > 1 or bool(np.any(props.body_offsets != 0))
             prin = np.asarray(props.principal_moments, dtype=float)
             rows["xb"].append(pos)
-            rows["vb"].append(velocity)
+            rows["vb"].append(velocity[n])
             rows["bq"].append(np.asarray(q, float) / np.linalg.norm(q))
             rows["bprin"].append(prin)
             rows["bmass"].append(props.mass)
@@ -294,9 +333,9 @@ class Simulation:
             rows["btemplate"].append(tid)
             # L = R I R^T omega
             rot = quat_to_matrix(rows["bq"][-1])
-            lw = rot @ (prin * (rot.T @ np.asarray(omega, float)))
+            lw = rot @ (prin * (rot.T @ omega[n]))
             rows["lb"].append(lw)
-            rows["wb"].append(np.asarray(omega, float))
+            rows["wb"].append(omega[n])
             soff.append(props.body_offsets)
             srad.append(props.radii)
             sbody.append(np.full(props.radii.shape[0], nb0 + n))
@@ -542,6 +581,11 @@ class Simulation:
         t = step * self.dt
         body = int(self.sbody[idx]) if 0 <= idx < self.n_spheres else -1
         where = f"at step {step} (t = {t:.6g} s), body {body}"
+        partner = int(err[3])
+        if flags & ERR_OVERLAP and 0 < partner <= self.n_spheres:
+            where += f" (sphere {idx}) against body {int(self.sbody[partner - 1])} (sphere {partner - 1})"
+        elif flags & ERR_OVERLAP and -len(self.walls) <= partner < 0:
+            where += f" (sphere {idx}) against wall {self.walls[-partner - 1].name!r}"
         frac = self.dt / self.rayleigh if self.rayleigh else float("nan")
         if flags & ERR_NAN:
             msg = (f"the run became unstable {where}: a velocity is NaN. The time step "

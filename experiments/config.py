@@ -298,9 +298,10 @@ def _merge(base: dict, over: Mapping) -> dict:
     return out
 
 
-# Settings of an experiment's section that choose which files are written, never the result
-# (experiments.setup.OutputSettings; a test checks a movie leaves the run bit-identical).
-OUTPUT_ONLY = ("vtk", "movie")
+# Settings of an experiment's section that choose which files are written (or where a cache lives),
+# never the result (experiments.setup.OutputSettings; a test checks a movie leaves the run
+# bit-identical; the draft test's saved beds are reloaded the same way whether cached or not).
+OUTPUT_ONLY = ("vtk", "movie", "bed_cache")
 
 
 @dataclass(frozen=True)

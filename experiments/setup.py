@@ -42,9 +42,11 @@ class OutputSettings(_Model):
     vtk: Bool = Field(True, description="write the test's end states (settled, final) as VTK files")
 
 
-def build_simulation(cfg: ResolvedConfig, domain, seed: int, threads: int | None = None) -> Simulation:
+def build_simulation(cfg: ResolvedConfig, domain, seed: int, threads: int | None = None,
+                     template_scale: float = 1.0) -> Simulation:
     """A Simulation with the config's materials, interactions, contact model, time step and the
-    soil's templates (walls and insertions are added by the experiment)."""
+    soil's templates, each scaled by ``template_scale`` (a coarse-particle test such as the soil
+    bin; walls and insertions are added by the experiment)."""
     c = cfg.common
     mats = [Material(n, m.density, m.shear_modulus, m.poisson_ratio) for n, m in c.materials.items()]
     inters = [
@@ -66,8 +68,12 @@ def build_simulation(cfg: ResolvedConfig, domain, seed: int, threads: int | None
         threads=threads if threads is not None else c.threads,
     )
     for name, spec, _ in c.soil_mix():
-        sim.add_template(template_from_spec(name, spec))
+        sim.add_template(template_from_spec(name, _scaled(spec, template_scale)))
     return sim
+
+
+def _scaled(spec, factor: float):
+    return spec if factor == 1.0 else spec.model_copy(update={"scale": spec.scale * factor})
 
 
 @dataclass(frozen=True)
@@ -80,12 +86,12 @@ class SoilParticles:
     spheres_per_particle: float
 
 
-def soil_particles(cfg: ResolvedConfig) -> SoilParticles:
+def soil_particles(cfg: ResolvedConfig, template_scale: float = 1.0) -> SoilParticles:
     c = cfg.common
     rho = c.materials[c.soil.material].density
     fr, masses, bound, nsph = [], [], [], []
     for name, spec, f in c.soil_mix():
-        tpl = template_from_spec(name, spec)
+        tpl = template_from_spec(name, _scaled(spec, template_scale))
         p = mass_properties(tpl, rho)
         fr.append(f)
         masses.append(p.mass)
@@ -102,13 +108,13 @@ def soil_particles(cfg: ResolvedConfig) -> SoilParticles:
 
 def soil_insertion(cfg: ResolvedConfig, name: str, region, mass: float | None, rate_kg_s: float | None,
                    interval: float, velocity=(0.0, 0.0, 0.0), start: float = 0.0, count: int | None = None,
-                   random_orientation: bool = True) -> Insertion:
+                   random_orientation: bool = True, template_scale: float = 1.0) -> Insertion:
     """Insert ``mass`` kg (or ``count`` particles) of the soil mix into ``region`` at ``rate_kg_s``
-    (None = all at once)."""
+    (None = all at once); ``template_scale`` as given to `build_simulation`."""
     c = cfg.common
     rate = None
     if rate_kg_s is not None:
-        rate = rate_kg_s / soil_particles(cfg).mean_mass
+        rate = rate_kg_s / soil_particles(cfg, template_scale).mean_mass
     return Insertion(
         name=name, material=c.soil.material, mixture={n: f for n, _, f in c.soil_mix()}, region=region,
         mass=mass, count=count, rate=rate, start=start, interval=interval, velocity=tuple(velocity),

@@ -72,7 +72,9 @@ def cmd_experiment(args) -> int:
 
     from experiments.run import run_experiment, run_replicates
 
-    sets = [parse_assignment(text) for text in (args.set or [])]
+    from .measurements import resolve_alias
+
+    sets = [resolve_alias(args.name, *parse_assignment(text)) for text in (args.set or [])]
     out = args.out or f"out/{args.name}"
     with _progress() as prog:
         tasks: dict[str, int] = {}
@@ -430,12 +432,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     from experiments import experiment_names
 
-    e = sub.add_parser("experiment", help="run one virtual lab test (angle of repose, sliding angle) from a config")
+    e = sub.add_parser("experiment", help="run one virtual lab test (angle of repose, sliding angle, draft force) from a config")
     e.add_argument("name", choices=experiment_names(), help="which test")
     e.add_argument("--config", default="configs/paper.yaml", help="config file (default: configs/paper.yaml)")
     e.add_argument("--preset", default=None, help="fidelity preset in the config (e.g. paper, fast); default: its default_preset")
     e.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="override a parameter (e.g. soil_soil.static_friction=0.5) or any setting by its dotted path; repeatable")
+                   help="override a parameter (e.g. soil_soil.static_friction=0.5), any setting by its dotted path, or a "
+                        "condition alias of the measurements CSV (e.g. speed_kmh=6 for draft, mass_g=200); repeatable")
     e.add_argument("--seed", type=int, default=None, help="random seed (default: the config's)")
     e.add_argument("--replicates", type=int, default=1, metavar="N",
                    help="run N seeds (seed, seed+1, ...) and report mean and standard deviation")

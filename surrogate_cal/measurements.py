@@ -55,8 +55,8 @@ Every other column is a *condition* of the measurement, a setting of the row's t
   dotted-path column, so both name the same DEM set-up).
 
   An alias is valid on a row only where its test has that setting in its ``Settings`` schema
-  (``base_radius_mm`` switches the repose test to the fixed-base method); no ``draft`` test is
-  registered yet, so ``speed_kmh`` is invalid on every row until one defines the setting.
+  (``base_radius_mm`` switches the repose test to the fixed-base method). The same aliases work in
+  ``surrogate-cal experiment TEST --set`` (``--set speed_kmh=6``).
 
 An empty condition cell means "the config's value" (after its preset), so one table can mix tests
 with different conditions. A given cell is a condition of that row: it is applied *after* the
@@ -149,7 +149,6 @@ ALIASES: dict[str, Alias] = {
     # the repose test pours onto a square plate; a disc base (base.radius) does not exist yet
     "base_radius_mm": Alias({"repose": "experiments.repose.base.radius"}, 1e-3, "mm -> m"),
     "tilt_speed_deg_s": Alias({"sliding": "experiments.sliding.tilt.speed_deg_s"}, 1.0, "deg/s"),
-    # for a future draft-force test (tillage tool speed); no such test is registered yet
     "speed_kmh": Alias({"draft": "experiments.draft.speed_kmh"}, 1.0, "km/h"),
 }
 
@@ -275,6 +274,24 @@ def _alias_status(alias: str, test: str) -> tuple[str | None, str]:
             f"({model.__name__}) have no {'.'.join(parts)} (its sections and settings: {have})"
         )
     return path, ""
+
+
+def resolve_alias(test: str, name: str, value: Any) -> tuple[str, Any]:
+    """``(path, value)`` for a ``--set`` assignment: a short alias valid for ``test`` (e.g.
+    ``speed_kmh`` on draft) becomes its dotted setting with the value in config units; any other
+    name is returned unchanged. An alias that ``test`` does not support is a ConfigError."""
+    if name not in ALIASES:
+        return name, value
+    path, why = _alias_status(name, test)
+    if path is None:
+        raise ConfigError(f"--set {name}: {why}; allowed for {test}: {', '.join(aliases_for(test)) or '(none)'}, "
+                          f"or any dotted setting of experiments.{test}")
+    factor = ALIASES[name].factor
+    if factor != 1.0:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"--set {name}: {value!r} is not a number; allowed: a number in {ALIASES[name].unit}")
+        value = value * factor
+    return path, value
 
 
 def aliases_for(test: str) -> list[str]:

@@ -135,7 +135,7 @@ def test_many_errors_in_one_message(tmp_path, raw):
     msg = str(err.value)
     assert "9 problem(s)" in msg
     assert f"{path}:2: column test:" in msg and "'reposee'" in msg and "did you mean 'repose'" in msg
-    assert "allowed: analytic, repose, sliding" in msg
+    assert "allowed: analytic, draft, repose, sliding" in msg
     assert f"{path}:3: column quantity:" in msg and "'sliding_angl'" in msg and "angle_of_repose" in msg
     assert f"{path}:4: column outlet_diameter_mm:" in msg and "repose test only" in msg
     assert "conditions of sliding: mass_g, tilt_speed_deg_s, or any dotted setting of experiments.sliding" in msg
@@ -192,7 +192,8 @@ def test_aliases_are_checked_against_the_tests_settings(tmp_path, raw):
     help_text = alias_help()
     for alias in ALIASES:
         assert alias in help_text
-    assert "[no such test registered]" in help_text
+    assert "[no such test registered]" not in help_text  # every alias's test exists (draft included)
+    assert aliases_for("draft") == ["speed_kmh"]
     ok = load_measurements(_write(tmp_path, "test,quantity,value,std,n,base_radius_mm\n"
                                             "repose,angle_of_repose,30,1,3,40\n", "base.csv"), raw)
     assert ok[0].conditions == (("experiments.repose.base.radius", pytest.approx(0.04)),)
@@ -203,7 +204,7 @@ def test_aliases_are_checked_against_the_tests_settings(tmp_path, raw):
         load_measurements(_write(tmp_path, text), raw)
     msg = str(err.value)
     assert ":2: column base_radius_mm:" in msg
-    assert ":3: column speed_kmh:" in msg and "draft" in msg and "no such test is registered" in msg
+    assert ":3: column speed_kmh:" in msg and "condition of the draft test only" in msg
 
 
 def test_header_problems(tmp_path, raw):
