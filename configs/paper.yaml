@@ -144,8 +144,8 @@ experiments:
       point: wedge
       wedge_half_angle_deg: 30
       material: steel_65mn     # paper: 65Mn openers
-    entry_length: 0.18         # m of travel down a 21 deg ramp to the depth
-    steady_skip: 0.05          # m of travel after the entry left out of the mean
+    pit_gap: 0.03              # the tool starts at depth in a pit; the soil face 30 mm ahead of the tip
+    entry_length: 0.1          # m of travel into the face left out of the mean
     start_gap: 0.02
     end_gap: 0.12              # the soil pushed ahead must not jam against the far wall
     sample_interval: 0.002

@@ -15,14 +15,17 @@ Procedure
    config), the bin, fill and scale settings and the seed. Every speed, depth and tool that shares
    these reuses it; a run always starts from the saved file (the first one too), so a run is the
    same whether or not the bed was cached. Contact history (tangential springs) is not saved: the
-   reloaded bed settles for ``fill.resettle_time`` before the tool moves.
-3. The tool (a parametric opener, `experiments.opener`, or an STL file) starts with its rearmost
-   point ``start_gap`` from the front wall and its tip ``clearance`` above the highest grain; it enters
-   along a straight ramp, reaching the working ``depth`` after ``entry_length`` of travel, then
-   moves on at ``speed_kmh`` at constant depth until its tip is ``end_gap`` from the far wall.
+   reloaded bed settles for ``start_delay`` before the tool moves.
+3. The tool (a parametric opener, `experiments.opener`, or an STL file) stands at its working
+   ``depth`` in a pit dug across the front of the bin: its rearmost point ``start_gap`` from the
+   front wall, the soil removed up to ``pit_gap`` ahead of its tip (bodies whose bounding sphere
+   reaches into that slab), as a soil bin's start trench. The pit's face slumps for
+   ``start_delay``; then the tool moves at ``speed_kmh`` at constant depth, enters the face and
+   goes on until its tip is ``end_gap`` from the far wall. (A tool lowered or ramped into the bed
+   instead presses its flat underside down like a punch and jams the bed against the floor.)
 4. The force of the soil on the tool is sampled every ``sample_interval`` (the mean over that
    interval); draft and vertical force are their means over the steady window, which starts
-   ``steady_skip`` of travel after the entry (see `experiments.measure.draft`), with the
+   when the tip has passed the pit's face by ``entry_length`` (see `experiments.measure.draft`), with the
    fluctuation and the standard error of the mean.
 5. Outputs: ``draft_force.png`` (force against time with the window), ``draft_views.png`` (top and
    side view of the soil coloured by particle speed at the middle of the window: the paper's
@@ -133,10 +136,10 @@ class DraftSettings(OutputSettings):
     tool: DraftTool
     speed_kmh: Real = Field(6.0, gt=0, le=40, description="travel speed (km/h)")
     depth: Real = Field(0.06, gt=0, description="working depth of the tool's tip below the surface (m)")
-    clearance: Real = Field(0.01, ge=0, description="tip above the highest grain of the bed at the start (m)")
+    pit_gap: Real = Field(0.03, ge=0, description="soil removed this far ahead of the tip at the start (m)")
+    start_delay: Real = Field(0.1, ge=0, description="settling of the reloaded bed and the pit before the tool moves (s)")
     start_gap: Real = Field(0.02, ge=0, description="rear of the tool from the front wall at the start (m)")
-    entry_length: Real = Field(0.08, gt=0, description="travel while entering, down to the depth (m)")
-    steady_skip: Real = Field(0.05, ge=0, description="travel after the entry left out of the steady window (m)")
+    entry_length: Real = Field(0.08, ge=0, description="travel into the pit's face left out of the steady window (m)")
     end_gap: Real = Field(0.08, ge=0, description="tip's final distance from the far wall (m)")
     sample_interval: Real = Field(0.002, gt=0, description="force sampling interval (s)")
     section_x: Optional[Real] = Field(None, description="x of the furrow cross-section (m); null = middle of the window")
@@ -267,11 +270,11 @@ def pass_plan(s: DraftSettings, tool: np.ndarray) -> dict:
     v = s.speed_kmh / 3.6
     x_start = s.start_gap + t_len
     x_end = s.bin.length - s.end_gap
-    t0 = s.fill.resettle_time
-    t_entry = s.entry_length / v
-    return {"v": v, "x_start": x_start, "x_end": x_end, "t0": t0, "t_entry": t_entry,
-            "t_end": t0 + (x_end - x_start) / v, "drop": s.depth + s.clearance, "tool_length": t_len,
-            "x_window": x_start + s.entry_length + s.steady_skip}
+    t0 = s.start_delay
+    x_face = x_start + s.pit_gap
+    return {"v": v, "x_start": x_start, "x_end": x_end, "t0": t0, "x_face": x_face,
+            "t_face": t0 + s.pit_gap / v, "t_end": t0 + (x_end - x_start) / v, "tool_length": t_len,
+            "x_window": x_face + s.entry_length}
 
 
 def build_pass(cfg: ResolvedConfig, seed: int, bed: dict, tool: np.ndarray, threads=None):
@@ -281,22 +284,20 @@ def build_pass(cfg: ResolvedConfig, seed: int, bed: dict, tool: np.ndarray, thre
     b = s.bin
     plan = pass_plan(s, tool)
     t_h = float(tool[..., 2].max())
-    top = b.soil_depth + s.clearance + t_h + 0.05
+    top = b.soil_depth - s.depth + t_h + 0.05
     margin = 0.05
     sim = build_simulation(cfg, ((-margin, -0.5 * b.width - margin, -margin),
                                  (b.length + margin, 0.5 * b.width + margin, top + margin)), seed, threads,
                            s.scale.particles)
     _bin_walls(sim, b, top)
-    sim.add_bodies(bed["template"], cfg.common.soil.material, bed["x"], bed["q"], bed["v"], bed["w"])
-    # the tip starts `clearance` above the highest sphere top of the bed (grains stick out above
-    # soil_depth, the level their centres were cut at)
-    z_top = float(np.max(sim.xs[:, 2] + sim.rs)) if sim.n_spheres else b.soil_depth
-    plan["z_start"] = z_top + s.clearance
-    plan["drop"] = plan["z_start"] - (b.soil_depth - s.depth)
-    v, t0, te = plan["v"], plan["t0"], plan["t_entry"]
-    sim.add_wall(P.mesh("tool", s.tool.material, tool + np.array([plan["x_start"], 0.0, plan["z_start"]])))
-    sim.set_wall_motion("tool", [MotionSegment(t0, t0 + te, (v, 0.0, -plan["drop"] / te)),
-                                 MotionSegment(t0 + te, plan["t_end"], (v, 0.0, 0.0))])
+    # the start pit: no body whose bounding sphere reaches ahead of the face
+    rb = soil_particles(cfg, s.scale.particles).max_bounding_radius
+    keep = bed["x"][:, 0] - rb > plan["x_face"]
+    plan["pit_removed"] = int((~keep).sum())
+    sim.add_bodies(bed["template"][keep], cfg.common.soil.material, bed["x"][keep], bed["q"][keep], bed["v"][keep],
+                   bed["w"][keep])
+    sim.add_wall(P.mesh("tool", s.tool.material, tool + np.array([plan["x_start"], 0.0, b.soil_depth - s.depth])))
+    sim.set_wall_motion("tool", [MotionSegment(plan["t0"], plan["t_end"], (plan["v"], 0.0, 0.0))])
     sim._check_pairs(cfg.common.soil.material)
     return sim, plan
 
@@ -339,12 +340,8 @@ class Draft:
         x_win0 = plan["x_window"]
         if x_win0 >= plan["x_end"]:
             raise ConfigError(
-                f"experiments.draft.bin.length: {b.length!r} m is too short for start_gap + tool length + entry_length "
-                f"+ steady_skip + end_gap = {x_win0 + s.end_gap:.3g} m; fix: lengthen the bin or shorten those")
-        slope = math.degrees(math.atan2(plan["drop"], s.entry_length))
-        if slope > 30.0:
-            warnings.append(f"the entry ramp is {slope:.0f} deg steep (depth + clearance over entry_length): a tool "
-                            f"pushed steeply down jams the bed against the floor; lengthen experiments.draft.entry_length")
+                f"experiments.draft.bin.length: {b.length!r} m is too short for start_gap + tool length + pit_gap + "
+                f"entry_length + end_gap = {x_win0 + s.end_gap:.3g} m; fix: lengthen the bin or shorten those")
 
         bed, bed_file, reused = load_or_make_bed(cfg, seed, threads, progress)
         if not bed["info"]["settled"]:
@@ -352,12 +349,12 @@ class Draft:
 
         # the pass
         sim, plan = build_pass(cfg, seed, bed, tool, threads)
-        v, t0, t_entry, t_end, x_start, x_end = (plan[k] for k in ("v", "t0", "t_entry", "t_end", "x_start", "x_end"))
+        v, t0, t_end, x_start, x_end = (plan[k] for k in ("v", "t0", "t_end", "x_start", "x_end"))
         scale = s.scale.particles
         itool = [w.name for w in sim.walls].index("tool")
         files: dict[str, str] = {}
-        if s.fill.resettle_time > 0:
-            sim.run(s.fill.resettle_time)
+        if t0 > 0:
+            sim.run(t0)
         rs0 = sim.rs.copy()
         xs_before = sim.xs[sim.salive].copy()
         r_before = rs0[sim.salive]
@@ -405,7 +402,7 @@ class Draft:
             out = Path(out)
             out.mkdir(parents=True, exist_ok=True)
             title = f"draft at {s.speed_kmh:g} km/h, depth {s.depth * 1e3:.0f} mm"
-            files["force_png"] = str(plot_force(t, fx, fz, meas, t0 + t_entry, out / "draft_force.png", title))
+            files["force_png"] = str(plot_force(t, fx, fz, meas, plan["t_face"], out / "draft_force.png", title))
             files["views_png"] = str(plot_views(mid_xs, mid_vs, mid_tool, out / "draft_views.png", title,
                                                 slab=max(2 * half_w, 2 * d_med)))
             files["furrow_png"] = str(plot_furrow(fur, out / "draft_furrow.png", title))
@@ -417,7 +414,7 @@ class Draft:
             "draft_N": meas.draft_N, "vertical_N": meas.vertical_N, "draft_sd_N": meas.draft_sd_N,
             "vertical_sd_N": meas.vertical_sd_N, "draft_sem_N": meas.draft_sem_N,
             "vertical_sem_N": meas.vertical_sem_N, "lateral_N": float(np.mean(fy[(t >= win[0]) & (t <= win[1])])),
-            "window_s": list(win), "window_x_m": [x_win0, x_end], "entry_end_s": t0 + t_entry,
+            "window_s": list(win), "window_x_m": [x_win0, x_end], "face_reached_s": plan["t_face"], "pit_removed_bodies": plan["pit_removed"],
             "n_samples_window": meas.n_samples, "trend_N": meas.trend_N,
             "tool_width_m": 2 * half_w, "tool_length_m": t_len, "frontal_width_m": frontal,
             "particle_scale": scale, "median_particle_diameter_m": d_med,

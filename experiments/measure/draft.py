@@ -159,7 +159,7 @@ def plot_force(t, fx, fz, meas: DraftMeasurement, entry_end: float, path: Path, 
     ax.plot(t, np.asarray(fz), lw=0.9, label="vertical (F_z, + up)")
     lo, hi = meas.window_s
     ax.axvspan(lo, hi, color="0.9", zorder=0, label="steady window")
-    ax.axvline(entry_end, color="0.5", ls=":", lw=1, label="entry done")
+    ax.axvline(entry_end, color="0.5", ls=":", lw=1, label="tip reaches the soil face")
     ax.hlines(meas.draft_N, lo, hi, colors="C0", linestyles="--", lw=1.5,
               label=f"mean draft {meas.draft_N:.3g} N (sd {meas.draft_sd_N:.2g})")
     ax.set_xlabel("time (s)")

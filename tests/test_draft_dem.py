@@ -1,0 +1,92 @@
+"""The draft test on small DEM cases: no force before the tool meets the soil, a run repeats
+exactly for a seed (from the saved bed, whether it was just made or reused), the draft rises with
+the speed, the outputs are written; and (slow) the known answer: passive earth pressure on a wide
+blade. The tiny bin (tests/data/draft_tiny.yaml) takes about a minute for its three runs here."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from experiments.earth_pressure import coulomb_kp, rankine_kp
+from experiments.run import run_experiment
+
+DATA = Path(__file__).parent / "data"
+TINY = str(DATA / "draft_tiny.yaml")
+BLADE = str(DATA / "draft_blade.yaml")
+
+
+def _draft(config, tmp, out=None, **sets):
+    over = [("experiments.draft.bed_cache", str(tmp / "beds"))]
+    over += [(f"experiments.draft.{k}", v) for k, v in sets.items()]
+    return run_experiment(config, "draft", None, tuple(over), 1, out)
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("draft")
+    first = _draft(TINY, tmp, tmp / "out")
+    again = _draft(TINY, tmp)
+    fast = _draft(TINY, tmp, speed_kmh=10.0)
+    return first, again, fast
+
+
+def test_no_force_before_the_tool_meets_the_soil(tiny):
+    first, _, _ = tiny
+    d = first.details
+    t, fx, fz = (np.asarray(d[k]) for k in ("time_s", "force_x_N", "force_z_N"))
+    v = d["speed_m_s"]
+    # the tip starts pit_gap = 30 mm from the soil face; grains slumping from the face reach less
+    # than a grain diameter (10 mm) towards it
+    before = t < 0.05 + (0.03 - 0.01) / v
+    assert before.sum() >= 5
+    assert np.all(fx[before] == 0.0) and np.all(fz[before] == 0.0)
+    assert np.any(fx[~before] != 0.0)
+    assert first.value > 0 and first.value == pytest.approx(d["draft_N"])
+    assert first.value > 3 * d["draft_sem_N"]
+
+
+def test_a_run_repeats_exactly_from_the_saved_bed(tiny):
+    first, again, _ = tiny
+    assert not first.details["bed_reused"] and again.details["bed_reused"]
+    assert first.details["bed_file"] == again.details["bed_file"]
+    assert again.value == first.value
+    assert np.array_equal(np.asarray(again.details["force_x_N"]), np.asarray(first.details["force_x_N"]))
+
+
+def test_draft_rises_with_speed(tiny):
+    slow, _, fast = tiny
+    assert fast.details["bed_reused"]
+    err = np.hypot(slow.details["draft_sem_N"], fast.details["draft_sem_N"])
+    assert fast.value > slow.value + 2 * err, (slow.value, fast.value, err)
+
+
+def test_outputs_and_furrow(tiny):
+    first, _, _ = tiny
+    for key in ("force_png", "views_png", "furrow_png", "series_csv", "result_json"):
+        assert Path(first.files[key]).stat().st_size > 0, key
+    f = first.details["furrow"]
+    # a 20 mm opener 20 mm deep leaves a furrow: lower than the bed, wider than nothing, no deeper than the tool
+    assert 0.0 < f["depth_m"] <= 0.02 + 0.01
+    assert f["width_m"] > 0.0
+
+
+@pytest.mark.slow
+def test_passive_earth_pressure_on_a_wide_blade(tmp_path):
+    """A 40 mm wide vertical blade, spanning the bin between frictionless walls, pushed at 0.14 m/s
+    through 4 mm spheres at 30 and 60 mm depth. Passive earth pressure theory: the horizontal force
+    grows as depth squared, F = 0.5 gamma d^2 Kp w, with Kp between Rankine's (smooth wall) and
+    Coulomb's (wall friction delta = atan 0.31 = 17 deg) for the soil's friction angle. Band
+    (stated): the exponent of F(d) within 1.5-2.5 and the effective Kp = 2 F / (gamma d^2 w)
+    between Rankine at phi = 20 deg (2.0) and Coulomb at phi = 40 deg (10.0)."""
+    runs = {d: _draft(BLADE, tmp_path, depth=d) for d in (0.03, 0.06)}
+    gamma = runs[0.03].details["bed"]["bulk_density_kg_m3"] * 9.81
+    w = runs[0.03].details["tool_width_m"]
+    kp = {d: 2 * r.value / (gamma * d * d * w) for d, r in runs.items()}
+    exponent = np.log(runs[0.06].value / runs[0.03].value) / np.log(2.0)
+    print(f"blade: F = {runs[0.03].value:.3g} N at 30 mm, {runs[0.06].value:.3g} N at 60 mm; exponent "
+          f"{exponent:.2f}; effective Kp {kp[0.03]:.2f}, {kp[0.06]:.2f}")
+    assert 1.5 <= exponent <= 2.5
+    lo, hi = rankine_kp(20.0), coulomb_kp(40.0, 17.2)
+    for d, k in kp.items():
+        assert lo <= k <= hi, (d, k, lo, hi)
