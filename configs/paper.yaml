@@ -126,28 +126,31 @@ experiments:
     # The paper's field validation (Table 10): a layered-fertilisation furrow opener in a
     # 1500 x 500 x 300 mm soil bin at 5, 6 and 7 km/h. That bin with 2-3 mm particles holds about a
     # million clumps: far beyond 2 cores. DEFAULT = SCALED (ASSUMPTION, see experiments/draft.py):
-    # a 800 x 300 mm bin, 120 mm of soil, particles 2.5x the calibrated ones (contact parameters
-    # unchanged) and a small parametric opener; one speed runs in minutes here. The paper's opener
-    # (imported CAD) and its dimensions are not in our copy: give yours as an STL (tool.shape: stl).
+    # a 600 x 200 mm bin with 100 mm of soil, particles 1.6x the calibrated ones (contact parameters
+    # unchanged; clumps 15-16 mm long) and a 30 mm parametric opener 50 mm deep. Coarser particles
+    # jam: with clumps more than about a third of the tool's width or of the soil left under it, the
+    # tool wedges them against the floor (overlap errors). The paper's opener (imported CAD) and its
+    # dimensions are not in our copy: give yours as an STL (tool.shape: stl).
     # Paper scale: bin {length: 1.5, width: 0.5, soil_depth: 0.3}, scale.particles: 1, your tool.
     speed_kmh: 6               # paper: 5, 6 and 7 km/h (--set speed_kmh=5)
-    depth: 0.06                # m, tip below the surface (ASSUMPTION: half the scaled bed)
-    bin: {length: 0.8, width: 0.3, soil_depth: 0.12, material: steel_65mn}   # ASSUMPTION: steel bin walls
-    scale: {particles: 2.5}
-    fill: {packing: 0.5, surplus: 0.15, gap: 0.02, height: 0.06, speed: 1.0}
+    depth: 0.05                # m, tip below the surface (ASSUMPTION: half the scaled bed)
+    bin: {length: 0.6, width: 0.2, soil_depth: 0.1, material: steel_65mn}   # ASSUMPTION: steel bin walls
+    scale: {particles: 1.6}
+    fill: {packing: 0.5, surplus: 0.15, gap: 0.02, height: 0.05, speed: 1.0}
     tool:
       shape: opener            # or stl, with stl: FILE, stl_scale: 0.001 for mm, rotate_deg: [rx, ry, rz]
-      shank_width: 0.04        # ASSUMPTION: a scaled opener, 40 mm wide, raked 70 deg, wedge point
-      shank_length: 0.08
-      height: 0.12
+      shank_width: 0.03        # ASSUMPTION: a scaled opener, 30 mm wide, raked 70 deg, wedge point
+      shank_length: 0.06
+      height: 0.1
       rake_angle_deg: 70
       point: wedge
       wedge_half_angle_deg: 30
       material: steel_65mn     # paper: 65Mn openers
     pit_gap: 0.03              # the tool starts at depth in a pit; the soil face 30 mm ahead of the tip
+    start_delay: 0.1           # s for the pit's face to slump before the tool moves
     entry_length: 0.1          # m of travel into the face left out of the mean
     start_gap: 0.02
-    end_gap: 0.12              # the soil pushed ahead must not jam against the far wall
+    end_gap: 0.08              # the soil pushed ahead must not jam against the far wall
     sample_interval: 0.002
     vtk: true
 

@@ -25,7 +25,8 @@ Procedure
    instead presses its flat underside down like a punch and jams the bed against the floor.)
 4. The force of the soil on the tool is sampled every ``sample_interval`` (the mean over that
    interval); draft and vertical force are their means over the steady window, which starts
-   when the tip has passed the pit's face by ``entry_length`` (see `experiments.measure.draft`), with the
+   when the tip has passed the pit's face by ``entry_length`` and lasts ``window_length`` of travel
+   (default: until the end; see `experiments.measure.draft`), with the
    fluctuation and the standard error of the mean.
 5. Outputs: ``draft_force.png`` (force against time with the window), ``draft_views.png`` (top and
    side view of the soil coloured by particle speed at the middle of the window: the paper's
@@ -140,6 +141,8 @@ class DraftSettings(OutputSettings):
     start_delay: Real = Field(0.1, ge=0, description="settling of the reloaded bed and the pit before the tool moves (s)")
     start_gap: Real = Field(0.02, ge=0, description="rear of the tool from the front wall at the start (m)")
     entry_length: Real = Field(0.08, ge=0, description="travel into the pit's face left out of the steady window (m)")
+    window_length: Optional[Real] = Field(None, gt=0, description="travel in the steady window (m); the pass ends "
+                                          "there; null = until end_gap")
     end_gap: Real = Field(0.08, ge=0, description="tip's final distance from the far wall (m)")
     sample_interval: Real = Field(0.002, gt=0, description="force sampling interval (s)")
     section_x: Optional[Real] = Field(None, description="x of the furrow cross-section (m); null = middle of the window")
@@ -272,6 +275,8 @@ def pass_plan(s: DraftSettings, tool: np.ndarray) -> dict:
     x_end = s.bin.length - s.end_gap
     t0 = s.start_delay
     x_face = x_start + s.pit_gap
+    if s.window_length is not None:
+        x_end = min(x_end, x_face + s.entry_length + s.window_length)
     return {"v": v, "x_start": x_start, "x_end": x_end, "t0": t0, "x_face": x_face,
             "t_face": t0 + s.pit_gap / v, "t_end": t0 + (x_end - x_start) / v, "tool_length": t_len,
             "x_window": x_face + s.entry_length}

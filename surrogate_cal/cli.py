@@ -195,6 +195,25 @@ def cmd_run_measurements(args, raw) -> int:
     return 0
 
 
+def cmd_validate(args) -> int:
+    from experiments.config import load_config, parse_assignment
+
+    from .validation import validate
+
+    sets = [parse_assignment(text) for text in (args.set or [])]
+    with _progress() as prog:
+        res = validate(load_config(args.config), args.preset, args.measurements, args.out, args.seeds, args.test,
+                       sets, args.workers, _sweep_bars(prog))
+    if args.json:
+        print(json.dumps(res, default=float))
+        return 0
+    for r in res["rows"]:
+        print(f"{r['test']} ({r['condition_text']}): measured {r['measured']:.4g} +- {r['measured_sigma']:.2g}, "
+              f"DEM {r['simulated_mean']:.4g} +- {r['simulated_sd']:.2g}, relative error {100 * r['relative_error']:+.1f} %")
+    print(f"report: {Path(args.out) / 'validation.html'}")
+    return 0
+
+
 def cmd_diagnose(args) -> int:
     from experiments.config import load_config
 
@@ -489,6 +508,19 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--candidates", default=None, help="comma list of effects to try (default: model.candidates or all)")
     d.add_argument("--json", action="store_true", help="print one JSON object: chi2_per_dof, effects (best first), ...")
     d.set_defaults(func=cmd_diagnose)
+
+    v = sub.add_parser("validate", help="simulated vs measured per condition at the config's parameters (the "
+                                        "paper's Table 10: draft force vs field values per speed)")
+    v.add_argument("config", help="config file (the calibrated parameters, or --set them)")
+    v.add_argument("--measurements", required=True, help="measurements CSV with the field or lab values")
+    v.add_argument("--test", action="append", default=None, help="only rows of this test (repeatable; default: all)")
+    v.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+    v.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter or setting; repeatable")
+    v.add_argument("--seeds", type=int, nargs="+", default=[1], help="DEM seeds per row (default: 1)")
+    v.add_argument("--out", default="out/validate", help="output folder (store, validation.html)")
+    v.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    v.add_argument("--json", action="store_true", help="print one JSON object with the rows")
+    v.set_defaults(func=cmd_validate)
 
     m = sub.add_parser("demo", help="the model-vs-measurement loop on a shipped data set with a hidden effect: "
                                     "calibrate, see where it fails, find the missing effect, add it (a few minutes)")

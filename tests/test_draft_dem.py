@@ -28,11 +28,11 @@ def tiny(tmp_path_factory):
     first = _draft(TINY, tmp, tmp / "out")
     again = _draft(TINY, tmp)
     fast = _draft(TINY, tmp, speed_kmh=10.0)
-    return first, again, fast
+    return first, again, fast, tmp
 
 
 def test_no_force_before_the_tool_meets_the_soil(tiny):
-    first, _, _ = tiny
+    first = tiny[0]
     d = first.details
     t, fx, fz = (np.asarray(d[k]) for k in ("time_s", "force_x_N", "force_z_N"))
     v = d["speed_m_s"]
@@ -47,7 +47,7 @@ def test_no_force_before_the_tool_meets_the_soil(tiny):
 
 
 def test_a_run_repeats_exactly_from_the_saved_bed(tiny):
-    first, again, _ = tiny
+    first, again = tiny[:2]
     assert not first.details["bed_reused"] and again.details["bed_reused"]
     assert first.details["bed_file"] == again.details["bed_file"]
     assert again.value == first.value
@@ -55,20 +55,46 @@ def test_a_run_repeats_exactly_from_the_saved_bed(tiny):
 
 
 def test_draft_rises_with_speed(tiny):
-    slow, _, fast = tiny
+    slow, _, fast = tiny[:3]
     assert fast.details["bed_reused"]
     err = np.hypot(slow.details["draft_sem_N"], fast.details["draft_sem_N"])
     assert fast.value > slow.value + 2 * err, (slow.value, fast.value, err)
 
 
 def test_outputs_and_furrow(tiny):
-    first, _, _ = tiny
+    first = tiny[0]
     for key in ("force_png", "views_png", "furrow_png", "series_csv", "result_json"):
         assert Path(first.files[key]).stat().st_size > 0, key
     f = first.details["furrow"]
     # a 20 mm opener 20 mm deep leaves a furrow: lower than the bed, wider than nothing, no deeper than the tool
     assert 0.0 < f["depth_m"] <= 0.02 + 0.01
     assert f["width_m"] > 0.0
+
+
+def test_validation_table_per_speed(tiny, capsys, monkeypatch):
+    """`surrogate-cal validate`: draft rows of a measurements CSV (condition speed_kmh) run at the
+    config's parameters; the table gives the relative error per speed. The "field" values here are
+    made up for the test (the paper's are not in our copy)."""
+    import json
+
+    from surrogate_cal.cli import main
+
+    slow, _, fast, tmp = tiny
+    monkeypatch.setenv("SURROGATE_CAL_CACHE", str(tmp))  # the fixture's bed folder, tmp / "beds"
+    csv = tmp / "field.csv"
+    csv.write_text("test,speed_kmh,quantity,value,std,n\n"
+                   "draft,2,draft_force,3.0,0.5,3\n"
+                   "draft,10,draft_force,10.0,1.0,3\n")
+    rc = main(["validate", TINY, "--measurements", str(csv), "--test", "draft", "--out", str(tmp / "val"),
+               "--workers", "1", "--json"])
+    assert rc == 0
+    res = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    rows = {r["conditions"]["experiments.draft.speed_kmh"]: r for r in res["rows"]}
+    assert rows[2.0]["simulated_mean"] == pytest.approx(slow.value)  # the same run as the fixture's
+    assert rows[10.0]["simulated_mean"] == pytest.approx(fast.value)
+    assert rows[2.0]["relative_error"] == pytest.approx((slow.value - 3.0) / 3.0)
+    for name in ("validation.html", "validation.csv", "validation.png"):
+        assert (tmp / "val" / name).stat().st_size > 0
 
 
 @pytest.mark.slow
@@ -79,7 +105,9 @@ def test_passive_earth_pressure_on_a_wide_blade(tmp_path):
     Coulomb's (wall friction delta = atan 0.31 = 17 deg) for the soil's friction angle. Band
     (stated): the exponent of F(d) within 1.5-2.5 and the effective Kp = 2 F / (gamma d^2 w)
     between Rankine at phi = 20 deg (2.0) and Coulomb at phi = 40 deg (10.0)."""
-    runs = {d: _draft(BLADE, tmp_path, depth=d) for d in (0.03, 0.06)}
+    # the force right after passive failure is mobilised (0.5-1.5 depths of travel past the soil
+    # face); later the heap pushed ahead surcharges the wedge and the force keeps rising
+    runs = {d: _draft(BLADE, tmp_path, depth=d, entry_length=0.5 * d, window_length=d) for d in (0.03, 0.06)}
     gamma = runs[0.03].details["bed"]["bulk_density_kg_m3"] * 9.81
     w = runs[0.03].details["tool_width_m"]
     kp = {d: 2 * r.value / (gamma * d * d * w) for d, r in runs.items()}

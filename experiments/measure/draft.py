@@ -73,7 +73,7 @@ def steady_force(t, fx, fz, window: tuple[float, float], batches: int = 8) -> Dr
         raise MeasurementError(
             f"draft: only {n} force samples lie in the steady window {lo:.4g}-{hi:.4g} s; the bin is too short "
             f"for the entry, build-up and end clearance, or the sampling too coarse; fix: lengthen "
-            f"experiments.draft.bin.length, shorten experiments.draft.entry_length / steady_skip, or lower "
+            f"experiments.draft.bin.length or window_length, shorten experiments.draft.entry_length, or lower "
             f"experiments.draft.sample_interval")
     d = -fx[sel]
     v = fz[sel]
@@ -86,7 +86,7 @@ def steady_force(t, fx, fz, window: tuple[float, float], batches: int = 8) -> Dr
         warnings.append(
             f"the draft changes by {trend:+.3g} N over the steady window ({lo:.3g}-{hi:.3g} s), more than its "
             f"fluctuation ({sd:.3g} N): the pass may not have reached a steady state; lengthen the bin or "
-            f"experiments.draft.steady_skip")
+            f"experiments.draft.entry_length (or shorten window_length to the part you want)")
     return DraftMeasurement(float(d.mean()), float(v.mean()), sd, float(v.std(ddof=1)), _batch_sem(d, batches),
                             _batch_sem(v, batches), (lo, hi), n, trend, tuple(warnings))
 

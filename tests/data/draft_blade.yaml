@@ -26,7 +26,8 @@ experiments:
     speed_kmh: 0.5             # 0.14 m/s: quasi-static
     depth: 0.06
     pit_gap: 0.02
-    entry_length: 0.03
+    entry_length: 0.015         # tests set 0.5 x depth past the face, then a window of one depth
+    window_length: 0.03
     start_gap: 0.01
     end_gap: 0.1
     sample_interval: 0.002
