@@ -1,5 +1,6 @@
 # Known answer for the draft test (tests/test_draft_dem.py, slow): a wide vertical blade pushed slowly
-# through a cohesionless bed of 4 mm spheres. The blade spans the bin but for 2.5 mm gaps (narrower
+# through a cohesionless bed of 4 mm spheres 120 mm deep (a 60 mm deep blade in a 90 mm bed felt the floor:
+# force exponent 2.6). The blade spans the bin but for 2.5 mm gaps (narrower
 # than a sphere) and the bin's side walls are frictionless, so the soil deforms in plane strain
 # and passive earth-pressure theory (experiments/earth_pressure.py) applies.
 name: draft_blade
@@ -19,7 +20,7 @@ templates:
 soil: {material: soil, mixture: {ball: 1.0}}
 experiments:
   draft:
-    bin: {length: 0.3, width: 0.045, soil_depth: 0.09, material: smooth}
+    bin: {length: 0.3, width: 0.045, soil_depth: 0.12, material: smooth}
     fill: {packing: 0.6, surplus: 0.1, gap: 0.01, height: 0.04, speed: 0.5}
     tool: {shape: opener, shank_width: 0.04, shank_length: 0.004, height: 0.12, rake_angle_deg: 90,
            point: flat, material: steel}
