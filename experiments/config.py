@@ -324,12 +324,17 @@ class ResolvedConfig:
         applied), the calibration ranges, the name, the default seed and the thread count (a run's
         seed is recorded beside the hash; results do not depend on threads), and the output-only
         settings (``vtk``, ``movie``: files written, the run itself unchanged)."""
-        skip = ("experiments", "presets", "default_preset", "_source", "parameters", "name", "seed", "threads",
-                "calibration", "model")
-        keep = {k: v for k, v in self.data.items() if k not in skip}
+        keep = self.shared_data()
         section = {k: v for k, v in self.data["experiments"][self.experiment].items() if k not in OUTPUT_ONLY}
         keep["experiment"] = {self.experiment: section}
         return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()
+
+    def shared_data(self) -> dict:
+        """The resolved shared sections a run depends on (what `config_hash` covers besides the
+        experiment's own section)."""
+        skip = ("experiments", "presets", "default_preset", "_source", "parameters", "name", "seed", "threads",
+                "calibration", "model")
+        return {k: v for k, v in self.data.items() if k not in skip}
 
     def key_parameters(self) -> dict[str, float]:
         """The parameters whose values the config states (in the file, a preset or an override):

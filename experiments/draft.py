@@ -76,6 +76,7 @@ from .opener import OpenerGeometry, opener_mesh
 from .registry import register
 from .setup import (
     OutputSettings,
+    SettleOutcome,
     SettleSettings,
     build_simulation,
     finish,
@@ -183,9 +184,7 @@ def tool_mesh(tool: DraftTool, source: str | None = None) -> np.ndarray:
 
 def bed_key(cfg: ResolvedConfig, seed: int) -> str:
     """Hash of everything the settled bed depends on (see the module docstring)."""
-    skip = ("experiments", "presets", "default_preset", "_source", "parameters", "name", "seed", "threads",
-            "calibration", "model")
-    keep = {k: v for k, v in cfg.data.items() if k not in skip}
+    keep = cfg.shared_data()
     sec = cfg.data["experiments"]["draft"]
     keep["draft_bed"] = {k: sec.get(k) for k in ("bin", "fill", "scale")}
     keep["bed_format"] = BED_FORMAT
@@ -350,7 +349,9 @@ class Draft:
 
         bed, bed_file, reused = load_or_make_bed(cfg, seed, threads, progress)
         if not bed["info"]["settled"]:
-            warnings += settle_warning("soil bed", s.fill.settle, _Outcome(bed["info"]))
+            info = bed["info"]
+            warnings += settle_warning("soil bed", s.fill.settle,
+                                       SettleOutcome(False, info["settle_time_s"], info["ke_per_particle_J"], ()))
 
         # the pass
         sim, plan = build_pass(cfg, seed, bed, tool, threads)
@@ -360,9 +361,8 @@ class Draft:
         files: dict[str, str] = {}
         if t0 > 0:
             sim.run(t0)
-        rs0 = sim.rs.copy()
         xs_before = sim.xs[sim.salive].copy()
-        r_before = rs0[sim.salive]
+        r_before = sim.rs[sim.salive].copy()
         if out is not None and s.vtk:
             files.update(write_state_vtk(sim, Path(out), "draft_bed"))
 
@@ -434,13 +434,6 @@ def _frontal_width(tool: np.ndarray, depth: float) -> float:
     below = tool[..., 2] <= depth + 1e-12
     ys = tool[..., 1][below]
     return float(np.ptp(ys)) if ys.size else 0.0
-
-
-class _Outcome:
-    def __init__(self, info: dict):
-        self.settled = info["settled"]
-        self.ke_per_particle = info["ke_per_particle_J"]
-        self.time = info["settle_time_s"]
 
 
 def _write_series(t, fx, fy, fz, path: Path) -> Path:
