@@ -1,5 +1,5 @@
 """The calibration chain end to end: on the analytic experiment (known truth, seconds), and on
-the fast preset of configs/paper.yaml (real DEM, a few minutes on 2 cores)."""
+the fast preset of configs/paper.yaml (real DEM, 46 runs: slow, run by `.ci/run`)."""
 
 import json
 import os
@@ -69,8 +69,11 @@ def test_cli_run_json_on_the_known_truth(tmp_path, capsys):
     assert {"measured", "verified", "relative_error"} <= set(t)
 
 
+@pytest.mark.slow
 def test_pipeline_end_to_end_on_the_fast_preset(tmp_path):
-    """The real chain on DEM: two 20-run designs, fits, search, 3-seed verification (~4 min)."""
+    """The real chain on DEM: two 20-run designs, fits, search, 3-seed verification (46 DEM runs:
+    about 4 min on 2 cores of a normal machine, 17 min on a slow one; slow, so the default suite
+    stays short; `.ci/run` runs it)."""
     res = run_pipeline(load_config(PAPER), "fast", tmp_path, workers=2, starts=20, trials=100)
     assert res["sweep"]["failed"] == 0 and res["sweep"]["done"] == 40
     for name in ("repose", "sliding"):
