@@ -151,6 +151,8 @@ experiments:
     pit_gap: 0.03              # the tool starts at depth in a pit; the soil face 30 mm ahead of the tip
     start_delay: 0.1           # s for the pit's face to slump before the tool moves
     entry_length: 0.1          # m of travel into the face left out of the mean
+    window_length: 0.15        # m of steady travel averaged; the pass ends there, 0.23 m short of the far wall
+                               # (the one full-length run jammed with the tip 0.135 m from it)
     start_gap: 0.02
     end_gap: 0.08              # the soil pushed ahead must not jam against the far wall
     sample_interval: 0.002

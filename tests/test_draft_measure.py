@@ -120,7 +120,11 @@ def test_pass_plan_of_the_default_config():
     t_len = s.tool.shank_length + s.tool.height / math.tan(math.radians(s.tool.rake_angle_deg))
     assert plan["tool_length"] == pytest.approx(t_len)
     assert plan["x_start"] == pytest.approx(s.start_gap + t_len)
-    assert plan["t_end"] - plan["t0"] == pytest.approx((s.bin.length - s.end_gap - plan["x_start"]) / plan["v"])
+    x_end = s.bin.length - s.end_gap
+    if s.window_length is not None:  # the pass ends with the steady window
+        x_end = min(x_end, plan["x_face"] + s.entry_length + s.window_length)
+    assert plan["x_end"] == pytest.approx(x_end)
+    assert plan["t_end"] - plan["t0"] == pytest.approx((x_end - plan["x_start"]) / plan["v"])
     assert plan["x_window"] < plan["x_end"]
 
 

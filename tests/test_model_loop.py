@@ -69,6 +69,7 @@ def test_hidden_cohesion_is_found_added_and_its_strength_recovered(tmp_path, cap
     assert "friction only" in html and "model_versions.png" in html
 
 
+@pytest.mark.slow  # 2.5 min of surrogate fits (five candidates): CI time; the DEM adhesion case is slow too
 def test_a_different_hidden_effect_is_ranked_first_in_its_case(tmp_path, capsys, loop_config):
     _, d = synth_and_diagnose(tmp_path, capsys, loop_config, "size_spread")
     assert d["effects"][0]["name"] == "size_spread" and d["needed"]

@@ -5,9 +5,10 @@ All on configs/loop.yaml (repose at 100 and 200 g, sliding at 20 and 40 g):
 
 1. hidden particle-particle cohesion (dem_cohesion.csv): the friction-only model fails
    (chi2/dof >= 5), diagnose ranks cohesion first, adding it brings chi2/dof <= 2 and the truth k
-   lies in its 95 % interval. `.ci/run` runs it end to end (diagnose, add the effect) with the
-   lighter fit of tests/data/loop_light.yaml (5 design points per parameter, 3 verification
-   seeds), which fits the CI's time; that synth reproduces the shipped file is its own test.
+   lies in its 95 % interval. `.ci/run` runs it end to end (diagnose the shipped data, add the
+   effect); that synth reproduces the shipped file is its own test (20 more DEM runs). A lighter
+   fit (5 design points per parameter, 3 verification seeds: 172 runs instead of 240) was tried
+   for CI time and failed: with cohesion chi2/dof 3.9 and an unidentified k.
 2. hidden particle-65Mn adhesion (dem_adhesion.csv, the `surrogate-cal demo` data): adhesion
    ranked first, chi2/dof <= 2 with it, the truth k in its interval.
 3. no hidden effect (dem_none.csv): no candidate effect is needed.
@@ -27,7 +28,6 @@ from surrogate_cal.cli import main
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.path.join(ROOT, "tests", "data")
 LOOP = os.path.join(ROOT, "configs", "loop.yaml")
-LIGHT = os.path.join(DATA, "loop_light.yaml")  # loop.yaml with a lighter fit (CI time)
 
 pytestmark = pytest.mark.slow
 
@@ -55,7 +55,7 @@ def test_dem_synth_reproduces_the_shipped_cohesion_data(tmp_path, capsys):
 def test_dem_hidden_cohesion_end_to_end(tmp_path, capsys):
     meas = os.path.join(DATA, "dem_cohesion.csv")
     out = tmp_path / "d"
-    d = run_json(capsys, ["diagnose", LIGHT, "--measurements", meas, "--out", str(out), "--json"])
+    d = run_json(capsys, ["diagnose", LOOP, "--measurements", meas, "--out", str(out), "--json"])
     assert d["chi2_per_dof"] >= 5  # the friction-only model fails
     assert d["effects"][0]["name"] == "cohesion" and d["winner"] == "cohesion"
     conf = d["confirmed"][0]
@@ -63,7 +63,7 @@ def test_dem_hidden_cohesion_end_to_end(tmp_path, capsys):
     k = conf["intervals"]["soil_soil.cohesion"]
     assert k["low95"] <= 3.0e4 <= k["high95"]  # the truth
     # add it with --add-effect: every run is in the store already; the same version, the error fell
-    r = run_json(capsys, ["run", LIGHT, "--measurements", meas, "--add-effect", "cohesion",
+    r = run_json(capsys, ["run", LOOP, "--measurements", meas, "--add-effect", "cohesion",
                           "--out", str(out), "--json"])
     assert r["chi2_per_dof"] <= 2 and r["effects"] == ["cohesion"]
     assert (out / "model.html").exists() and (out / "model_versions.png").exists()

@@ -73,7 +73,7 @@ def test_cli_run_json_on_the_known_truth(tmp_path, capsys):
 def test_pipeline_end_to_end_on_the_fast_preset(tmp_path):
     """The real chain on DEM: two 20-run designs, fits, search, 3-seed verification (46 DEM runs:
     about 4 min on 2 cores of a normal machine, 17 min on a slow one; slow, so the default suite
-    stays short; `.ci/run` runs it)."""
+    stays short; `python -m pytest -m slow tests/test_pipeline.py`)."""
     res = run_pipeline(load_config(PAPER), "fast", tmp_path, workers=2, starts=20, trials=100)
     assert res["sweep"]["failed"] == 0 and res["sweep"]["done"] == 40
     for name in ("repose", "sliding"):
@@ -82,6 +82,22 @@ def test_pipeline_end_to_end_on_the_fast_preset(tmp_path):
     assert res["identifiability"]["sliding"]["soil_steel.static_friction"]["identified"]
     assert res["parameters"]["soil_steel.static_friction"] == pytest.approx(0.31, abs=0.03)
     assert not res["identifiability"]["sliding"]["soil_steel.restitution"]["identified"]
+
+
+@pytest.mark.slow
+def test_pipeline_end_to_end_on_the_fast_preset_repose_design(tmp_path):
+    """What `.ci/run` runs of the chain on real DEM (the whole chain with both designs does not fit
+    the CI's 90 minutes beside the loop's acceptance case): the repose design alone, 20 runs, fit,
+    ANOVA, search, 3-seed verification and the report."""
+    raw = load_config(PAPER)
+    cal = raw["calibration"]
+    cal["designs"] = {"repose": cal["designs"]["repose"]}
+    cal["targets"] = {p: {"repose": t["repose"]} for p, t in cal["targets"].items()}
+    res = run_pipeline(raw, "fast", tmp_path, workers=2, starts=20, trials=100)
+    assert res["sweep"]["failed"] == 0 and res["sweep"]["done"] == 20
+    assert abs(res["targets"]["repose"]["relative_error"]) < 0.1, res["targets"]["repose"]
+    for f in ("report.html", "anova_repose.csv", "design_repose.csv", "verification_repose.csv", "summary.json"):
+        assert (tmp_path / f).exists(), f
 
 
 def test_stage_commands_on_a_stored_sweep(tmp_path, capsys):
