@@ -132,8 +132,8 @@ experiments:
     # tool wedges them against the floor (overlap errors). The paper's opener (imported CAD) and its
     # dimensions are not in our copy: give yours as an STL (tool.shape: stl).
     # Paper scale: bin {length: 1.5, width: 0.5, soil_depth: 0.3}, scale.particles: 1, your tool.
-    # STATUS: the one run of this default (6 km/h, seed 1) stopped near the end of the pass with a
-    # clump wedged against the tool (overlap > 25 %); see docs/experiments.md, "draft".
+    # STATUS: 6 km/h, seed 1: draft 20.0 N (SE 3.2 N), fill 17 min + pass 7 min on 2 slow cores;
+    # see docs/experiments.md, "draft".
     speed_kmh: 6               # paper: 5, 6 and 7 km/h (--set speed_kmh=5)
     depth: 0.05                # m, tip below the surface (ASSUMPTION: half the scaled bed)
     bin: {length: 0.6, width: 0.2, soil_depth: 0.1, material: steel_65mn}   # ASSUMPTION: steel bin walls
