@@ -1,5 +1,5 @@
 """The calibration chain end to end: on the analytic experiment (known truth, seconds), and on
-the fast preset of configs/paper.yaml (real DEM, 46 runs: slow, run by `.ci/run`)."""
+the fast preset of configs/paper.yaml (real DEM, slow: both designs, 46 runs; `.ci/run` runs the repose design alone, 20 runs)."""
 
 import json
 import os
