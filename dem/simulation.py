@@ -581,6 +581,8 @@ class Simulation:
         t = step * self.dt
         body = int(self.sbody[idx]) if 0 <= idx < self.n_spheres else -1
         where = f"at step {step} (t = {t:.6g} s), body {body}"
+        if 0 <= idx < self.n_spheres and np.all(np.isfinite(self.xs[idx])):
+            where += " at ({:.4g}, {:.4g}, {:.4g}) m".format(*self.xs[idx])
         partner = int(err[3])
         if flags & ERR_OVERLAP and 0 < partner <= self.n_spheres:
             where += f" (sphere {idx}) against body {int(self.sbody[partner - 1])} (sphere {partner - 1})"

@@ -175,3 +175,17 @@ def test_plot_repose_writes_png(tmp_path, n_dir):
     out = plot_repose(m, pos, rad, tmp_path / "sub" / "pile.png")
     data = out.read_bytes()
     assert out.exists() and len(data) > 1000 and data[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_more_directions_read_the_same_angle_on_a_sparse_pile():
+    """A pile of a few hundred spheres (as the DEM's): reading 16 or 36 directions gives the same mean
+    angle as 4, with less scatter over piles. (When each direction was clipped to its own sector,
+    +-180/n deg, the bins near the axis held too few spheres: -9.9 deg at 16 directions.)"""
+    err = {n: [] for n in (4, 16, 36)}
+    for seed in range(10):
+        pos, rad = cone_pile(30.0, base_radius=0.05, seed=seed, cell=1.3)
+        for n in err:
+            err[n].append(measure_repose(pos, rad, n_directions=n).angle_deg - 30.0)
+    for n, e in err.items():
+        assert abs(np.mean(e)) < 1.0, (n, e)
+    assert np.std(err[16]) < np.std(err[4]), err

@@ -9,12 +9,16 @@ Procedure (`measure_repose`)
    line through ``axis_point``), ``360 / n_directions`` degrees apart, the first at azimuth
    ``first_direction_deg`` (0 = +x, 90 = +y).
 3. Spheres of one direction: those whose centre lies within ``plane_half_width`` (default two
-   median diameters) of the half-plane (on its side of the axis), *and* within the direction's own
-   azimuthal sector (+-180/n_directions degrees). The strip is what a lab person looks at (a
-   vertical slice through the pile); the sector clip only matters near the axis, where the strips of
-   neighbouring directions would overlap, so no sphere serves two directions however many
-   directions are asked for (with many directions the strip is narrower than the sector over
-   most of the flank, so the choice does not change the flank read-out). The horizontal coordinate
+   median diameters) of the half-plane (on its side of the axis), *and* within +-45 degrees of it
+   (the sector of one of 4 directions). The strip is what a lab person looks at (a
+   vertical slice through the pile); the 45-degree clip only matters near the axis (within
+   ``plane_half_width`` of it). It is not narrowed to the direction's own sector when more
+   directions are read: on a pile of a few thousand spheres a narrower sector leaves too few
+   spheres per bin, the bins' tops fall below the free surface and the angle with it (sparse test
+   cone of 30 deg: -9.9 deg at 16 directions, -16.7 at 36, when the sector was +-180/n; -0.5 and
+   -0.2 now), so near the axis a sphere may serve two directions. More directions then read the
+   same mean angle with less scatter (fast-preset 200 g piles, 8 seeds: sd 1.81 deg at 4
+   directions, 1.09 at 16). The horizontal coordinate
    of a sphere is its true distance from the axis, ``rho = hypot(dx, dy)`` (not its projection on
    the half-plane): the free surface of a pile is a function of the distance from the axis, and a
    projection would lower spheres off the plane and bend the profile near the axis.
@@ -244,7 +248,7 @@ def measure_repose(positions, radii, *, axis_point=(0.0, 0.0), floor_z: float = 
     rho = np.hypot(dx, dy)
     phi = np.arctan2(dy, dx)
     rbin = np.floor(rho / bw).astype(np.int64)
-    half_sector = math.pi / n_directions
+    half_sector = max(math.pi / n_directions, math.pi / 4)
 
     results = []
     for k in range(n_directions):
