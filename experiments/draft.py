@@ -23,6 +23,11 @@ Procedure
    ``start_delay``; then the tool moves at ``speed_kmh`` at constant depth, enters the face and
    goes on until its tip is ``end_gap`` from the far wall. (A tool lowered or ramped into the bed
    instead presses its flat underside down like a punch and jams the bed against the floor.)
+   The pass may allow more overlap than ``safety`` (``max_overlap_fraction``): the tool's motion
+   is prescribed, so a clump caught at its nose is squeezed until the clumps around it give way.
+   Measured on the default case at 5 km/h: one sphere passed 25 % of its radius at the nose for
+   a moment (the run stopped there under the 25 % limit); with 40 % it went on and the 2 ms force
+   sample at that moment is not among the window's largest.
 4. The force of the soil on the tool is sampled every ``sample_interval`` (the mean over that
    interval); draft and vertical force are their means over the steady window, which starts
    when the tip has passed the pit's face by ``entry_length`` and lasts ``window_length`` of travel
@@ -57,6 +62,7 @@ import json
 import math
 import os
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Literal, Optional
 
@@ -146,6 +152,10 @@ class DraftSettings(OutputSettings):
                                           "there; null = until end_gap")
     end_gap: Real = Field(0.08, ge=0, description="tip's final distance from the far wall (m)")
     sample_interval: Real = Field(0.002, gt=0, description="force sampling interval (s)")
+    max_overlap_fraction: Optional[Real] = Field(
+        None, gt=0, lt=1, description="overlap limit of the pass as a fraction of a sphere's radius (null = "
+                                      "safety.max_overlap_fraction): the driven tool can squeeze a coarse clump at "
+                                      "its nose past 25 % for a fraction of a millisecond")
     section_x: Optional[Real] = Field(None, description="x of the furrow cross-section (m); null = middle of the window")
     bed_cache: Optional[str] = Field(None, description="folder of saved beds; null = the user cache")
 
@@ -303,6 +313,8 @@ def build_pass(cfg: ResolvedConfig, seed: int, bed: dict, tool: np.ndarray, thre
     sim.add_wall(P.mesh("tool", s.tool.material, tool + np.array([plan["x_start"], 0.0, b.soil_depth - s.depth])))
     sim.set_wall_motion("tool", [MotionSegment(plan["t0"], plan["t_end"], (plan["v"], 0.0, 0.0))])
     sim._check_pairs(cfg.common.soil.material)
+    if s.max_overlap_fraction is not None:
+        sim.safety = replace(sim.safety, max_overlap_fraction=float(s.max_overlap_fraction))
     return sim, plan
 
 

@@ -122,3 +122,16 @@ def test_passive_earth_pressure_on_a_wide_blade(tmp_path):
     lo, hi = rankine_kp(20.0), coulomb_kp(40.0, 17.2)
     for d, k in kp.items():
         assert lo <= k <= hi, (d, k, lo, hi)
+
+
+def test_the_pass_has_its_own_overlap_limit():
+    """experiments.draft.max_overlap_fraction sets the pass's limit; unset, the pass keeps safety's."""
+    from experiments.config import load_config, resolve
+    from experiments.draft import Draft, build_pass, tool_mesh
+
+    bed = {"template": np.zeros(1, dtype=np.int64), "x": np.array([[0.2, 0.0, 0.01]]),
+           "q": np.array([[1.0, 0.0, 0.0, 0.0]]), "v": np.zeros((1, 3)), "w": np.zeros((1, 3))}
+    for sets, want in (((), 0.25), ((("experiments.draft.max_overlap_fraction", 0.4),), 0.4)):
+        cfg = resolve(load_config(TINY), "draft", None, sets, Draft.Settings)
+        sim, _ = build_pass(cfg, 1, bed, tool_mesh(cfg.settings.tool, TINY))
+        assert sim.safety.max_overlap_fraction == want
