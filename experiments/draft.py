@@ -23,11 +23,12 @@ Procedure
    ``start_delay``; then the tool moves at ``speed_kmh`` at constant depth, enters the face and
    goes on until its tip is ``end_gap`` from the far wall. (A tool lowered or ramped into the bed
    instead presses its flat underside down like a punch and jams the bed against the floor.)
-   The pass may allow more overlap than ``safety`` (``max_overlap_fraction``): the tool's motion
-   is prescribed, so a clump caught at its nose is squeezed until the clumps around it give way.
-   Measured on the default case at 5 km/h: one sphere passed 25 % of its radius at the nose for
-   a moment (the run stopped there under the 25 % limit); with 40 % it went on and the 2 ms force
-   sample at that moment is not among the window's largest.
+   The pass may allow more overlap than ``safety`` (``max_overlap_fraction``). Measured on the
+   default case at 5 km/h: one sphere passed 25 % of its radius at the wedge's nose (the run
+   stopped there under the 25 % limit); with 40 % it went on and the 2 ms force sample at that
+   moment is not among the window's largest. At 1.3x particles a sphere at the nose jumped past
+   40 % within one step (docs/experiments.md, "draft"): the sphere-mesh contact at a sharp nose
+   is under suspicion, so the limit is a stopgap, not physics.
 4. The force of the soil on the tool is sampled every ``sample_interval`` (the mean over that
    interval); draft and vertical force are their means over the steady window, which starts
    when the tip has passed the pit's face by ``entry_length`` and lasts ``window_length`` of travel
