@@ -93,6 +93,10 @@ def drift(
                 vs[s, 1] = vb[b, 1] + wz * ox - wx * oz
                 vs[s, 2] = vb[b, 2] + wx * oy - wy * ox
                 ws[s, 0], ws[s, 1], ws[s, 2] = wx, wy, wz
+                # a clump spinning up (its spheres fast, its centre not) is as unstable
+                if not (vs[s, 0] ** 2 + vs[s, 1] ** 2 + vs[s, 2] ** 2 <= max_speed2):
+                    err[0] |= ERR_SPEED
+                    err[1] = s
                 d2 = 0.0
                 for c in range(3):
                     d2 += (xs[s, c] - xs_ref[s, c]) ** 2

@@ -123,3 +123,13 @@ def test_nan_state_stops_with_simulation_error():
     sim.vb[0, 0] = float("nan")
     with pytest.raises(SimulationError, match=r"NaN.*rayleigh_fraction"):
         sim.run(0.001)
+
+
+def test_a_clump_spinning_up_stops_the_run():
+    """The speed limit holds for a clump's spheres, not only its centre: a dual sphere set spinning
+    at 2000 rad/s (ends at 4 m/s, centre at rest) under max_speed 3 m/s stops the run."""
+    sim = _sim(gravity=(0, 0, 0), safety=Safety(max_overlap_fraction=0.9, max_speed=3.0))
+    sim.add_template(ClumpTemplate("dual", np.array([[-0.002, 0, 0], [0.002, 0, 0]]), np.array([0.002, 0.002])))
+    sim.add_body("dual", "soil", (0, 0, 0.03), angular_velocity=(0, 0, 2000.0))
+    with pytest.raises(SimulationError, match=r"max_speed = 3.0 m/s"):
+        sim.run(0.001)
