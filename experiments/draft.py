@@ -155,8 +155,8 @@ class DraftSettings(OutputSettings):
     sample_interval: Real = Field(0.002, gt=0, description="force sampling interval (s)")
     max_overlap_fraction: Optional[Real] = Field(
         None, gt=0, lt=1, description="overlap limit of the pass as a fraction of a sphere's radius (null = "
-                                      "safety.max_overlap_fraction): the driven tool can squeeze a coarse clump at "
-                                      "its nose past 25 % for a fraction of a millisecond")
+                                      "safety.max_overlap_fraction); a stopgap for spheres passing 25 % at the "
+                                      "tool's nose (see the module docstring)")
     section_x: Optional[Real] = Field(None, description="x of the furrow cross-section (m); null = middle of the window")
     bed_cache: Optional[str] = Field(None, description="folder of saved beds; null = the user cache")
 

@@ -248,7 +248,7 @@ def measure_repose(positions, radii, *, axis_point=(0.0, 0.0), floor_z: float = 
     rho = np.hypot(dx, dy)
     phi = np.arctan2(dy, dx)
     rbin = np.floor(rho / bw).astype(np.int64)
-    half_sector = max(math.pi / n_directions, math.pi / 4)
+    half_sector = math.pi / 4  # every direction's clip, whatever n_directions (>= 4): see step 3
 
     results = []
     for k in range(n_directions):
