@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import prange
 
 from .contact.cohesion import lens_area, wall_area
@@ -262,6 +261,22 @@ def _wall_contact(
 
 
 @kernel
+def _deepest_pending(k0, k1, welem, wtouch, etype, geo, px, py, pz):
+    """Index k in [k0, k1) of the nearest wall element still marked 2 (an edge or vertex contact
+    not yet decided), or -1 when none is left."""
+    best = -1
+    best_d = math.inf
+    for k in range(k0, k1):
+        if wtouch[k] == 2:
+            e = welem[k]
+            d = closest_point(etype[e], geo[e], px, py, pz)[6]
+            if d < best_d:
+                best_d = d
+                best = k
+    return best
+
+
+@kernel
 def _capped_rolling(
     roll_code, mroll, rtx, rty, rtz, tx, ty, tz, lx, ly, lz, wx, wy, wz, clump, q0, q1, q2, q3, i1, i2, i3, dt,
 ):
@@ -363,14 +378,21 @@ def body_forces(
                     rtx += pj[k, 8]
                     rty += pj[k, 9]
                     rtz += pj[k, 10]
-            # wall contacts: faces and analytic elements first, then mesh edges/vertices that
-            # are not within a sphere radius of an accepted contact on the same wall
+            # wall contacts: faces and analytic elements first, then mesh edges/vertices, deepest
+            # first, that are not within a sphere radius of an accepted contact on the same wall.
+            # Deepest first: a shallow graze on the edge of a neighbouring triangle (at a wedge's
+            # nose: the diagonal of the face's other triangle) would otherwise be accepted first and
+            # hide the real edge contact, which then grows unresisted (tests/test_engine_walls.py)
             r = rs[s]
             for sweep in range(2):
-                for k in range(wstart[s], wstart[s + 1]):
+                for kk in range(wstart[s], wstart[s + 1]):
+                    k = kk
+                    if sweep == 1:
+                        k = _deepest_pending(wstart[s], wstart[s + 1], welem, wtouch, etype, geo,
+                                             xs[s, 0], xs[s, 1], xs[s, 2])
+                        if k < 0:
+                            break
                     e = welem[k]
-                    if sweep == 1 and wtouch[k] != 2:
-                        continue
                     cx, cy, cz, nx, ny, nz, dist, feature = closest_point(
                         etype[e], geo[e], xs[s, 0], xs[s, 1], xs[s, 2]
                     )

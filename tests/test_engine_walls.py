@@ -87,6 +87,43 @@ def test_sphere_near_a_mesh_edge_on_one_face_is_not_pushed_by_the_neighbour_edge
     assert abs(sim.xb[0, 0] - 0.0055) < 1e-6 and abs(sim.xb[0, 1] - 0.0045) < 1e-6  # no sideways push
 
 
+@pytest.mark.parametrize("order", ["as built", "reversed"])
+def test_a_sphere_at_a_wedge_nose_feels_its_deepest_edge_contact(order):
+    """The 1.3x draft stop: a sphere 30 % into the leading edge of the opener's wedge point, 2 mm
+    above the tip, is also grazed (9 %) by the diagonal edge of the face's other triangle. Whatever
+    the order of the wall list, it feels the leading edge alone: the force of a plane at the same
+    distance along the same normal (the graze taken first used to hide the deep contact, which
+    then grew to 70 % unresisted and jumped into view)."""
+    from dataclasses import replace
+
+    from experiments.opener import OpenerGeometry, opener_mesh
+
+    tool = opener_mesh(OpenerGeometry(0.03, 0.06, 0.1, 70, "wedge", 30, 0.0, 0.004, 0.08))
+    if order == "reversed":
+        tool = tool[::-1].copy()
+    rake = math.tan(math.radians(20.0))  # the leading edge leans back 20 deg from vertical
+    z = 0.002
+    edge = np.array([-rake * z, 0.0, z])
+    n = np.array([1.0, 0.0, rake]) / math.hypot(1.0, rake)  # normal of the edge, in the bisector
+    x0 = edge + 0.7 * R * n
+    overlaps = sorted(1 - closest_point_py(TRIANGLE, g, x0)[6] / R for g in P.mesh("t", "steel", tool).geo)
+    assert overlaps[-1] == pytest.approx(0.3) and overlaps[-3] > 0.05  # two triangles share the edge; the graze
+
+    def force(wall):
+        sim = _sim(wall, gravity=(0, 0, 0))
+        sim.safety = replace(sim.safety, max_overlap_fraction=0.5)
+        sim.add_body("s", "soil", x0)
+        sim.prepare()
+        samples = []
+        sim.run(sim.dt, wall_every=sim.dt, on_wall_sample=samples.append)
+        return samples[-1].mean_force[0]
+
+    f_mesh = force(P.mesh("tool", "steel", tool))
+    f_plane = force(P.plane("p", "steel", tuple(edge), tuple(n)))
+    assert np.linalg.norm(f_plane) > 0
+    assert f_mesh == pytest.approx(f_plane, rel=1e-9)
+
+
 def test_translating_wall_pushes_a_sphere_at_its_speed():
     """A vertical plate moving at 0.05 m/s (no gravity) carries a sphere ahead of it."""
     plate = P.plane("pusher", "steel", (-0.01, 0, 0), (1, 0, 0), motion=[MotionSegment(0.0, 0.2, (0.05, 0, 0))])
