@@ -132,8 +132,9 @@ experiments:
     # tool wedges them against the floor (overlap errors). The paper's opener (imported CAD) and its
     # dimensions are not in our copy: give yours as an STL (tool.shape: stl).
     # Paper scale: bin {length: 1.5, width: 0.5, soil_depth: 0.3}, scale.particles: 1, your tool.
-    # STATUS: seed 1: draft 20.3 / 20.0 / 21.2 N at 5 / 6 / 7 km/h (SE 3-4 N: one bed does not resolve
-    # the speed effect); fill 17 min once + 7-16 min per speed on 2 slow cores; docs/experiments.md, "draft".
+    # STATUS: seed 1: draft 18.3 / 19.0 / 22.4 N at 5 / 6 / 7 km/h (SE 2-3 N: one bed does not resolve
+    # the speed effect); at 1.3x particles 28.1 N at 6 km/h (SE 5.9); fill 17 min once + 11-12 min per
+    # speed on one slow core; docs/experiments.md, "draft".
     speed_kmh: 6               # paper: 5, 6 and 7 km/h (--set speed_kmh=5)
     depth: 0.05                # m, tip below the surface (ASSUMPTION: half the scaled bed)
     bin: {length: 0.6, width: 0.2, soil_depth: 0.1, material: steel_65mn}   # ASSUMPTION: steel bin walls
@@ -156,8 +157,6 @@ experiments:
     start_gap: 0.02
     end_gap: 0.08              # the soil pushed ahead must not jam against the far wall
     sample_interval: 0.002
-    max_overlap_fraction: 0.4  # the pass only (safety's 25 % elsewhere). STOPGAP: at 5 km/h a sphere at the
-                               # wedge's nose passed 25 % (stopped at 0.203 s); the nose contact is suspect
     vtk: true
 
 calibration:

@@ -23,12 +23,10 @@ Procedure
    ``start_delay``; then the tool moves at ``speed_kmh`` at constant depth, enters the face and
    goes on until its tip is ``end_gap`` from the far wall. (A tool lowered or ramped into the bed
    instead presses its flat underside down like a punch and jams the bed against the floor.)
-   The pass may allow more overlap than ``safety`` (``max_overlap_fraction``). Measured on the
-   default case at 5 km/h: one sphere passed 25 % of its radius at the wedge's nose (the run
-   stopped there under the 25 % limit); with 40 % it went on and the 2 ms force sample at that
-   moment is not among the window's largest. At 1.3x particles a sphere at the nose jumped past
-   40 % within one step (docs/experiments.md, "draft"): the sphere-mesh contact at a sharp nose
-   is under suspicion, so the limit is a stopgap, not physics.
+   The pass may set its own overlap limit (``max_overlap_fraction``; null = ``safety``'s). The
+   default case needs none: the spheres that once passed 25 % and 40 % at the wedge's nose were
+   a contact bug (a graze on a neighbouring triangle's edge hid the real edge contact; fixed in
+   `dem.forces`, docs/experiments.md, "draft").
 4. The force of the soil on the tool is sampled every ``sample_interval`` (the mean over that
    interval); draft and vertical force are their means over the steady window, which starts
    when the tip has passed the pit's face by ``entry_length`` and lasts ``window_length`` of travel
@@ -155,8 +153,7 @@ class DraftSettings(OutputSettings):
     sample_interval: Real = Field(0.002, gt=0, description="force sampling interval (s)")
     max_overlap_fraction: Optional[Real] = Field(
         None, gt=0, lt=1, description="overlap limit of the pass as a fraction of a sphere's radius (null = "
-                                      "safety.max_overlap_fraction); a stopgap for spheres passing 25 % at the "
-                                      "tool's nose (see the module docstring)")
+                                      "safety.max_overlap_fraction)")
     section_x: Optional[Real] = Field(None, description="x of the furrow cross-section (m); null = middle of the window")
     bed_cache: Optional[str] = Field(None, description="folder of saved beds; null = the user cache")
 
