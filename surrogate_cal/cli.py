@@ -252,9 +252,9 @@ def _diagnose(raw, args) -> dict:
 
 
 ROOT = Path(__file__).resolve().parents[1]
-DEMO_CONFIG = ROOT / "configs" / "loop.yaml"
-DEMO_DATA = ROOT / "tests" / "data" / "dem_adhesion.csv"
-DEMO_TRUTH = ROOT / "tests" / "data" / "truth_dem_adhesion.yaml"
+DEMO_CONFIG = ROOT / "configs" / "demo.yaml"
+DEMO_DATA = ROOT / "tests" / "data" / "demo_adhesion.csv"
+DEMO_TRUTH = ROOT / "tests" / "data" / "truth_demo_adhesion.yaml"
 
 
 def cmd_demo(args) -> int:

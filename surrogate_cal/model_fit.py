@@ -15,13 +15,17 @@ The ``model`` section of a config says what is calibrated against the measuremen
       std_floor: 0.0             # floors of a measurement's uncertainty (surrogate_cal.measurements)
       rel_std_floor: 0.0
       effect_ranges: {}          # parameter -> {low, high}, overriding an effect's default range
+      reuse_base: false          # added effects: the base design's runs + a design for the new parameters only
 
 A model version = the base factors + the effects switched on. Its fit (`fit_model`):
 
 1. a Latin hypercube over its parameters (coded box of their ranges); the DEM runs every
    distinct condition set of the measurements (test + conditions) at every point, through the
    results store (a rerun of a version, or a run another stage made at the same settings and
-   seed, is reused);
+   seed, is reused). With ``reuse_base`` a version with added effects takes the base version's
+   design runs as its points at the effects' off values (the same runs: cache hits once the base
+   is fitted) plus a Latin hypercube of ``points_per_parameter`` x its new parameters over its
+   whole box (`design_blocks`);
 2. a surrogate (GP by default) per condition set;
 3. the parameters minimising chi-square = sum over the ``calibrate`` rows of ((model - value) /
    sigma)^2 on the surrogates (SLSQP, many starts);
@@ -82,6 +86,10 @@ class ModelSection(_Model):
     refine_z: Real = Field(2.0, gt=0, description="agreement of DEM and surrogate at the solution that ends the "
                                                   "refinement: |DEM mean - prediction| <= refine_z x its band, "
                                                   "every condition set")
+    reuse_base: bool = Field(False, description="a version with added effects reuses the base version's design "
+                                                "runs (they are its points with the effects off) and adds "
+                                                "points_per_parameter x its new parameters, instead of a full "
+                                                "design of its own")
 
 
 def model_section(raw: dict) -> ModelSection:
@@ -156,7 +164,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     from scipy.stats import chi2 as chi2_dist
 
     from .calibration import calibration_config, surrogate_spec
-    from .doe import make_design, to_actual
+    from .doe import to_actual
     from .measurements import condition_sets
     from .pipeline import run_grid
     from .search import slsqp_multistart
@@ -174,13 +182,17 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     cal_rows = [i for i, m in enumerate(ms) if m.role == "calibrate"]
     if not cal_rows:
         raise ConfigError("measurements: no row has role 'calibrate'; fix: mark the rows to fit as calibrate")
-    n_pts = sec.points or sec.points_per_parameter * d
-    X = np.asarray(make_design({"kind": "latin_hypercube", "n": n_pts, "seed": sec.design_seed}, factors).coded)
-    A = to_actual(X, factors)
     store_name = calibration_config(raw).store if raw.get("calibration") else "results.sqlite"
     store = ResultsStore(Path(out) / store_name)
-    pts = [_points(cs, dict(zip(names, map(float, a))), sec.seed) for cs in sets for a in A]
-    Y = run_grid(raw_v, preset, store, pts, (len(sets), len(A)), workers, progress, "model design")
+    blocks = design_blocks(raw, sec, effects, factors, off)
+    Xb, Yb, n_design_runs = [], [], 0
+    for b_raw, b_coded, b_points in blocks:
+        pts = [_points(cs, p, sec.seed) for cs in sets for p in b_points]
+        Yb.append(run_grid(b_raw, preset, store, pts, (len(sets), len(b_points)), workers, progress,
+                           "model design"))
+        Xb.append(b_coded)
+        n_design_runs += len(pts)
+    X, Y = np.vstack(Xb), np.hstack(Yb)
     sname, sspec = surrogate_spec(calibration_config(raw), sec.surrogate) if raw.get("calibration") else \
         (sec.surrogate, {"kind": sec.surrogate})
     set_of = {cs: j for j, cs in enumerate(sets)}
@@ -194,7 +206,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         for j, cs in enumerate(sets):
             ok = np.isfinite(Ys[j])
             if ok.sum() < d + 2:
-                raise ConfigError(f"model: only {int(ok.sum())} of {len(A)} design runs of {cs[0]} {dict(cs[1])} "
+                raise ConfigError(f"model: only {int(ok.sum())} of {len(X)} design runs of {cs[0]} {dict(cs[1])} "
                                   "succeeded; fix: check the failed runs in the store")
             surs.append(make_surrogate(sspec, "model.surrogate").fit(Xs[j][ok], Ys[j][ok], names))
         preds = {str(i): (lambda Xc, _s=surs[row_set[i]]: _s.predict(Xc)) for i in cal_rows}
@@ -258,14 +270,56 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         "effects": effects, "parameters": params, "intervals": intervals, "rows": rows,
         "chi2": chi2, "dof": dof, "chi2_per_dof": chi2 / dof if dof > 0 else float("nan"),
         "p_value": float(chi2_dist.sf(chi2, dof)) if dof > 0 else float("nan"),
-        "n_calibrate": len(cal_rows), "n_parameters": d, "effective_parameters": rank, "points": int(len(A)),
+        "n_calibrate": len(cal_rows), "n_parameters": d, "effective_parameters": rank, "points": int(len(X)),
         "sets": [{"test": t, "conditions": dict(c)} for t, c in sets],
-        "dem_runs": int(len(pts) + verify_runs), "surrogate": sname, "refine_rounds": rounds,
+        "dem_runs": int(n_design_runs + verify_runs), "surrogate": sname, "refine_rounds": rounds,
         "_state": {"raw": raw_v, "factors": factors, "off": off, "surrogates": surs, "x_hat": x_hat, "sets": sets,
                    "row_set": row_set, "cal_rows": cal_rows, "measurements": ms, "V": V, "store": store,
                    "section": sec, "J": J, "preset": preset,
                    "free": np.abs(x_hat) < 1 - 1e-6},
     }
+
+
+def design_blocks(raw: dict, sec: ModelSection, effects: list[str], factors, off: dict) -> list[tuple]:
+    """The design of a model version as blocks (config to run with, coded points in the version's
+    space, parameter values per point). One block, a Latin hypercube of ``points`` (or
+    ``points_per_parameter`` x parameters) over the whole box; with ``reuse_base`` and effects
+    added to the base version (none that switches a model setting, whose runs differ from the
+    base's), two: the base version's own design (its config and values, so its stored runs are
+    cache hits; coded here with the added parameters at their off values) and a Latin hypercube of
+    ``points_per_parameter`` x the added parameters over the whole box."""
+    from dem.effects import get_effect
+
+    from .doe import make_design, to_actual
+
+    def lhs(fs, n):
+        X = np.asarray(make_design({"kind": "latin_hypercube", "n": n, "seed": sec.design_seed}, fs).coded)
+        return X, [dict(zip([f.name for f in fs], map(float, a))) for a in to_actual(X, fs)]
+
+    names = [f.name for f in factors]
+    added = [e for e in effects if e not in sec.effects]
+    base_ok = sec.reuse_base and added and all(get_effect(e).switch_on is None for e in added)
+    if not base_ok:
+        X, values = lhs(factors, sec.points or sec.points_per_parameter * len(factors))
+        return [(with_parameters(raw, factors, effects), X, values)]
+    base_factors, _ = parameter_space(raw, sec, sec.effects)
+    base_names = [f.name for f in base_factors]
+    Xb, vb = lhs(base_factors, sec.points or sec.points_per_parameter * len(base_factors))
+    coded = np.zeros((len(Xb), len(factors)))
+    for k, f in enumerate(factors):
+        if f.name in base_names:
+            coded[:, k] = Xb[:, base_names.index(f.name)]
+            continue
+        c = 2.0 * (off[f.name] - f.low) / (f.high - f.low) - 1.0
+        if not -1.0 - 1e-9 <= c <= 1.0 + 1e-9:
+            raise ConfigError(f"model.reuse_base: {f.name} is off at {off[f.name]:g}, outside its range "
+                              f"[{f.low:g}, {f.high:g}], so the base version's runs are not points of this "
+                              "version; fix: widen the range to include the off value or set reuse_base: false")
+        coded[:, k] = c
+    n_new = sum(1 for n in names if n not in base_names)
+    Xn, vn = lhs(factors, sec.points_per_parameter * n_new)
+    return [(with_parameters(raw, base_factors, sec.effects), coded, vb),
+            (with_parameters(raw, factors, effects), Xn, vn)]
 
 
 def _bands(surs, x, V) -> np.ndarray:

@@ -90,3 +90,39 @@ def test_effect_registry_and_errors(loop_config):
     with pytest.raises(ConfigError, match="Did you mean 'cohesion'"):
         get_effect("cohesian")
     assert main(["run", str(loop_config), "--add-effect", "cohesion"]) == 2  # needs --measurements
+
+
+def test_reuse_base_adds_only_a_design_for_the_new_parameters(tmp_path, capsys, loop_config):
+    """model.reuse_base: the version with cohesion takes the friction-only design runs as its points
+    at cohesion 0 (every one a cache hit) and runs only points_per_parameter x 1 new points per
+    condition set (plus its verification); the hidden cohesion is still recovered."""
+    from surrogate_cal.measurements import condition_sets, load_measurements
+    from surrogate_cal.model_fit import design_blocks, fit_model, model_section, parameter_space
+    from surrogate_cal.store import ResultsStore
+
+    raw = load_config(str(loop_config))
+    raw["model"]["reuse_base"] = True
+    sec = model_section(raw)
+    base_f, _ = parameter_space(raw, sec, [])
+    f, off = parameter_space(raw, sec, ["cohesion"])
+    (b_raw, b_coded, b_vals), (n_raw, n_coded, n_vals) = design_blocks(raw, sec, ["cohesion"], f, off)
+    [(_, base_coded, base_vals)] = design_blocks(raw, sec, [], base_f, {})
+    assert b_vals == base_vals and len(n_vals) == sec.points_per_parameter  # one new parameter
+    k = [x.name for x in f].index("soil_soil.cohesion")
+    assert (b_coded[:, k] == -1.0).all() and (b_coded[:, :k] == base_coded).all()  # cohesion off = its low end
+    assert n_coded.shape == (sec.points_per_parameter, len(f)) and n_coded[:, k].min() > -1.0
+
+    run_json(capsys, ["synth", str(loop_config), "--truth", os.path.join(DATA, "truth_analytic_cohesion.yaml"),
+                      "--out", str(tmp_path / "m.csv"), "--workers", "1", "--json"])
+    ms = load_measurements(tmp_path / "m.csv", raw, std_floor=sec.std_floor)
+    n_sets = len(condition_sets(ms))
+    store = ResultsStore(tmp_path / "d" / "results.sqlite")
+    base = fit_model(raw, None, ms, tmp_path / "d", workers=1)
+    n0 = sum(store.counts().values())
+    fit = fit_model(raw, None, ms, tmp_path / "d", effects=["cohesion"], workers=1)
+    new_runs = sum(store.counts().values()) - n0
+    assert new_runs == n_sets * (sec.points_per_parameter + len(sec.verify_seeds) * len(fit["refine_rounds"]))
+    assert fit["points"] == len(base_vals) + sec.points_per_parameter
+    assert base["chi2_per_dof"] >= 5 and fit["chi2_per_dof"] <= 2
+    iv = fit["intervals"]["soil_soil.cohesion"]
+    assert iv["low95"] <= 1.0e4 <= iv["high95"]

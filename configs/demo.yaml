@@ -1,0 +1,26 @@
+# `surrogate-cal demo`: the model-vs-measurement loop of configs/loop.yaml, made lean enough for
+# minutes on 2 cores. Its data set is tests/data/demo_adhesion.csv (hidden particle-65Mn adhesion,
+# truth tests/data/truth_demo_adhesion.yaml, made by `surrogate-cal synth` with THIS config: data and
+# model read the tests the same way). What differs from loop.yaml:
+# - the repose angle is read in 16 directions, not the paper's 4: the pile-to-pile scatter of one
+#   reading falls from about 2.5 to 1.5 deg (docs/experiments.md), so fewer runs pin a surrogate;
+# - the plate tilts at 10 deg/s, not 4: a sliding run costs 2.3x less (the sample slides 2 mm
+#   about 1 deg later; at the adhesion truth 34.7 deg either way, 4 seeds);
+# - 4 seeds at every solution (5), 5 design points per parameter (6), at most 2 refinement rounds (3);
+# - the model with an added effect reuses the friction-only design runs (its points with the effect
+#   off) and adds 5 points over its whole box (model.reuse_base) instead of a design of its own.
+# The cost: wider bands and intervals than loop.yaml gives with its own data.
+extends: loop.yaml
+
+experiments:
+  repose:
+    measure: {n_directions: 16}
+presets:
+  fast:
+    experiments.sliding.tilt.speed_deg_s: 10.0   # the preset sets the tilt speed (paper.yaml: 4.0)
+
+model:
+  verify_seeds: [101, 102, 103, 104]
+  points_per_parameter: 5
+  refine: 2
+  reuse_base: true
