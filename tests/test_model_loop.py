@@ -126,3 +126,17 @@ def test_reuse_base_adds_only_a_design_for_the_new_parameters(tmp_path, capsys, 
     assert base["chi2_per_dof"] >= 5 and fit["chi2_per_dof"] <= 2
     iv = fit["intervals"]["soil_soil.cohesion"]
     assert iv["low95"] <= 1.0e4 <= iv["high95"]
+
+
+def test_reuse_base_needs_the_off_value_inside_the_effect_range(loop_config):
+    from surrogate_cal.model_fit import design_blocks, model_section, parameter_space
+
+    raw = load_config(str(loop_config))
+    raw["model"]["reuse_base"] = True
+    raw["model"]["effect_ranges"] = {"soil_soil.cohesion": {"low": 1.0e3, "high": 3.0e4}}
+    sec = model_section(raw)
+    f, off = parameter_space(raw, sec, ["cohesion"])
+    with pytest.raises(ConfigError, match=r"soil_soil.cohesion is off at 0, outside its range.*reuse_base: false"):
+        design_blocks(raw, sec, ["cohesion"], f, off)
+    raw["model"]["reuse_base"] = False  # without reuse: one full design
+    assert len(design_blocks(raw, model_section(raw), ["cohesion"], f, off)) == 1
