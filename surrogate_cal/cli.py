@@ -273,10 +273,18 @@ def cmd_demo(args) -> int:
               f"model lacks; the truth is in {DEMO_TRUTH.name}, read it afterwards)")
         print(f"      config {args.config}; every DEM run goes to {Path(args.out) / 'results.sqlite'} "
               "(a rerun is free)")
+    import time
+
+    from surrogate_cal.store import ResultsStore
+
+    store = ResultsStore(Path(args.out) / "results.sqlite")
+    before, t0 = sum(store.counts().values()), time.perf_counter()
     pub = _diagnose(raw, args)
     if args.json:
         print(json.dumps(pub, default=float))
         return 0
+    print(f"demo: {sum(store.counts().values()) - before} new DEM runs (the rest from the store) in "
+          f"{(time.perf_counter() - t0) / 60:.1f} min")
     print("1. calibrate the friction-only model against the measurements: " + pub["failure_signs"]["overall"])
     for key in ("outliers", "trends", "unreachable", "incompatible"):
         for item in pub["failure_signs"].get(key) or []:
