@@ -2,8 +2,10 @@
 # minutes on 2 cores. Its data set is tests/data/demo_adhesion.csv (hidden particle-65Mn adhesion,
 # truth tests/data/truth_demo_adhesion.yaml, made by `surrogate-cal synth` with THIS config: data and
 # model read the tests the same way). What differs from loop.yaml:
-# - the repose angle is read in 16 directions, not the paper's 4: the pile-to-pile scatter of one
-#   reading falls from about 2.5 to 1.5 deg (docs/experiments.md), so fewer runs pin a surrogate;
+# - the repose angle is read in 16 directions, not the paper's 4: on 8 fast piles at the paper's
+#   optimum the pile-to-pile sd fell from 1.81 to 1.09 deg (measured 2026-12-17, morning session);
+#   at this data set's truth (5 piles) it did not (2.34 / 3.54 deg at 200 / 300 g against 2.46 /
+#   3.58 with 4 directions);
 # - the plate tilts at 10 deg/s, not 4: a sliding run costs 2.3x less (the sample slides 2 mm
 #   about 1 deg later; at the adhesion truth 34.7 deg either way, 4 seeds);
 # - 4 seeds at every solution (5), 5 design points per parameter (6), at most 2 refinement rounds (3);

@@ -259,8 +259,12 @@ DEMO_TRUTH = ROOT / "tests" / "data" / "truth_demo_adhesion.yaml"
 
 def cmd_demo(args) -> int:
     """The model-vs-measurement loop on a shipped data set with a hidden effect (docs/model_loop.md)."""
+    import time
+
     from dem.errors import ConfigError
     from experiments.config import load_config
+    from surrogate_cal.model_fit import store_path
+    from surrogate_cal.store import ResultsStore
 
     for what, path in (("--config", args.config), ("--measurements", args.measurements)):
         if not Path(path).is_file():
@@ -268,16 +272,11 @@ def cmd_demo(args) -> int:
                               f"fix: run from a checkout (pip install -e .) or pass {what} FILE")
     raw = load_config(args.config)
     args.candidates = None
+    store = ResultsStore(store_path(raw, args.out))
     if not args.json:
         print(f"demo: measurements {args.measurements} (synthetic: the DEM with an effect the friction-only "
               f"model lacks; the truth is in {DEMO_TRUTH.name}, read it afterwards)")
-        print(f"      config {args.config}; every DEM run goes to {Path(args.out) / 'results.sqlite'} "
-              "(a rerun is free)")
-    import time
-
-    from surrogate_cal.store import ResultsStore
-
-    store = ResultsStore(Path(args.out) / "results.sqlite")
+        print(f"      config {args.config}; every DEM run goes to {store.path} (a rerun is free)")
     before, t0 = sum(store.counts().values()), time.perf_counter()
     pub = _diagnose(raw, args)
     if args.json:

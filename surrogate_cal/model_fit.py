@@ -182,9 +182,8 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     cal_rows = [i for i, m in enumerate(ms) if m.role == "calibrate"]
     if not cal_rows:
         raise ConfigError("measurements: no row has role 'calibrate'; fix: mark the rows to fit as calibrate")
-    store_name = calibration_config(raw).store if raw.get("calibration") else "results.sqlite"
-    store = ResultsStore(Path(out) / store_name)
-    blocks = design_blocks(raw, sec, effects, factors, off)
+    store = ResultsStore(store_path(raw, out))
+    blocks = design_blocks(raw, raw_v, sec, effects, factors, off)
     Xb, Yb, n_design_runs = [], [], 0
     for b_raw, b_coded, b_points in blocks:
         pts = [_points(cs, p, sec.seed) for cs in sets for p in b_points]
@@ -280,9 +279,16 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     }
 
 
-def design_blocks(raw: dict, sec: ModelSection, effects: list[str], factors, off: dict) -> list[tuple]:
+def store_path(raw: dict, out) -> Path:
+    """The results store of a model fit in the output folder ``out`` (``calibration.store``)."""
+    from .calibration import calibration_config
+
+    return Path(out) / (calibration_config(raw).store if raw.get("calibration") else "results.sqlite")
+
+
+def design_blocks(raw: dict, raw_v: dict, sec: ModelSection, effects: list[str], factors, off: dict) -> list[tuple]:
     """The design of a model version as blocks (config to run with, coded points in the version's
-    space, parameter values per point). One block, a Latin hypercube of ``points`` (or
+    space, parameter values per point); ``raw_v`` is the version's config (`with_parameters`). One block, a Latin hypercube of ``points`` (or
     ``points_per_parameter`` x parameters) over the whole box; with ``reuse_base`` and effects
     added to the base version (none that switches a model setting, whose runs differ from the
     base's), two: the base version's own design (its config and values, so its stored runs are
@@ -296,12 +302,11 @@ def design_blocks(raw: dict, sec: ModelSection, effects: list[str], factors, off
         X = np.asarray(make_design({"kind": "latin_hypercube", "n": n, "seed": sec.design_seed}, fs).coded)
         return X, [dict(zip([f.name for f in fs], map(float, a))) for a in to_actual(X, fs)]
 
-    names = [f.name for f in factors]
     added = [e for e in effects if e not in sec.effects]
     base_ok = sec.reuse_base and added and all(get_effect(e).switch_on is None for e in added)
     if not base_ok:
         X, values = lhs(factors, sec.points or sec.points_per_parameter * len(factors))
-        return [(with_parameters(raw, factors, effects), X, values)]
+        return [(raw_v, X, values)]
     base_factors, _ = parameter_space(raw, sec, sec.effects)
     base_names = [f.name for f in base_factors]
     Xb, vb = lhs(base_factors, sec.points or sec.points_per_parameter * len(base_factors))
@@ -316,10 +321,8 @@ def design_blocks(raw: dict, sec: ModelSection, effects: list[str], factors, off
                               f"[{f.low:g}, {f.high:g}], so the base version's runs are not points of this "
                               "version; fix: widen the range to include the off value or set reuse_base: false")
         coded[:, k] = c
-    n_new = sum(1 for n in names if n not in base_names)
-    Xn, vn = lhs(factors, sec.points_per_parameter * n_new)
-    return [(with_parameters(raw, base_factors, sec.effects), coded, vb),
-            (with_parameters(raw, factors, effects), Xn, vn)]
+    Xn, vn = lhs(factors, sec.points_per_parameter * (len(factors) - len(base_factors)))
+    return [(with_parameters(raw, base_factors, sec.effects), coded, vb), (raw_v, Xn, vn)]
 
 
 def _bands(surs, x, V) -> np.ndarray:

@@ -97,7 +97,7 @@ def test_reuse_base_adds_only_a_design_for_the_new_parameters(tmp_path, capsys, 
     at cohesion 0 (every one a cache hit) and runs only points_per_parameter x 1 new points per
     condition set (plus its verification); the hidden cohesion is still recovered."""
     from surrogate_cal.measurements import condition_sets, load_measurements
-    from surrogate_cal.model_fit import design_blocks, fit_model, model_section, parameter_space
+    from surrogate_cal.model_fit import design_blocks, fit_model, model_section, parameter_space, with_parameters
     from surrogate_cal.store import ResultsStore
 
     raw = load_config(str(loop_config))
@@ -105,8 +105,9 @@ def test_reuse_base_adds_only_a_design_for_the_new_parameters(tmp_path, capsys, 
     sec = model_section(raw)
     base_f, _ = parameter_space(raw, sec, [])
     f, off = parameter_space(raw, sec, ["cohesion"])
-    (b_raw, b_coded, b_vals), (n_raw, n_coded, n_vals) = design_blocks(raw, sec, ["cohesion"], f, off)
-    [(_, base_coded, base_vals)] = design_blocks(raw, sec, [], base_f, {})
+    raw_v = with_parameters(raw, f, ["cohesion"])
+    (b_raw, b_coded, b_vals), (n_raw, n_coded, n_vals) = design_blocks(raw, raw_v, sec, ["cohesion"], f, off)
+    [(_, base_coded, base_vals)] = design_blocks(raw, with_parameters(raw, base_f), sec, [], base_f, {})
     assert b_vals == base_vals and len(n_vals) == sec.points_per_parameter  # one new parameter
     k = [x.name for x in f].index("soil_soil.cohesion")
     assert (b_coded[:, k] == -1.0).all() and (b_coded[:, :k] == base_coded).all()  # cohesion off = its low end
@@ -129,7 +130,7 @@ def test_reuse_base_adds_only_a_design_for_the_new_parameters(tmp_path, capsys, 
 
 
 def test_reuse_base_needs_the_off_value_inside_the_effect_range(loop_config):
-    from surrogate_cal.model_fit import design_blocks, model_section, parameter_space
+    from surrogate_cal.model_fit import design_blocks, model_section, parameter_space, with_parameters
 
     raw = load_config(str(loop_config))
     raw["model"]["reuse_base"] = True
@@ -137,6 +138,6 @@ def test_reuse_base_needs_the_off_value_inside_the_effect_range(loop_config):
     sec = model_section(raw)
     f, off = parameter_space(raw, sec, ["cohesion"])
     with pytest.raises(ConfigError, match=r"soil_soil.cohesion is off at 0, outside its range.*reuse_base: false"):
-        design_blocks(raw, sec, ["cohesion"], f, off)
+        design_blocks(raw, with_parameters(raw, f, ["cohesion"]), sec, ["cohesion"], f, off)
     raw["model"]["reuse_base"] = False  # without reuse: one full design
-    assert len(design_blocks(raw, model_section(raw), ["cohesion"], f, off)) == 1
+    assert len(design_blocks(raw, with_parameters(raw, f, ["cohesion"]), model_section(raw), ["cohesion"], f, off)) == 1
