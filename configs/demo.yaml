@@ -8,6 +8,9 @@
 #   3.58 with 4 directions);
 # - the plate tilts at 10 deg/s, not 4: a sliding run costs 2.3x less (the sample slides 2 mm
 #   about 1 deg later; at the adhesion truth 34.7 deg either way, 4 seeds);
+# - the time step is 40 % of the Rayleigh step, not 30 % (the engine's limit; 1.33x fewer steps): at
+#   this data set's truth over 6 seeds the sd of a run was 2.30 / 1.75 deg (repose 200 / 300 g) and
+#   1.67 / 1.70 deg (sliding 20 / 40 g), as with 30 % (measured 2026-12-17, evening session);
 # - 4 seeds at every solution (5), 5 design points per parameter (6), at most 2 refinement rounds (3);
 # - the model with an added effect reuses the friction-only design runs (its points with the effect
 #   off) and adds 5 points over its whole box (model.reuse_base) instead of a design of its own.
@@ -20,6 +23,7 @@ experiments:
 presets:
   fast:
     experiments.sliding.tilt.speed_deg_s: 10.0   # the preset sets the tilt speed (paper.yaml: 4.0)
+    time_step.rayleigh_fraction: 0.4
 
 model:
   verify_seeds: [101, 102, 103, 104]

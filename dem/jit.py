@@ -2,7 +2,8 @@
 
 Every kernel in `dem/` is decorated with `kernel` (serial) or `parallel_kernel` (may use
 ``prange``). ``fastmath`` is restricted so that NaN/Inf checks stay meaningful: the flags allow
-re-association and contraction but not the assumption that no NaN or Inf occurs, nor reciprocal
+contraction (fused multiply-add) and ignoring the sign of zero, but not re-association (it made
+cached and freshly compiled code disagree), nor the assumption that no NaN or Inf occurs, nor reciprocal
 or approximate arithmetic (see FASTMATH). Results are
 deterministic for a given binary because no kernel relies on a thread-order-dependent
 reduction of floating-point values (see docs/engine.md, "Determinism").
@@ -11,7 +12,8 @@ Environment:
 - ``SURROGATE_CAL_NO_CACHE=1`` disables numba's on-disk cache (default: on).
 - The cache lives in ``$SURROGATE_CAL_CACHE`` (default ``~/.cache/surrogate-cal/numba``), in a
   sub-folder named by a hash of every engine source file that compiled code depends on (files
-  with kernels, and files marked ``# kernel constants``). numba only checks the timestamp of the
+  with kernels, and files marked ``# kernel constants``, this one included: its flags are compiled
+  into every kernel). numba only checks the timestamp of the
   file that defines a function, not of the kernels it calls from other files, so without this a
   changed contact law could run with a stale compiled time loop; with it, any change to `dem/`
   (an edit or an upgrade) compiles afresh once (about 20 s) and the next runs load from cache.
@@ -51,7 +53,11 @@ numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
 # No "arcp" (division as multiplication by the reciprocal): for the subnormal numbers that decaying
 # contact histories reach (1e-150 m and below) the reciprocal overflows and 0 * inf gives NaN.
 # No "afn" either (approximate sqrt/exp), so kernels agree with their NumPy references.
-FASTMATH = {"nsz", "contract", "reassoc"}
+# No "reassoc": with it LLVM re-associated sums differently in the in-process JIT and in the object
+# code numba caches, so a run gave other results in a process that compiled the engine than in one
+# that loaded it (docs/engine.md, "Determinism"); without it both agree and the bench is as fast.
+# kernel constants: this file's flags are compiled into every kernel, so it is part of the cache hash.
+FASTMATH = {"nsz", "contract"}
 CACHE = os.environ.get("SURROGATE_CAL_NO_CACHE", "0") != "1"
 
 
