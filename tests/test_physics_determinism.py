@@ -84,3 +84,40 @@ def test_different_seed_differs(reference):
     assert reference["xb"].shape != other["xb"].shape or not np.array_equal(reference["xb"], other["xb"])
     n = min(reference["xb"].shape[0], other["xb"].shape[0])
     assert np.max(np.abs(reference["xb"][:n] - other["xb"][:n])) > 1e-3
+
+
+def _cache_files(folder):
+    return {p: p.stat().st_mtime_ns for p in folder.rglob("*") if p.is_file()}
+
+
+def test_compiled_and_cached_engines_agree(tmp_path):
+    """The engine compiled in a process and the same engine loaded from numba's cache in another
+    give the same bits. (With the fast-math flag ``reassoc`` they did not: LLVM re-associated
+    sums differently in the JIT and in the cached object code, docs/engine.md "Determinism";
+    with ``reassoc`` put back this test fails: the two runs take different numbers of steps.) Two child processes share an empty cache folder: the first compiles
+    and writes it, the second only loads it (no cache file is written or touched). Each runs a
+    small fast-preset funnel test (30 g; funnel, cone and disc walls, clumps, rolling friction)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    env = {**os.environ, "SURROGATE_CAL_CACHE": str(tmp_path / "cache")}
+    for k in ("SURROGATE_CAL_NO_CACHE", "NUMBA_CACHE_DIR", "NUMBA_DISABLE_JIT"):
+        env.pop(k, None)
+    runs = []
+    for name in ("compiled", "cached"):
+        cmd = [sys.executable, "-m", "surrogate_cal.cli", "experiment", "repose", "--config",
+               str(root / "configs" / "demo.yaml"), "--set", "mass_g=30", "--threads", "1",
+               "--out", str(tmp_path / name), "--json"]
+        done = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
+        runs.append((json.loads(done.stdout.strip().splitlines()[-1]), _cache_files(tmp_path / "cache")))
+    (compiled, after_compile), (cached, after_load) = runs
+    assert len(after_compile) > 10, "the first child did not write the engine's cache"
+    assert after_load == after_compile, "the second child compiled instead of loading the cache"
+    assert compiled["simulation"]["steps"] == cached["simulation"]["steps"]
+    assert compiled["simulation"]["rebuilds"] == cached["simulation"]["rebuilds"]
+    assert compiled["details"]["angles_deg"] == cached["details"]["angles_deg"]
+    assert compiled["value"] == cached["value"]
