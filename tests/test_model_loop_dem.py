@@ -10,12 +10,11 @@ On configs/loop.yaml (repose at 200 and 300 g, sliding at 20 and 40 g) unless sa
    fit (5 design points per parameter, 3 verification seeds: 172 runs instead of 240) was tried
    for CI time and failed: with cohesion chi2/dof 3.9 and an unidentified k.
 2. hidden particle-65Mn adhesion, `surrogate-cal demo` (configs/demo.yaml, demo_adhesion.csv: the
-   lean loop, 156 DEM runs): adhesion ranked first, the refit with it consistent with the data
+   lean loop, 124 DEM runs): adhesion ranked first, the refit with it consistent with the data
    (p >= 0.05: with 4 rows and 3 parameters it has 1 degree of freedom, where chi2/dof <= 2 fails
-   16 % of correct models; measured: chi2 2.10, p 0.15 with a warm engine cache, 1.23 on a
-   fresh clone, docs/engine.md "Known break"), the truth k in its interval (measured 2.56e4,
-   95 % 1.83e4-3.28e4; fresh clone 2.97e4, 2.12e4-3.82e4; truth 2.5e4). dem_adhesion.csv is
-   the same truth on loop.yaml.
+   16 % of correct models; measured: chi2 2.58, p 0.11, against 46.9 per dof without it), the
+   truth k in its interval (measured 2.71e4, 95 % 2.07e4-3.35e4; truth 2.5e4). dem_adhesion.csv
+   is the same truth on loop.yaml.
 3. no hidden effect (dem_none.csv): no candidate effect is needed.
 
 Slow (minutes of DEM each): `python -m pytest -m slow tests/test_model_loop_dem.py`.
