@@ -29,16 +29,25 @@ from pathlib import Path
 import numba
 
 
+def engine_sources() -> list[Path]:
+    """The engine's source files that compiled code depends on (relative to `dem/`): those with
+    kernels, and those marked as holding constants that kernels read (a line "# kernel
+    constants" in the file; this one is, for FASTMATH)."""
+    root = Path(__file__).resolve().parent
+    out = []
+    for path in sorted(root.rglob("*.py")):
+        text = path.read_bytes()
+        if b"@kernel" in text or b"@parallel_kernel" in text or b"# kernel constants" in text:
+            out.append(path.relative_to(root))
+    return out
+
+
 def _engine_source_hash() -> str:
     root = Path(__file__).resolve().parent
     h = hashlib.sha256(numba.__version__.encode())
-    for path in sorted(root.rglob("*.py")):
-        text = path.read_bytes()
-        # only sources that compiled code depends on: kernels, and modules marked as holding
-        # constants that kernels read (a line "# kernel constants" in the file)
-        if b"@kernel" in text or b"@parallel_kernel" in text or b"# kernel constants" in text:
-            h.update(str(path.relative_to(root)).encode())
-            h.update(text)
+    for rel in engine_sources():
+        h.update(str(rel).encode())
+        h.update((root / rel).read_bytes())
     return h.hexdigest()[:16]
 
 

@@ -121,3 +121,20 @@ def test_compiled_and_cached_engines_agree(tmp_path):
     assert compiled["simulation"]["rebuilds"] == cached["simulation"]["rebuilds"]
     assert compiled["details"]["angles_deg"] == cached["details"]["angles_deg"]
     assert compiled["value"] == cached["value"]
+
+
+def test_cache_hash_covers_the_compile_flags_and_every_kernel_file():
+    """The cache folder is named by a hash of the files compiled code depends on: every file with
+    a kernel, and dem/jit.py, whose fast-math flags are compiled into all of them (a change of the
+    flags must not load code compiled with the old ones)."""
+    from pathlib import Path
+
+    from dem import jit
+
+    root = Path(jit.__file__).resolve().parent
+    sources = set(jit.engine_sources())
+    assert Path("jit.py") in sources
+    for path in root.rglob("*.py"):
+        if "@kernel" in path.read_text() or "@parallel_kernel" in path.read_text():
+            assert path.relative_to(root) in sources
+    assert {"forces.py", "loop.py", "integrate.py", "neighbors.py"} <= {str(p) for p in sources}
