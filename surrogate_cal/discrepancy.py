@@ -20,12 +20,13 @@ from scipy import stats
 
 def overall(fit: dict) -> str:
     c, dof, p = fit["chi2"], fit["dof"], fit["p_value"]
-    if dof <= 0:
+    if fit.get("fit_dof", dof) <= 0 or dof <= 0:
         return (f"chi-square {c:.2f} with {fit['n_calibrate']} calibration rows and {fit['n_parameters']} parameters: "
                 "no degrees of freedom left, the data cannot test this model (add conditions or tests)")
     verdict = ("consistent with the measurement uncertainties" if p >= 0.01 else
                "the model does not fit the measurements within their uncertainties")
-    return f"chi-square per degree of freedom {c / dof:.2f} ({c:.1f} / {dof}, p = {p:.2g}): {verdict}"
+    return (f"chi-square per degree of freedom {c / dof:.2f} ({c:.1f} / {dof:.2f} effective degrees of freedom, "
+            f"p = {p:.2g}): {verdict}")
 
 
 def outliers(fit: dict, limit: float = 3.0) -> list[str]:

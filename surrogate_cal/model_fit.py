@@ -36,7 +36,11 @@ A model version = the base factors + the effects switched on. Its fit (`fit_mode
    ``refine`` times, those runs join the surrogates' data (replicates at the solution) and steps
    3-4 repeat: the surrogates are then right where it matters (``refine_rounds`` in the result);
 5. parameter 95 % intervals from the surrogates' Jacobian at the solution (linearised, chi-square
-   weights); a parameter the data cannot pin down gets an interval wider than its range.
+   weights); a parameter the data cannot pin down gets an interval wider than its range;
+6. chi-square over the calibration rows of z = (DEM mean - measured) / sqrt(sigma^2 + band^2),
+   referred to its own distribution for a correct model (`goodness`): ``dof`` is its mean (the
+   DEM means carry noise the fit never saw, so it lies between rows - free parameters and rows),
+   ``fit_dof`` the rows minus the parameters the fit could move, ``p_value`` Satterthwaite's.
 """
 
 from __future__ import annotations
@@ -161,10 +165,9 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
               workers: int | None = None, progress=None) -> dict:
     """Fit one model version (module docstring). Returns a dict with the version's effects,
     parameters, intervals, per-row comparison and the objects later stages need (``_state``)."""
-    from scipy.stats import chi2 as chi2_dist
-
     from .calibration import calibration_config, surrogate_spec
     from .doe import to_actual
+    from .goodness import chi2_reference
     from .measurements import condition_sets
     from .pipeline import run_grid
     from .search import slsqp_multistart
@@ -238,11 +241,16 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
                      "residual": res, "z": res / total, "total_sigma": total, "set": j})
     z_cal = np.array([rows[i]["z"] for i in cal_rows])
     chi2 = float(np.sum(z_cal ** 2))
+    J_raw = _jacobian(surs, row_set, cal_rows, x_hat)
+    # the chi-square's own reference: the DEM means at the solution carry noise the fit never saw,
+    # and a parameter at a bound of its range fits nothing (surrogate_cal.goodness)
+    ref = chi2_reference([rows[i]["sigma"] for i in cal_rows], [rows[i]["model_band"] for i in cal_rows],
+                         [row_set[i] for i in cal_rows], J_raw[:, np.abs(x_hat) < 1 - 1e-6])
+    dof = ref.dof
     # linearised parameter intervals (coded -> actual)
-    J = _jacobian(surs, row_set, cal_rows, x_hat) / np.array([rows[i]["total_sigma"] for i in cal_rows])[:, None]
+    J = J_raw / np.array([rows[i]["total_sigma"] for i in cal_rows])[:, None]
     sv = np.linalg.svd(J, compute_uv=False)
-    rank = int(np.sum(sv > 1e-3 * sv.max())) if sv.size and sv.max() > 0 else 0
-    dof = len(cal_rows) - rank  # parameters the data cannot tell apart count once
+    rank = int(np.sum(sv > 1e-3 * sv.max())) if sv.size and sv.max() > 0 else 0  # parameters the data tell apart
     cov = np.linalg.pinv(J.T @ J)
     sd_coded = np.sqrt(np.maximum(np.diag(cov), 0.0))
     intervals = {}
@@ -262,13 +270,14 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     vkey = hashlib.sha256(json.dumps([meas_sha, sorted(effects), preset, names, sec.model_dump()],
                                      sort_keys=True, default=str).encode()).hexdigest()
     store.record_version(vkey, meas_sha, effects, {
-        "chi2": chi2, "dof": dof, "chi2_per_dof": chi2 / dof if dof > 0 else None, "parameters": params,
+        "chi2": chi2, "dof": dof, "fit_dof": ref.fit_dof, "chi2_per_dof": chi2 / dof if dof > 0 else None,
+        "parameters": params,
         "intervals": intervals, "per_test": per_test, "preset": preset})
     return {
         "version": vkey, "measurements_sha256": meas_sha, "per_test": per_test,
         "effects": effects, "parameters": params, "intervals": intervals, "rows": rows,
-        "chi2": chi2, "dof": dof, "chi2_per_dof": chi2 / dof if dof > 0 else float("nan"),
-        "p_value": float(chi2_dist.sf(chi2, dof)) if dof > 0 else float("nan"),
+        "chi2": chi2, "dof": dof, "fit_dof": ref.fit_dof, "chi2_per_dof": chi2 / dof if dof > 0 else float("nan"),
+        "p_value": ref.p_value(chi2),
         "n_calibrate": len(cal_rows), "n_parameters": d, "effective_parameters": rank, "points": int(len(X)),
         "sets": [{"test": t, "conditions": dict(c)} for t, c in sets],
         "dem_runs": int(n_design_runs + verify_runs), "surrogate": sname, "refine_rounds": rounds,
