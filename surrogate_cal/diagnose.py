@@ -131,7 +131,7 @@ def _row_label(fit, i):
 
 def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
     """The verdict in words, the winner, and whether the data can tell the candidates apart."""
-    consistent = fit.get("fit_dof", fit["dof"]) > 0 and fit["p_value"] >= 0.01
+    consistent = fit["fit_dof"] > 0 and fit["p_value"] >= 0.01
     best = ranked[0] if ranked else None
     lines = []
     needed = best is not None and best["z"] >= Z_NEEDED and best["delta_aic"] < -2

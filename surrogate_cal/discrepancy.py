@@ -20,7 +20,7 @@ from scipy import stats
 
 def overall(fit: dict) -> str:
     c, dof, p = fit["chi2"], fit["dof"], fit["p_value"]
-    if fit.get("fit_dof", dof) <= 0 or dof <= 0:
+    if fit["fit_dof"] <= 0 or dof <= 0:
         return (f"chi-square {c:.2f} with {fit['n_calibrate']} calibration rows and {fit['n_parameters']} parameters: "
                 "no degrees of freedom left, the data cannot test this model (add conditions or tests)")
     verdict = ("consistent with the measurement uncertainties" if p >= 0.01 else
