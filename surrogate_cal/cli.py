@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -152,8 +153,14 @@ def cmd_sweep(args) -> int:
     if args.json:
         print(json.dumps(res))
     else:
+        stale = ""
+        if res["stale"]:
+            from surrogate_cal.store import REUSE_STALE_ENV
+
+            how = "reused as asked" if os.environ.get(REUSE_STALE_ENV) == "1" else "run again"
+            stale = f" ({res['stale']} stored by another engine version: {how})"
         print(f"sweep: {res['total']} runs, {res['done']} done ({res['cached']} from the store), "
-              f"{res['failed']} failed; store {res['store']}")
+              f"{res['failed']} failed{stale}; store {res['store']}")
         for name, d in res["designs"].items():
             for e in d["errors"]:
                 print(f"  failed ({name}, seed {e['seed']}, {e['params']}): {e['error_type']}: {e['error'][:200]}")
@@ -432,6 +439,16 @@ def _config_seed(path) -> int:
     return int(seed) if isinstance(seed, int) else 1
 
 
+STORE_COMMANDS = ("sweep", "run", "fit", "search", "verify", "compare", "adaptive", "diagnose", "validate", "demo",
+                  "synth")
+
+
+def _reuse_flag(parser) -> None:
+    parser.add_argument("--reuse-stale-runs", action="store_true",
+                        help="reuse stored runs that another engine version made (default: run them again, "
+                             "and leave them out of fits, with a warning)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="surrogate-cal",
@@ -570,6 +587,8 @@ def build_parser() -> argparse.ArgumentParser:
                            help="switch on an effect (dem.effects) for this calibration (repeatable)")
         g.add_argument("--json", action="store_true", help="print one JSON object")
         g.set_defaults(func=func)
+    for name in STORE_COMMANDS:
+        _reuse_flag(sub.choices[name])
     return p
 
 
@@ -582,6 +601,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
+    from surrogate_cal.store import REUSE_STALE_ENV
+
+    before = os.environ.get(REUSE_STALE_ENV)
+    if getattr(args, "reuse_stale_runs", False):  # every store this command opens reuses stale runs
+        os.environ[REUSE_STALE_ENV] = "1"
     try:
         return args.func(args)
     except ConfigError as exc:
@@ -593,6 +617,11 @@ def main(argv: list[str] | None = None) -> int:
     except MeasurementError as exc:
         print(f"surrogate-cal: measurement failed: {exc}", file=sys.stderr)
         return 3
+    finally:
+        if before is None:
+            os.environ.pop(REUSE_STALE_ENV, None)
+        else:
+            os.environ[REUSE_STALE_ENV] = before
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .calibration import calibration_config, design_points
-from .store import ResultsStore
+from .store import ResultsStore, stale_message
 from .sweep import SweepSummary, run_sweep
 
 
@@ -24,11 +24,13 @@ def store_for(raw: dict, out: str | os.PathLike) -> ResultsStore:
 
 
 def sweep_stage(raw: dict, preset: str | None, out: str | os.PathLike, designs=None, workers: int | None = None,
-                scheduler: str | None = None, retry_failed: bool = False, progress=None) -> dict:
+                scheduler: str | None = None, retry_failed: bool = False, progress=None,
+                reuse_stale_runs: bool | None = None) -> dict:
     """Run every design point of the chosen designs (default: all) into the store under ``out``.
 
-    Returns ``{"total", "done", "cached", "failed", "ran", "designs": {name: summary}}``.
+    Returns ``{"total", "done", "cached", "failed", "ran", "stale", "designs": {name: summary}}``.
     ``progress(design_name, summary, remaining, eta_s)`` after each finished run.
+    ``reuse_stale_runs``: reuse stored runs another engine version made (`run_sweep`).
     """
     cal = calibration_config(raw)
     names = list(cal.designs) if not designs else list(designs)
@@ -43,13 +45,16 @@ def sweep_stage(raw: dict, preset: str | None, out: str | os.PathLike, designs=N
         _, points = design_points(raw, cal.designs[name])
         cb = None if progress is None else (lambda s, rem, eta, _n=name: progress(_n, s, rem, eta))
         per[name] = run_sweep(raw, points, store, preset=preset, workers=workers or cal.workers,
-                              scheduler=scheduler or cal.scheduler, retry_failed=retry_failed, progress=cb)
-    totals = {k: sum(getattr(s, k) for s in per.values()) for k in ("total", "done", "cached", "failed", "ran")}
+                              scheduler=scheduler or cal.scheduler, retry_failed=retry_failed, progress=cb,
+                              reuse_stale_runs=reuse_stale_runs)
+    totals = {k: sum(getattr(s, k) for s in per.values()) for k in ("total", "done", "cached", "failed", "ran", "stale")}
     return {**totals, "store": str(store.path), "designs": {n: s.to_dict() for n, s in per.items()}}
 
 
 def design_data(raw: dict, preset: str | None, out, name: str):
-    """(design spec, Design, coded X, y, rows, warnings) of a design's finished runs in the store."""
+    """(design spec, Design, coded X, y, rows, warnings) of a design's finished runs in the store;
+    runs another engine version made are left out with a warning, unless the store reuses them
+    (`ResultsStore.reuse_stale_runs`), which also warns."""
     from .doe import to_coded
     from .sweep import plan
 
@@ -58,9 +63,13 @@ def design_data(raw: dict, preset: str | None, out, name: str):
     design, points = design_points(raw, spec)
     planned = plan(raw, points, preset)
     store = ResultsStore(Path(out) / cal.store)
-    rows, warnings = [], []
+    rows, warnings, stale = [], [], []
     for p in planned:
         r = store.get(p.key)
+        if r is not None and r["status"] == "done" and store.is_stale(r):
+            stale.append(r)
+            if not store.reuse_stale_runs:
+                continue
         if r is None or r["status"] == "running":
             warnings.append(f"{name}: run {p.point.param_dict} seed {p.point.seed} is not in the store; run the sweep first")
         elif r["status"] == "failed" or r["value"] is None:
@@ -68,6 +77,14 @@ def design_data(raw: dict, preset: str | None, out, name: str):
                             f"{(r['error'] or 'no value')[:120]}); left out of the fit")
         else:
             rows.append(r)
+    if stale:
+        text = f"{name}: " + stale_message(store.path, stale, store.engine_version, store.reuse_stale_runs,
+                                           "leaving them out of the fit (run the sweep again to replace them)")
+        if not rows:
+            from dem.errors import ConfigError
+
+            raise ConfigError(f"design {text}")
+        warnings.append(text)
     X = to_coded(np.array([[r["params"][f] for f in spec.factors] for r in rows], float).reshape(-1, len(spec.factors)),
                  design.factors)
     y = np.array([r["value"] for r in rows], float)
@@ -236,7 +253,7 @@ def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=None, t
 def _provenance(raw: dict, preset: str | None, fits: dict, verify_seeds=None) -> dict:
     """What a reader needs to reproduce the report: the config file's SHA-256, the preset's
     targets with their notes, per design the experiment, the run config hash(es), the seeds and
-    the DEM time spent, and the verification seeds."""
+    the DEM time spent, the engine version(s) of its runs, and the verification seeds."""
     import hashlib
 
     cal = calibration_config(raw)
@@ -250,6 +267,7 @@ def _provenance(raw: dict, preset: str | None, fits: dict, verify_seeds=None) ->
             "experiment": f["spec"].experiment,
             "design": f["spec"].design,
             "config_hash": sorted({r["config_hash"] for r in f["rows"]}),
+            "engine_version": sorted({r["engine_version"] or "unknown" for r in f["rows"]}),
             "seeds": sorted({r["seed"] for r in f["rows"]}),
             "runs_used": len(f["rows"]),
             "dem_seconds_total": float(sum(secs)),

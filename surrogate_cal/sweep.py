@@ -6,10 +6,16 @@ again; a stored failure is not retried unless ``retry_failed``), runs the rest i
 (``workers``, default: the CPU count) or on a Dask cluster (``scheduler`` address), and writes each
 finished or failed run to the store as soon as it returns. Only this process writes to the store,
 so workers never contend for it; a sweep killed at any moment resumes where it stopped.
+
+A stored run made by another engine version (`dem.versions.engine_version`; store.py) is not a
+cache hit: it is run again and replaced, with a warning naming the count and the versions, unless
+``reuse_stale_runs`` (default: the store's setting; CLI ``--reuse-stale-runs``) reuses it, also
+with a warning. Each run is stored with the engine version of the worker that made it.
 """
 
 from __future__ import annotations
 
+import logging
 import multiprocessing
 import os
 import time
@@ -22,7 +28,9 @@ from typing import Any, Callable
 
 from dem.errors import ConfigError
 
-from .store import ResultsStore, run_key
+from .store import ResultsStore, run_key, stale_message
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -62,20 +70,23 @@ class Planned:
 @dataclass
 class SweepSummary:
     """Counts of a sweep: ``total`` points, ``done`` (finished now or before), ``cached`` (of those,
-    found in the store), ``failed`` (now or before), ``ran`` (executed by this call)."""
+    found in the store), ``failed`` (now or before), ``ran`` (executed by this call), ``stale``
+    (stored runs another engine version made: run again, or reused with ``reuse_stale_runs``)."""
 
     total: int = 0
     done: int = 0
     cached: int = 0
     failed: int = 0
     ran: int = 0
+    stale: int = 0
     wall_seconds: float = 0.0
     keys: list[str] = field(default_factory=list)
     errors: list[dict[str, Any]] = field(default_factory=list)
+    worker_engines: dict[str, int] = field(default_factory=dict)  # runs made by workers of another engine version
 
     def to_dict(self) -> dict[str, Any]:
         return {"total": self.total, "done": self.done, "cached": self.cached, "failed": self.failed,
-                "ran": self.ran, "wall_seconds": self.wall_seconds, "errors": self.errors}
+                "ran": self.ran, "stale": self.stale, "wall_seconds": self.wall_seconds, "errors": self.errors}
 
 
 def plan(raw: Mapping, points, preset: str | None = None, sets=()) -> list[Planned]:
@@ -93,38 +104,53 @@ def plan(raw: Mapping, points, preset: str | None = None, sets=()) -> list[Plann
 
 
 def _execute(raw: dict, experiment: str, preset: str | None, sets: tuple, seed: int) -> dict[str, Any]:
-    """Worker body: run one experiment; never raises (errors come back as data)."""
+    """Worker body: run one experiment; never raises (errors come back as data). The result names
+    the engine version of this worker process."""
+    from dem.versions import engine_version
     from experiments.run import run_experiment
 
+    version = engine_version()  # before the run, as near as can be to when the engine's code was read
     t0 = time.perf_counter()
     try:
         res = run_experiment(raw, experiment, preset, sets, seed, None)
-        return {"status": "done", "value": res.value, "unit": res.unit, "result": res.to_dict(),
-                "wall_seconds": res.wall_seconds}
+        out = {"status": "done", "value": res.value, "unit": res.unit, "result": res.to_dict(),
+               "wall_seconds": res.wall_seconds}
     except Exception as exc:  # a failed run is data for the store, not a crash of the sweep
         kind = type(exc).__name__
         msg = str(exc) if str(exc) else traceback.format_exc(limit=3)
-        return {"status": "failed", "error_type": kind, "error": msg, "wall_seconds": time.perf_counter() - t0}
+        out = {"status": "failed", "error_type": kind, "error": msg, "wall_seconds": time.perf_counter() - t0}
+    out["engine_version"] = version
+    return out
 
 
 def run_sweep(raw: Mapping, points, store: ResultsStore, preset: str | None = None, sets=(),
               workers: int | None = None, scheduler: str | None = None, retry_failed: bool = False,
-              progress: Callable[[SweepSummary, int, float | None], None] | None = None) -> SweepSummary:
-    """Run every point not yet in the store; returns the `SweepSummary`.
+              progress: Callable[[SweepSummary, int, float | None], None] | None = None,
+              reuse_stale_runs: bool | None = None) -> SweepSummary:
+    """Run every point not yet in the store made by this engine version; returns the `SweepSummary`.
 
     ``progress(summary, remaining, eta_seconds)`` is called after each finished run.
+    ``reuse_stale_runs``: reuse stored runs another engine version made (default: the store's
+    setting, `ResultsStore.reuse_stale_runs`).
     """
     t_start = time.perf_counter()
     raw = dict(raw)
+    reuse = store.reuse_stale_runs if reuse_stale_runs is None else reuse_stale_runs
     planned = plan(raw, points, preset, sets)
     summary = SweepSummary(total=len(planned), keys=[p.key for p in planned])
     todo: list[Planned] = []
+    stale: list[dict] = []
     seen = set()
     for p in planned:
         if p.key in seen:  # the same point listed twice runs once
             continue
         seen.add(p.key)
         row = store.get(p.key)
+        if row is not None and row["status"] != "running" and store.is_stale(row):
+            stale.append(row)
+            if not reuse:
+                todo.append(p)
+                continue
         if row is not None and row["status"] == "done":
             summary.done += 1
             summary.cached += 1
@@ -135,6 +161,10 @@ def run_sweep(raw: Mapping, points, store: ResultsStore, preset: str | None = No
         else:
             todo.append(p)
     summary.total = len(seen)
+    summary.stale = len(stale)
+    if stale:
+        log.warning(stale_message(store.path, stale, store.engine_version, reuse,
+                                  "running them again (their new results replace them)"))
     if progress is not None:
         progress(summary, len(todo), None)
     if todo:
@@ -142,18 +172,27 @@ def run_sweep(raw: Mapping, points, store: ResultsStore, preset: str | None = No
             _run_dask(raw, todo, store, preset, sets, scheduler, summary, progress, t_start)
         else:
             _run_local(raw, todo, store, preset, sets, workers, summary, progress, t_start)
+    if summary.worker_engines:
+        made = ", ".join(f"{v}: {n}" for v, n in sorted(summary.worker_engines.items()))
+        log.warning(f"results store {store.path}: workers ran another engine version than this process "
+                    f"({store.engine_version}) and their runs are stored under theirs ({made}), so the next sweep "
+                    "here counts them as stale; fix: run the workers from the same checkout and library versions "
+                    "(or do not edit dem/ or experiments/ during a sweep)")
     summary.wall_seconds = time.perf_counter() - t_start
     return summary
 
 
 def _record(store: ResultsStore, p: Planned, out: dict, summary: SweepSummary) -> None:
     args = (p.key, p.point.experiment, p.config_hash, p.point.param_dict, p.point.seed, p.preset)
+    version = out.get("engine_version") or store.engine_version  # a worker that died reported none
+    if version != store.engine_version:
+        summary.worker_engines[version] = summary.worker_engines.get(version, 0) + 1
     summary.ran += 1
     if out["status"] == "done":
-        store.record_done(*args, out["value"], out["unit"], out["result"], out["wall_seconds"])
+        store.record_done(*args, out["value"], out["unit"], out["result"], out["wall_seconds"], version)
         summary.done += 1
     else:
-        store.record_failed(*args, out["error_type"], out["error"], out["wall_seconds"])
+        store.record_failed(*args, out["error_type"], out["error"], out["wall_seconds"], version)
         summary.failed += 1
         summary.errors.append({"key": p.key, "params": p.point.param_dict, "seed": p.point.seed,
                                "error_type": out["error_type"], "error": out["error"]})
