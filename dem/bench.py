@@ -104,7 +104,7 @@ def run_bench(
         )
     state = sim.neighbour_state()
     pairs = state["nbr"].shape[0]
-    touching = int(np.count_nonzero(state["pj"][:, 7]))
+    touching = int(np.count_nonzero(state["ptouch"]))
     timed = segments[1]
     alive = sim.n_alive
     z = sim.xs[sim.salive, 2]

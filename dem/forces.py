@@ -4,9 +4,10 @@ Two passes keep the result independent of the thread count (no atomics, no races
 
 1. `sphere_pair_forces` (parallel over spheres i) evaluates every listed pair (i, j) once; it
    sums what acts on i into per-sphere totals (only the thread owning i writes them) and stores
-   what acts on j in the pair's slot.
+   what acts on j in the pair's slot. Slots are laid out by partner j (`rslot`, from
+   `dem.neighbors.reverse_index`), so that the second pass reads them in sequence.
 2. `body_forces` (parallel over bodies) adds, for every sphere of a body, the slots of the pairs
-   where it is j (via the reverse index, in pair order), evaluates its wall contacts, adds
+   where it is j (contiguous, in pair order), evaluates its wall contacts, adds
    gravity and the capped type A rolling torque, and writes the body force and torque. Wall-contact
    forces go to per-pair slots too; `wall_totals` sums them per wall in a fixed order.
 
@@ -35,21 +36,29 @@ from .walls.geometry import FEATURE_EDGE, closest_point
 ERR_NAN = 1
 ERR_OVERLAP = 2
 ERR_SPEED = 4
-PJ_WIDTH = 12  # columns of the per-pair partner slot (see sphere_pair_forces)
-HIST_WIDTH = 6  # per contact: tangential displacement (0:3, m), type C rolling moment (3:6, N m)
+PJ_WIDTH = 9  # columns of the per-pair partner slot (see sphere_pair_forces)
+# per contact: tangential displacement (0:3, m), and with type C rolling its moment (3:6, N m)
+HIST_WIDTH = 6
+
+
+@kernel
+def history_width(roll_code):
+    """Columns of per-contact history the model needs: 6 with type C rolling, else 3 (a narrower
+    history keeps the pair arrays in cache)."""
+    return HIST_WIDTH if roll_code == ROLL_TYPE_C else 3
 
 
 @parallel_kernel
 def sphere_pair_forces(
     start, nbr, hist, xs, vs, ws, rs, sbody, smat, salive, xb, bmass, table,
-    tang_code, roll_code, dt, max_overlap, fs, ts, trs, ms, pj, err,
+    tang_code, roll_code, dt, max_overlap, fs, ts, trs, ms, rslot, pj, ptouch, err,
 ):
     """Evaluate all listed sphere pairs; results go to the per-pair slots.
 
     Parameters (arrays are float64 unless said)
     ----------
     start (ns+1,) int64, nbr (np,) int64 : half Verlet list (pairs owned by i, partners j)
-    hist (np, 3) : tangential displacement per pair (m), updated in place
+    hist (np, history_width(roll_code)) : contact history per pair (see HIST_WIDTH), updated in place
     xs, vs, ws (ns, 3) : sphere centre, velocity (m/s) and angular velocity (rad/s)
     rs (ns,) : radius (m); sbody, smat (ns,) int64 : owning body, material; salive (ns,) bool
     xb (nb, 3) : body centres of mass; bmass (nb,) kg
@@ -59,19 +68,22 @@ def sphere_pair_forces(
     fs, ts, trs (ns, 3), ms (ns,) : per sphere i, the sum over the pairs it owns of the
         force, the tangential torque about its centre, the cdt rolling torque and the type A
         rolling moment over the pairs it owns (only the thread handling i writes them)
-    pj (np, PJ_WIDTH) : per pair, what acts on j: force (0:3), tangential torque about j's centre
-        (3:6), type A rolling moment (6), 1.0 if the pair is in contact else 0.0 (7), cdt rolling
-        torque (8:11)
+    rslot (np,) int64 : slot of pair k in pj and ptouch (slots grouped by partner j)
+    pj (np, PJ_WIDTH) : per slot, what acts on j: force (0:3), tangential torque about j's centre
+        (3:6), cdt or type C rolling torque (6:9), or the type A rolling moment (6)
+    ptouch (np,) uint8 : per slot, 1 if the pair is in contact, else 0 (pj is then stale)
     err (4,) int64 : [flags, sphere index, -, overlap partner: sphere + 1, or -(wall + 1)]
     """
     ns = xs.shape[0]
+    hw = hist.shape[1]
     for i in prange(ns):
         sfx = sfy = sfz = 0.0
         stx = sty = stz = 0.0
         srx = sry = srz = 0.0
         smr = 0.0
         for k in range(start[i], start[i + 1]):
-            pj[k, 7] = 0.0
+            q = rslot[k]
+            ptouch[q] = 0
             j = nbr[k]
             if not (salive[i] and salive[j]):
                 continue
@@ -83,9 +95,9 @@ def sphere_pair_forces(
             rj = rs[j]
             rsum = ri + rj
             if d2 >= rsum * rsum:
-                if hist[k, 0] != 0.0 or hist[k, 1] != 0.0 or hist[k, 2] != 0.0 or hist[k, 3] != 0.0 \
-                        or hist[k, 4] != 0.0 or hist[k, 5] != 0.0:
-                    for c in range(HIST_WIDTH):
+                if hist[k, 0] != 0.0 or hist[k, 1] != 0.0 or hist[k, 2] != 0.0 or (
+                        hw > 3 and (hist[k, 3] != 0.0 or hist[k, 4] != 0.0 or hist[k, 5] != 0.0)):
+                    for c in range(hw):
                         hist[k, c] = 0.0
                 continue
             d = math.sqrt(d2)
@@ -171,17 +183,19 @@ def sphere_pair_forces(
             srx -= rx
             sry -= ry
             srz -= rz
-            pj[k, 8] = rx
-            pj[k, 9] = ry
-            pj[k, 10] = rz
-            pj[k, 0] = -fx
-            pj[k, 1] = -fy
-            pj[k, 2] = -fz
-            pj[k, 3] = tjx
-            pj[k, 4] = tjy
-            pj[k, 5] = tjz
-            pj[k, 6] = mrj
-            pj[k, 7] = 1.0
+            pj[q, 0] = -fx
+            pj[q, 1] = -fy
+            pj[q, 2] = -fz
+            pj[q, 3] = tjx
+            pj[q, 4] = tjy
+            pj[q, 5] = tjz
+            if roll_code == ROLL_TYPE_A:
+                pj[q, 6] = mrj
+            else:
+                pj[q, 6] = rx
+                pj[q, 7] = ry
+                pj[q, 8] = rz
+            ptouch[q] = 1
         fs[i, 0] = sfx
         fs[i, 1] = sfy
         fs[i, 2] = sfz
@@ -336,7 +350,7 @@ def _capped_rolling(
 @parallel_kernel
 def body_forces(
     bstart, balive, xb, lb, wb, bq, bprin, bclump, bmass, gravity,
-    rstart, rpair, fs, ts, trs, ms, pj,
+    rstart, fs, ts, trs, ms, pj, ptouch,
     wstart, welem, whist, wtouch, wf, wcp, etype, geo, ewall, wmat, wvel, wom, wpivot,
     xs, vs, ws, rs, smat, salive, table, tang_code, roll_code, dt, max_overlap,
     fb, tb, err,
@@ -347,6 +361,7 @@ def body_forces(
     wtouch (n_wall_pairs,) uint8 : 1 where a wall pair is in contact (after mesh de-duplication).
     """
     nb = bstart.shape[0] - 1
+    hw = whist.shape[1]
     for b in prange(nb):
         if not balive[b]:
             for c in range(3):
@@ -365,19 +380,23 @@ def body_forces(
             rty += trs[s, 1]
             rtz += trs[s, 2]
             mroll += ms[s]
-            for kk in range(rstart[s], rstart[s + 1]):
-                k = rpair[kk]
-                if pj[k, 7] != 0.0:
-                    sfx += pj[k, 0]
-                    sfy += pj[k, 1]
-                    sfz += pj[k, 2]
-                    stx += pj[k, 3]
-                    sty += pj[k, 4]
-                    stz += pj[k, 5]
-                    mroll += pj[k, 6]
-                    rtx += pj[k, 8]
-                    rty += pj[k, 9]
-                    rtz += pj[k, 10]
+            # weighted by the contact flag (exact: 1 x f + s = f + s, 0 x f + s = s for the finite
+            # stale slots of pairs not in contact) instead of a branch that half of the slots
+            # would mispredict
+            for q in range(rstart[s], rstart[s + 1]):
+                on = float(ptouch[q])
+                sfx += on * pj[q, 0]
+                sfy += on * pj[q, 1]
+                sfz += on * pj[q, 2]
+                stx += on * pj[q, 3]
+                sty += on * pj[q, 4]
+                stz += on * pj[q, 5]
+                if roll_code == ROLL_TYPE_A:
+                    mroll += on * pj[q, 6]
+                else:
+                    rtx += on * pj[q, 6]
+                    rty += on * pj[q, 7]
+                    rtz += on * pj[q, 8]
             # wall contacts: faces and analytic elements first, then mesh edges/vertices, deepest
             # first, that are not within a sphere radius of an accepted contact on the same wall.
             # Deepest first: a shallow graze on the edge of a neighbouring triangle (at a wedge's
@@ -399,7 +418,7 @@ def body_forces(
                     is_edge = etype[e] == TRIANGLE and feature == FEATURE_EDGE
                     wtouch[k] = 0
                     if dist >= r:
-                        for c in range(HIST_WIDTH):
+                        for c in range(hw):
                             whist[k, c] = 0.0
                         continue
                     if sweep == 0 and is_edge:
@@ -421,7 +440,7 @@ def body_forces(
                                     dup = True
                                     break
                         if dup:
-                            for c in range(HIST_WIDTH):
+                            for c in range(hw):
                                 whist[k, c] = 0.0
                             continue
                     if r - dist > max_overlap * r:
@@ -429,16 +448,20 @@ def body_forces(
                         err[1] = s
                         err[3] = -(ewall[e] + 1)
                     w = ewall[e]
+                    h3 = h4 = h5 = 0.0
+                    if hw > 3:
+                        h3, h4, h5 = whist[k, 3], whist[k, 4], whist[k, 5]
                     (cfx, cfy, cfz, ctx, cty, ctz, cm, crx, cry, crz,
-                     whist[k, 0], whist[k, 1], whist[k, 2], whist[k, 3], whist[k, 4], whist[k, 5]) = _wall_contact(
+                     whist[k, 0], whist[k, 1], whist[k, 2], h3, h4, h5) = _wall_contact(
                         cx, cy, cz, nx, ny, nz, dist, xs[s, 0], xs[s, 1], xs[s, 2],
                         vs[s, 0], vs[s, 1], vs[s, 2], ws[s, 0], ws[s, 1], ws[s, 2], r,
                         xb[b, 0], xb[b, 1], xb[b, 2], bmass[b],
                         wvel[w, 0], wvel[w, 1], wvel[w, 2], wom[w, 0], wom[w, 1], wom[w, 2],
                         wpivot[w, 0], wpivot[w, 1], wpivot[w, 2], table[smat[s], wmat[w]],
-                        whist[k, 0], whist[k, 1], whist[k, 2], whist[k, 3], whist[k, 4], whist[k, 5],
-                        tang_code, roll_code, dt,
+                        whist[k, 0], whist[k, 1], whist[k, 2], h3, h4, h5, tang_code, roll_code, dt,
                     )
+                    if hw > 3:
+                        whist[k, 3], whist[k, 4], whist[k, 5] = h3, h4, h5
                     wf[k, 0] = cfx
                     wf[k, 1] = cfy
                     wf[k, 2] = cfz

@@ -6,7 +6,7 @@ Neighbour lists are rebuilt inside the loop when the skin is used up; because re
 new arrays, the list state travels as a tuple that the call returns.
 
 The list state tuple ``nl`` holds, in order:
-    start, nbr, hist, rstart, rpair, pj, fs, ts, trs, ms            (sphere pairs; fs, ts, trs, ms per sphere)
+    start, nbr, hist, rstart, rslot, pj, ptouch, fs, ts, trs, ms    (sphere pairs; fs, ts, trs, ms per sphere)
     wstart, welem, whist, wtouch, wf, wcp                           (sphere-wall pairs)
     xs_ref (ns, 3), wq_ref (nw, 4), wt_ref (nw, 3)                   (poses at the last build)
 """
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .forces import HIST_WIDTH, PJ_WIDTH, body_forces, sphere_pair_forces, wall_totals
+from .forces import PJ_WIDTH, body_forces, sphere_pair_forces, wall_totals
 from .integrate import drift, kick
 from .jit import kernel
 from .neighbors import build_sphere_pairs, build_wall_pairs, grid_dims, reverse_index, transfer_history
@@ -23,7 +23,7 @@ from .walls.motion import advance_walls, max_wall_displacement
 
 # names of the entries of the neighbour state tuple, in order (the docstring above explains them)
 NL_FIELDS = (
-    "start", "nbr", "hist", "rstart", "rpair", "pj", "fs", "ts", "trs", "ms",
+    "start", "nbr", "hist", "rstart", "rslot", "pj", "ptouch", "fs", "ts", "trs", "ms",
     "wstart", "welem", "whist", "wtouch", "wf", "wcp",
     "xs_ref", "wq_ref", "wt_ref",
 )
@@ -35,13 +35,15 @@ C_REMOVED = 2
 
 
 @kernel
-def empty_lists(ns, nw):
-    """A neighbour state that forces a build at the first step."""
+def empty_lists(ns, nw, hist_width):
+    """A neighbour state that forces a build at the first step (contact history of
+    ``hist_width`` columns, `dem.forces.history_width`)."""
     z = np.zeros(ns + 1, dtype=np.int64)
     e = np.empty(0, dtype=np.int64)
-    h = np.empty((0, HIST_WIDTH))
+    h = np.empty((0, hist_width))
     return (
-        z, e, h, z.copy(), e.copy(), np.empty((0, PJ_WIDTH)), np.zeros((ns, 3)), np.zeros((ns, 3)),
+        z, e, h, z.copy(), e.copy(), np.empty((0, PJ_WIDTH)), np.empty(0, dtype=np.uint8),
+        np.zeros((ns, 3)), np.zeros((ns, 3)),
         np.zeros((ns, 3)), np.zeros(ns),
         z.copy(), e.copy(), h.copy(), np.empty(0, dtype=np.uint8), np.empty((0, 3)), np.empty((0, 3)),
         np.full((ns, 3), np.inf), np.zeros((nw, 4)), np.zeros((nw, 3)),
@@ -86,21 +88,21 @@ def particle_grid(xs, salive, lower, upper, cell_size):
 def rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, r_max, etype, geo, wq, wt):
     """New sphere and wall lists at the current positions, history carried over."""
     lower, upper, cell_size, dims = particle_grid(xs, salive, lower, upper, cell_size)
-    (start, nbr, hist, _rs, _rp, _pj, _fs, _ts, _trs, _ms,
+    (start, nbr, hist, _rs, _rp, _pj, _pt, _fs, _ts, _trs, _ms,
      wstart, welem, whist, _wt, _wf, _wcp, _xr, _qr, _tr) = nl
     ns = xs.shape[0]
     n_start, n_nbr = build_sphere_pairs(xs, rs, sbody, salive, skin, lower, cell_size, dims)
-    n_hist = np.empty((n_nbr.shape[0], HIST_WIDTH))
+    n_hist = np.empty((n_nbr.shape[0], hist.shape[1]))
     transfer_history(start, nbr, hist, n_start, n_nbr, n_hist)
-    rstart, rpair = reverse_index(n_start, n_nbr, ns)
+    rstart, rslot = reverse_index(n_start, n_nbr, ns)
     np_ = n_nbr.shape[0]
     w_start, w_elem = build_wall_pairs(xs, rs, salive, skin, etype, geo, lower, upper, cell_size, dims, r_max)
-    w_hist = np.empty((w_elem.shape[0], HIST_WIDTH))
+    w_hist = np.empty((w_elem.shape[0], whist.shape[1]))
     transfer_history(wstart, welem, whist, w_start, w_elem, w_hist)
     nw_ = w_elem.shape[0]
     return (
-        n_start, n_nbr, n_hist, rstart, rpair,
-        np.zeros((np_, PJ_WIDTH)), np.zeros((ns, 3)), np.zeros((ns, 3)), np.zeros((ns, 3)), np.zeros(ns),
+        n_start, n_nbr, n_hist, rstart, rslot,
+        np.zeros((np_, PJ_WIDTH)), np.zeros(np_, dtype=np.uint8), np.zeros((ns, 3)), np.zeros((ns, 3)), np.zeros((ns, 3)), np.zeros(ns),
         w_start, w_elem, w_hist, np.zeros(nw_, dtype=np.uint8), np.zeros((nw_, 3)), np.zeros((nw_, 3)),
         xs.copy(), wq.copy(), wt.copy(),
     )
@@ -132,7 +134,7 @@ def run_segment(
     n_walls = wq.shape[0]
     for it in range(n_steps):
         t = t0 + it * dt
-        (start, nbr, hist, rstart, rpair, pj, fs, ts, trs, ms,
+        (start, nbr, hist, rstart, rslot, pj, ptouch, fs, ts, trs, ms,
          wstart, welem, whist, wtouch, wf, wcp, xs_ref, wq_ref, wt_ref) = nl
         kick(vb, lb, wb, fb, tb, bmass, bprin, bq, bclump, balive, half)
         removed = drift(
@@ -155,17 +157,17 @@ def run_segment(
                 need = True
         if need:
             nl = rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, r_max, etype, geo, wq, wt)
-            (start, nbr, hist, rstart, rpair, pj, fs, ts, trs, ms,
+            (start, nbr, hist, rstart, rslot, pj, ptouch, fs, ts, trs, ms,
              wstart, welem, whist, wtouch, wf, wcp, xs_ref, wq_ref, wt_ref) = nl
             counters[C_REBUILDS] += 1
             need = False
         sphere_pair_forces(
             start, nbr, hist, xs, vs, ws, rs, sbody, smat, salive, xb, bmass, table,
-            tang_code, roll_code, dt, max_overlap, fs, ts, trs, ms, pj, err,
+            tang_code, roll_code, dt, max_overlap, fs, ts, trs, ms, rslot, pj, ptouch, err,
         )
         body_forces(
             bstart, balive, xb, lb, wb, bq, bprin, bclump, bmass, gravity,
-            rstart, rpair, fs, ts, trs, ms, pj,
+            rstart, fs, ts, trs, ms, pj, ptouch,
             wstart, welem, whist, wtouch, wf, wcp, etype, geo, ewall, wmat, wvel, wom, wpivot,
             xs, vs, ws, rs, smat, salive, table, tang_code, roll_code, dt, max_overlap,
             fb, tb, err,

@@ -170,9 +170,10 @@ def build_sphere_pairs(xs, rs, body, alive, skin, lower, cell_size, dims):
 
 @kernel
 def reverse_index(start, nbr, ns):
-    """For each sphere j, the pair indices k where it is the second member, ascending.
+    """Slots of the pairs grouped by their second member j, in pair order within a group.
 
-    Returns (rstart (ns+1,), rpair (n_pairs,)).
+    Returns (rstart (ns+1,), rslot (n_pairs,)): the pairs where sphere j is the partner have the
+    slots rstart[j]:rstart[j+1]; rslot[k] is the slot of pair k.
     """
     rstart = np.zeros(ns + 1, dtype=np.int64)
     for k in range(nbr.shape[0]):
@@ -180,13 +181,13 @@ def reverse_index(start, nbr, ns):
     for j in range(ns):
         rstart[j + 1] += rstart[j]
     fill = rstart[:ns].copy()
-    rpair = np.empty(nbr.shape[0], dtype=np.int64)
+    rslot = np.empty(nbr.shape[0], dtype=np.int64)
     for i in range(ns):
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
-            rpair[fill[j]] = k
+            rslot[k] = fill[j]
             fill[j] += 1
-    return rstart, rpair
+    return rstart, rslot
 
 
 @parallel_kernel
