@@ -1,5 +1,9 @@
 """Contact force kernels: the sphere-pair loop, wall contacts and the gather onto bodies.
 
+The physics of a contact is `dem.contact.law.contact_law`, the same for sphere pairs and walls;
+this module supplies each contact's geometry (overlap, normal, contact-point velocities,
+effective radius and mass) and sums the results onto spheres, bodies and walls.
+
 Two passes keep the result independent of the thread count (no atomics, no races):
 
 1. `sphere_pair_forces` (parallel over spheres i) evaluates every listed pair (i, j) once; it
@@ -21,13 +25,11 @@ import math
 from numba import prange
 
 from .contact.cohesion import lens_area, wall_area
-from .contact.jkr import jkr_attraction
-from .contact.hertz import hertz_normal
-from .contact.mindlin import mindlin_tangential
-from .contact.models import ROLL_CDT, ROLL_TYPE_A, ROLL_TYPE_C, TANG_MINDLIN
-from .contact.rolling import cdt_torque, type_a_magnitude, type_c_torque
+from .contact.law import contact_law
+from .contact.models import ROLL_TYPE_A, ROLL_TYPE_C
+from .contact.rolling import type_a_magnitude
 from .jit import kernel, parallel_kernel
-from .materials import P_BETA, P_COH, P_ESTAR, P_ETA_R, P_GAMMA, P_GSTAR, P_MU_R, P_MU_S
+from .materials import P_COH, P_MU_R
 from .walls.elements import TRIANGLE
 from .integrate_math import omega_from_l
 from .walls.geometry import FEATURE_EDGE, closest_point
@@ -119,28 +121,28 @@ def sphere_pair_forces(
             vrx = vs[i, 0] - vs[j, 0] - (wy * nz - wz * ny)
             vry = vs[i, 1] - vs[j, 1] - (wz * nx - wx * nz)
             vrz = vs[i, 2] - vs[j, 2] - (wx * ny - wy * nx)
-            vn = vrx * nx + vry * ny + vrz * nz
-            vtx, vty, vtz = vrx - vn * nx, vry - vn * ny, vrz - vn * nz
             bi = sbody[i]
             bj = sbody[j]
             mstar = bmass[bi] * bmass[bj] / (bmass[bi] + bmass[bj])
             rstar = ri * rj / rsum
             p = table[smat[i], smat[j]]
-            fn, fel, a = hertz_normal(delta, vn, p[P_ESTAR], rstar, mstar, p[P_BETA])
-            ftx = fty = ftz = 0.0
-            if tang_code == TANG_MINDLIN:
-                ftx, fty, ftz, hist[k, 0], hist[k, 1], hist[k, 2] = mindlin_tangential(
-                    hist[k, 0], hist[k, 1], hist[k, 2], vtx, vty, vtz, nx, ny, nz, dt,
-                    p[P_GSTAR], a, mstar, p[P_BETA], p[P_MU_S], fn,
-                )
-            fnt = fn
-            if p[P_COH] > 0.0:
-                fnt -= p[P_COH] * lens_area(d2, ri, rj)  # attraction; friction saw the repulsive fn
-            if p[P_GAMMA] > 0.0:
-                fnt -= jkr_attraction(delta, rstar, p[P_ESTAR], p[P_GAMMA])
-            fx = fnt * nx + ftx
-            fy = fnt * ny + fty
-            fz = fnt * nz + ftz
+            area = lens_area(d2, ri, rj) if p[P_COH] > 0.0 else 0.0
+            inertia_c = 0.0
+            h3 = h4 = h5 = 0.0
+            if roll_code == ROLL_TYPE_C:
+                ai = bmass[bi] * ri * ri
+                aj = bmass[bj] * rj * rj
+                inertia_c = 1.4 * ai * aj / (ai + aj)
+                h3, h4, h5 = hist[k, 3], hist[k, 4], hist[k, 5]
+            (fx, fy, fz, ftx, fty, ftz, fel, rx, ry, rz,
+             hist[k, 0], hist[k, 1], hist[k, 2], h3, h4, h5) = contact_law(
+                delta, nx, ny, nz, vrx, vry, vrz,
+                ws[i, 0] - ws[j, 0], ws[i, 1] - ws[j, 1], ws[i, 2] - ws[j, 2],
+                rstar, mstar, area, inertia_c, p,
+                hist[k, 0], hist[k, 1], hist[k, 2], h3, h4, h5, tang_code, roll_code, dt,
+            )
+            if roll_code == ROLL_TYPE_C:
+                hist[k, 3], hist[k, 4], hist[k, 5] = h3, h4, h5
             # torque of the tangential force about each sphere centre: -c (n x F_t)
             cx = ny * ftz - nz * fty
             cy = nz * ftx - nx * ftz
@@ -149,7 +151,6 @@ def sphere_pair_forces(
             tjx, tjy, tjz = -cj * cx, -cj * cy, -cj * cz
             mri = 0.0
             mrj = 0.0
-            rx = ry = rz = 0.0
             if roll_code == ROLL_TYPE_A:
                 # lever: contact point to each body's centre of mass
                 qx = xs[i, 0] - ci * nx
@@ -159,20 +160,6 @@ def sphere_pair_forces(
                 lj = math.sqrt((qx - xb[bj, 0]) ** 2 + (qy - xb[bj, 1]) ** 2 + (qz - xb[bj, 2]) ** 2)
                 mri = type_a_magnitude(p[P_MU_R], fel, li)
                 mrj = type_a_magnitude(p[P_MU_R], fel, lj)
-            elif roll_code == ROLL_CDT:
-                rx, ry, rz = cdt_torque(
-                    ws[i, 0] - ws[j, 0], ws[i, 1] - ws[j, 1], ws[i, 2] - ws[j, 2], nx, ny, nz,
-                    p[P_MU_R], fel, rstar,
-                )
-            elif roll_code == ROLL_TYPE_C:
-                ai = bmass[bi] * ri * ri
-                aj = bmass[bj] * rj * rj
-                tcx, tcy, tcz, hist[k, 3], hist[k, 4], hist[k, 5] = type_c_torque(
-                    hist[k, 3], hist[k, 4], hist[k, 5], ws[i, 0] - ws[j, 0], ws[i, 1] - ws[j, 1],
-                    ws[i, 2] - ws[j, 2], nx, ny, nz, dt, p[P_MU_R], fel, delta, rstar,
-                    1.4 * ai * aj / (ai + aj), p[P_ETA_R],
-                )
-                rx, ry, rz = -tcx, -tcy, -tcz  # as cdt: i gets -r, j gets +r
             sfx += fx
             sfy += fy
             sfz += fz
@@ -180,9 +167,9 @@ def sphere_pair_forces(
             sty += tiy
             stz += tiz
             smr += mri
-            srx -= rx
-            sry -= ry
-            srz -= rz
+            srx += rx  # cdt / type C torque on i; j gets the opposite
+            sry += ry
+            srz += rz
             pj[q, 0] = -fx
             pj[q, 1] = -fy
             pj[q, 2] = -fz
@@ -192,9 +179,9 @@ def sphere_pair_forces(
             if roll_code == ROLL_TYPE_A:
                 pj[q, 6] = mrj
             else:
-                pj[q, 6] = rx
-                pj[q, 7] = ry
-                pj[q, 8] = rz
+                pj[q, 6] = -rx
+                pj[q, 7] = -ry
+                pj[q, 8] = -rz
             ptouch[q] = 1
         fs[i, 0] = sfx
         fs[i, 1] = sfy
@@ -237,40 +224,25 @@ def _wall_contact(
     vrx = vx - vwx - c * (oy * nz - oz * ny)
     vry = vy - vwy - c * (oz * nx - ox * nz)
     vrz = vz - vwz - c * (ox * ny - oy * nx)
-    vn = vrx * nx + vry * ny + vrz * nz
-    vtx, vty, vtz = vrx - vn * nx, vry - vn * ny, vrz - vn * nz
-    fn, fel, a = hertz_normal(delta, vn, p[P_ESTAR], r, mass, p[P_BETA])
-    ftx = fty = ftz = 0.0
-    if tang_code == TANG_MINDLIN:
-        ftx, fty, ftz, h0, h1, h2 = mindlin_tangential(
-            h0, h1, h2, vtx, vty, vtz, nx, ny, nz, dt, p[P_GSTAR], a, mass, p[P_BETA], p[P_MU_S], fn,
-        )
-    fnt = fn
-    if p[P_COH] > 0.0:
-        fnt -= p[P_COH] * wall_area(r, dist)  # adhesion; friction saw the repulsive fn
-    if p[P_GAMMA] > 0.0:
-        fnt -= jkr_attraction(delta, r, p[P_ESTAR], p[P_GAMMA])
-    fx = fnt * nx + ftx
-    fy = fnt * ny + fty
-    fz = fnt * nz + ftz
+    area = wall_area(r, dist) if p[P_COH] > 0.0 else 0.0
+    # cdt, as LIGGGHTS' walls: the sphere's own angular velocity; type C: relative to the wall
+    if roll_code == ROLL_TYPE_C:
+        wrx, wry, wrz = ox - wox, oy - woy, oz - woz
+    else:
+        wrx, wry, wrz = ox, oy, oz
+    (fx, fy, fz, ftx, fty, ftz, fel, rx, ry, rz, h0, h1, h2, h3, h4, h5) = contact_law(
+        delta, nx, ny, nz, vrx, vry, vrz, wrx, wry, wrz, r, mass, area, 1.4 * mass * r * r, p,
+        h0, h1, h2, h3, h4, h5, tang_code, roll_code, dt,
+    )
     tx = -c * (ny * ftz - nz * fty)
     ty = -c * (nz * ftx - nx * ftz)
     tz = -c * (nx * fty - ny * ftx)
     m_roll = 0.0
-    rx = ry = rz = 0.0
     if roll_code == ROLL_TYPE_A:
         qx = sx - c * nx - bx
         qy = sy - c * ny - by
         qz = sz - c * nz - bz
         m_roll = type_a_magnitude(p[P_MU_R], fel, math.sqrt(qx * qx + qy * qy + qz * qz))
-    elif roll_code == ROLL_CDT:
-        rx, ry, rz = cdt_torque(ox, oy, oz, nx, ny, nz, p[P_MU_R], fel, r)
-        rx, ry, rz = -rx, -ry, -rz
-    elif roll_code == ROLL_TYPE_C:
-        rx, ry, rz, h3, h4, h5 = type_c_torque(
-            h3, h4, h5, ox - wox, oy - woy, oz - woz, nx, ny, nz, dt, p[P_MU_R], fel, delta, r,
-            1.4 * mass * r * r, p[P_ETA_R],
-        )
     return fx, fy, fz, tx, ty, tz, m_roll, rx, ry, rz, h0, h1, h2, h3, h4, h5
 
 
@@ -288,6 +260,34 @@ def _deepest_pending(k0, k1, welem, wtouch, etype, geo, px, py, pz):
                 best_d = d
                 best = k
     return best
+
+
+@kernel
+def _capped_rolling_sphere(roll_code, mroll, rtx, rty, rtz, tx, ty, tz, lx, ly, lz, wx, wy, wz, dt):
+    """`_capped_rolling` for a single sphere (isotropic inertia I): the same rule written without
+    the inertia. With p = L + T dt (so omega_pred = p / I) the cap (omega_pred . h) I / dt is
+    (p . h) / dt; for type A h = p / |p|; for cdt (h = -T_r / |T_r|) the test |T_r| > cap becomes
+    |T_r|^2 dt > -(p . T_r): no square root and one division, for every sphere at every step.
+    """
+    px = lx + tx * dt
+    py = ly + ty * dt
+    pz = lz + tz * dt
+    if roll_code == ROLL_TYPE_A:
+        pl = math.sqrt(px * px + py * py + pz * pz)
+        if pl <= 0.0:
+            return tx, ty, tz
+        mag = min(mroll, pl / dt) / pl
+        return tx - mag * px, ty - mag * py, tz - mag * pz
+    if wx * rtx + wy * rty + wz * rtz >= 0.0:
+        return tx + rtx, ty + rty, tz + rtz  # drives the body, or it does not turn: no cap
+    pr = -(px * rtx + py * rty + pz * rtz)  # |T_r| (p . h)
+    if pr <= 0.0:
+        return tx, ty, tz  # stale: the body would stop or turn back without it
+    m2dt = (rtx * rtx + rty * rty + rtz * rtz) * dt
+    if m2dt > pr:
+        scale = pr / m2dt
+        return tx + scale * rtx, ty + scale * rty, tz + scale * rtz
+    return tx + rtx, ty + rty, tz + rtz
 
 
 @kernel
@@ -312,6 +312,8 @@ def _capped_rolling(
             return tx, ty, tz
     elif rtx == 0.0 and rty == 0.0 and rtz == 0.0:
         return tx, ty, tz
+    if not clump:
+        return _capped_rolling_sphere(roll_code, mroll, rtx, rty, rtz, tx, ty, tz, lx, ly, lz, wx, wy, wz, dt)
     px = lx + tx * dt
     py = ly + ty * dt
     pz = lz + tz * dt

@@ -134,7 +134,10 @@ def test_cache_hash_covers_the_compile_flags_and_every_kernel_file():
     root = Path(jit.__file__).resolve().parent
     sources = set(jit.engine_sources())
     assert Path("jit.py") in sources
+    decorators = [name for name in dir(jit) if name.endswith("kernel") and callable(getattr(jit, name))]
+    assert {"kernel", "parallel_kernel", "inline_kernel"} <= set(decorators)
     for path in root.rglob("*.py"):
-        if "@kernel" in path.read_text() or "@parallel_kernel" in path.read_text():
+        text = path.read_text()
+        if any(f"@{name}" in text for name in decorators):
             assert path.relative_to(root) in sources
-    assert {"forces.py", "loop.py", "integrate.py", "neighbors.py"} <= {str(p) for p in sources}
+    assert {"forces.py", "loop.py", "integrate.py", "neighbors.py", "contact/law.py"} <= {str(p) for p in sources}

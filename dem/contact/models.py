@@ -1,11 +1,12 @@
 """Registry of contact sub-models: user-facing names -> integer codes the compiled pair function reads.
 
-The pair function (`dem.contact.pair`) is one compiled function that combines the chosen normal,
-tangential and rolling sub-models; each sub-model is a pure ``@kernel`` function of overlap,
-relative velocities and parameters in its own module (hertz.py, mindlin.py, rolling.py). Choosing
-by integer code keeps every combination in one cached binary (numba cannot cache closures built at
-run time); the branch costs nothing measurable because it is the same for every pair. Adding a
-sub-model = one kernel module + one entry here + one branch in pair.py.
+The contact law (`dem.contact.law.contact_law`) is one compiled function, for sphere pairs and
+walls alike, that combines the chosen normal, tangential and rolling sub-models; each sub-model is
+a pure ``@kernel`` function of overlap, relative velocities and parameters in its own module
+(hertz.py, mindlin.py, rolling.py). Choosing by integer code keeps every combination in one cached
+binary (numba cannot cache closures built at run time); the branch costs nothing measurable
+because it is the same for every contact. Adding a sub-model = one kernel module + one entry here +
+one branch in law.py.
 """
 
 from __future__ import annotations
