@@ -6,10 +6,15 @@ in a 56 x 56 x 150 mm box (20 % solid fraction) falling at 0.5 m/s into a 60 x 6
 `cdt` rolling friction (e = 0.48, mu = 0.5, mu_r = 0.3 for every pair); dt = 5.9e-6 s; skin 1 mm.
 30 000 fill steps, then two timed segments of 20 000 steps (settling, then quasi-static).
 Throughput = spheres x steps / seconds of a timed segment, as LIGGGHTS' "Loop time".
+
+For the scaling check (`surrogate-cal bench --spheres N`) a bed of N spheres is the same case
+widened: the box and the insertion region grow in x and y by sqrt(N / 3000), depth, packing and
+everything else unchanged, so every size has the same bed height and contacts per sphere.
 """
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -26,12 +31,14 @@ STEEL_NU = 0.30
 
 
 def bench_simulation(n_spheres: int = 3000, threads: int | None = None, seed: int = 32452867) -> Simulation:
-    """The in.bench set-up as a Simulation (not yet run)."""
+    """The in.bench set-up as a Simulation (not yet run); widened in x and y beyond 3000 spheres."""
+    h = 0.03 * math.sqrt(max(n_spheres, 3000) / 3000.0)  # half width of the box (m)
+    hi = h - 0.002  # insertion region: 2 mm inside the walls, as in.bench
     soil = Material("soil", 1250.0, 1.0e8, 0.36)
     steel = Material("steel", 7850.0, STEEL_E / (2 * (1 + STEEL_NU)), STEEL_NU)
     inter = [Interaction(("soil", "soil"), 0.48, 0.5, 0.3), Interaction(("soil", "steel"), 0.48, 0.5, 0.3)]
     sim = Simulation(
-        domain=((-0.03, -0.03, 0.0), (0.03, 0.03, 0.16)),
+        domain=((-h, -h, 0.0), (h, h, 0.16)),
         materials=[soil, steel],
         interactions=inter,
         contact=ContactModel("hertz", "mindlin", "cdt"),
@@ -42,17 +49,17 @@ def bench_simulation(n_spheres: int = 3000, threads: int | None = None, seed: in
     )
     for name, point, normal in (
         ("floor", (0, 0, 0), (0, 0, 1)),
-        ("x_min", (-0.03, 0, 0), (1, 0, 0)),
-        ("x_max", (0.03, 0, 0), (-1, 0, 0)),
-        ("y_min", (0, -0.03, 0), (0, 1, 0)),
-        ("y_max", (0, 0.03, 0), (0, -1, 0)),
+        ("x_min", (-h, 0, 0), (1, 0, 0)),
+        ("x_max", (h, 0, 0), (-1, 0, 0)),
+        ("y_min", (0, -h, 0), (0, 1, 0)),
+        ("y_max", (0, h, 0), (0, -1, 0)),
     ):
         sim.add_wall(P.plane(name, "steel", point, normal))
     sim.add_template(ClumpTemplate.sphere("sphere", 0.002))
     sim.add_insertion(
         Insertion(
             name="pack", material="soil", mixture={"sphere": 1.0},
-            region=BoxRegion((-0.028, -0.028, 0.005), (0.028, 0.028, 0.155)),
+            region=BoxRegion((-hi, -hi, 0.005), (hi, hi, 0.155)),
             count=n_spheres, velocity=(0.0, 0.0, -0.5), max_attempts=300,
         )
     )
@@ -74,14 +81,27 @@ def _warm_up(threads: int | None) -> dict:
     }
 
 
+def state_bytes(sim: Simulation) -> int:
+    """Bytes of every array the engine keeps for a simulation (bodies, spheres, walls, neighbour
+    lists and contact history): the memory a run needs beyond the Python process itself."""
+    arrays = [v for v in vars(sim).values() if isinstance(v, np.ndarray)]
+    arrays += [a for a in (sim._nl or ()) if isinstance(a, np.ndarray)]
+    return int(sum(a.nbytes for a in arrays))
+
+
 def run_bench(
     threads: int | None = None, n_spheres: int = 3000, fill_steps: int = 30000, bench_steps: int = 20000,
-    on_progress=None,
+    on_progress=None, kernels: bool = False,
 ) -> dict:
-    """Run the benchmark and return its figures (a JSON-ready dict)."""
+    """Run the benchmark and return its figures (a JSON-ready dict); with ``kernels`` also the
+    time of each kernel of a step on the settled bed (`dem.profile.kernel_times`)."""
     warm = _warm_up(threads)
+    t0 = time.perf_counter()
     sim = bench_simulation(n_spheres, threads).prepare()
+    sim.run(sim.dt)  # the insertion happens at the first step
+    setup_seconds = time.perf_counter() - t0
     total = fill_steps + 2 * bench_steps
+    fill_steps -= 1  # the insertion step above
 
     def progress(s, frac):
         if on_progress is not None:
@@ -108,6 +128,11 @@ def run_bench(
     timed = segments[1]
     alive = sim.n_alive
     z = sim.xs[sim.salive, 2]
+    extra = {}
+    if kernels:
+        from .profile import kernel_times
+
+        extra["kernel_us"] = kernel_times(sim)
     return {
         "case": "peers/liggghts/in.bench",
         "spheres": alive,
@@ -122,7 +147,10 @@ def run_bench(
         "mean_z_m": float(np.mean(z)) if z.size else 0.0,
         "kinetic_energy_J": sum(sim.kinetic_energy()),
         "dt": sim.dt,
+        "insertion_seconds": setup_seconds,
+        "state_bytes_per_sphere": state_bytes(sim) / max(sim.n_spheres, 1),
         **warm,
+        **extra,
     }
 
 

@@ -55,7 +55,8 @@ def cmd_bench(args) -> int:
     with _progress() as prog:
         task = prog.add_task("bench (in.bench)", total=1.0)
         res = run_bench(threads=args.threads, n_spheres=args.spheres, fill_steps=args.fill_steps,
-                        bench_steps=args.steps, on_progress=lambda f: prog.update(task, completed=f))
+                        bench_steps=args.steps, on_progress=lambda f: prog.update(task, completed=f),
+                        kernels=args.kernels)
     if args.json:
         print(json.dumps(res))
     else:
@@ -63,7 +64,10 @@ def cmd_bench(args) -> int:
               f"{res['seconds']:.2f} s -> {res['sphere_steps_per_s']:.3e} sphere-steps/s "
               f"(quasi-static segment {res['segments'][2]['sphere_steps_per_s']:.3e}); "
               f"{res['neighbour_pairs_per_sphere']:.2f} neighbour pairs/sphere; "
-              f"compile/load {res['compile_or_load_seconds']:.1f} s")
+              f"compile/load {res['compile_or_load_seconds']:.1f} s; insertion {res['insertion_seconds']:.1f} s; "
+              f"{res['state_bytes_per_sphere']:.0f} bytes of engine state per sphere")
+        for name, us in res.get("kernel_us", {}).items():
+            print(f"  {name:20s} {us:9.1f} us per call")
     return 0
 
 
@@ -468,9 +472,11 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="engine throughput on the LIGGGHTS in.bench case (sphere-steps/s)")
     b.add_argument("--threads", type=int, default=None, help="numba threads (default: all cores)")
     b.add_argument("--json", action="store_true", help="print one JSON object")
-    b.add_argument("--spheres", type=int, default=3000, help=argparse.SUPPRESS)
-    b.add_argument("--fill-steps", type=int, default=30000, help=argparse.SUPPRESS)
-    b.add_argument("--steps", type=int, default=20000, help=argparse.SUPPRESS)
+    b.add_argument("--spheres", type=int, default=3000,
+                   help="bed size (default 3000, the LIGGGHTS case; larger beds widen the box at the same depth)")
+    b.add_argument("--fill-steps", type=int, default=30000, help="steps before the timed segments (default 30000)")
+    b.add_argument("--steps", type=int, default=20000, help="steps of each timed segment (default 20000)")
+    b.add_argument("--kernels", action="store_true", help="also time each kernel of a step on the settled bed")
     b.set_defaults(func=cmd_bench)
 
     from experiments import experiment_names
