@@ -7,9 +7,11 @@ in a 56 x 56 x 150 mm box (20 % solid fraction) falling at 0.5 m/s into a 60 x 6
 30 000 fill steps, then two timed segments of 20 000 steps (settling, then quasi-static).
 Throughput = spheres x steps / seconds of a timed segment, as LIGGGHTS' "Loop time".
 
-For the scaling check (`surrogate-cal bench --spheres N`) a bed of N spheres is the same case
-widened: the box and the insertion region grow in x and y by sqrt(N / 3000), depth, packing and
-everything else unchanged, so every size has the same bed height and contacts per sphere.
+For the scaling check (`surrogate-cal bench --spheres N`, N a multiple of 3000) the bed of 3000
+spheres is filled as above and then laid out N / 3000 times side by side (tiles of 60 x 60 mm in a
+box as much wider, the walls between tiles left out), so that every size has the same bed height,
+packing and contacts per sphere; the timed segments run on the tiled bed. The insertion of N
+spheres is timed separately, in the in.bench box widened by sqrt(N / 3000).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import time
 import numpy as np
 
 from .contact.models import ContactModel
+from .errors import ConfigError
 from .insertion import BoxRegion, Insertion
 from .materials import Interaction, Material
 from .simulation import Simulation, TimeStep
@@ -30,15 +33,21 @@ STEEL_E = 2.1e11
 STEEL_NU = 0.30
 
 
-def bench_simulation(n_spheres: int = 3000, threads: int | None = None, seed: int = 32452867) -> Simulation:
-    """The in.bench set-up as a Simulation (not yet run); widened in x and y beyond 3000 spheres."""
-    h = 0.03 * math.sqrt(max(n_spheres, 3000) / 3000.0)  # half width of the box (m)
-    hi = h - 0.002  # insertion region: 2 mm inside the walls, as in.bench
+def bench_simulation(
+    n_spheres: int = 3000, threads: int | None = None, seed: int = 32452867,
+    half_width: tuple[float, float] | None = None, insert: bool = True,
+) -> Simulation:
+    """The in.bench set-up as a Simulation (not yet run). ``half_width`` (m, x and y) defaults to
+    the case's 30 mm, widened by sqrt(n / 3000) beyond 3000 spheres; ``insert=False`` leaves the
+    box empty (for a bed placed with `add_bodies`)."""
+    if half_width is None:
+        half_width = (0.03 * math.sqrt(max(n_spheres, 3000) / 3000.0),) * 2
+    hx, hy = half_width
     soil = Material("soil", 1250.0, 1.0e8, 0.36)
     steel = Material("steel", 7850.0, STEEL_E / (2 * (1 + STEEL_NU)), STEEL_NU)
     inter = [Interaction(("soil", "soil"), 0.48, 0.5, 0.3), Interaction(("soil", "steel"), 0.48, 0.5, 0.3)]
     sim = Simulation(
-        domain=((-h, -h, 0.0), (h, h, 0.16)),
+        domain=((-hx, -hy, 0.0), (hx, hy, 0.16)),
         materials=[soil, steel],
         interactions=inter,
         contact=ContactModel("hertz", "mindlin", "cdt"),
@@ -49,21 +58,50 @@ def bench_simulation(n_spheres: int = 3000, threads: int | None = None, seed: in
     )
     for name, point, normal in (
         ("floor", (0, 0, 0), (0, 0, 1)),
-        ("x_min", (-h, 0, 0), (1, 0, 0)),
-        ("x_max", (h, 0, 0), (-1, 0, 0)),
-        ("y_min", (0, -h, 0), (0, 1, 0)),
-        ("y_max", (0, h, 0), (0, -1, 0)),
+        ("x_min", (-hx, 0, 0), (1, 0, 0)),
+        ("x_max", (hx, 0, 0), (-1, 0, 0)),
+        ("y_min", (0, -hy, 0), (0, 1, 0)),
+        ("y_max", (0, hy, 0), (0, -1, 0)),
     ):
         sim.add_wall(P.plane(name, "steel", point, normal))
     sim.add_template(ClumpTemplate.sphere("sphere", 0.002))
-    sim.add_insertion(
-        Insertion(
-            name="pack", material="soil", mixture={"sphere": 1.0},
-            region=BoxRegion((-hi, -hi, 0.005), (hi, hi, 0.155)),
-            count=n_spheres, velocity=(0.0, 0.0, -0.5), max_attempts=300,
+    if insert:  # the region keeps in.bench's 2 mm from the walls
+        sim.add_insertion(
+            Insertion(
+                name="pack", material="soil", mixture={"sphere": 1.0},
+                region=BoxRegion((-hx + 0.002, -hy + 0.002, 0.005), (hx - 0.002, hy - 0.002, 0.155)),
+                count=n_spheres, velocity=(0.0, 0.0, -0.5), max_attempts=300,
+            )
         )
-    )
     return sim
+
+
+def tile_counts(n_spheres: int) -> tuple[int, int]:
+    """Tiles (along x, along y) of the 3000-sphere bed for a bed of ``n_spheres``, as square as
+    the count allows (10 -> 2 x 5, 100 -> 10 x 10)."""
+    if n_spheres < 3000 or n_spheres % 3000:
+        raise ConfigError(
+            f"spheres: {n_spheres!r} is not allowed; use a multiple of 3000 (the LIGGGHTS case is "
+            f"3000; 30000 and 300000 are the scaling sizes)"
+        )
+    k = n_spheres // 3000
+    nx = max(d for d in range(1, math.isqrt(k) + 1) if k % d == 0)
+    return nx, k // nx
+
+
+def tiled_bed(base: Simulation, nx: int, ny: int, threads: int | None = None) -> Simulation:
+    """``nx`` x ``ny`` copies of the bench bed ``base`` side by side (positions, velocities and
+    angular velocities; contact histories start afresh) in a box as much wider."""
+    width = base.upper[:2] - base.lower[:2]
+    sim = bench_simulation(threads=threads, half_width=(0.5 * width[0] * nx, 0.5 * width[1] * ny), insert=False)
+    alive = base.balive
+    pos, vel, omg = base.xb[alive], base.vb[alive], base.wb[alive]
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (pos.shape[0], 1))
+    for ix in range(nx):
+        for iy in range(ny):
+            shift = np.array([(ix - 0.5 * (nx - 1)) * width[0], (iy - 0.5 * (ny - 1)) * width[1], 0.0])
+            sim.add_bodies(["sphere"] * pos.shape[0], "soil", pos + shift, quat, vel, omg)
+    return sim.prepare()
 
 
 def _warm_up(threads: int | None) -> dict:
@@ -95,20 +133,29 @@ def run_bench(
 ) -> dict:
     """Run the benchmark and return its figures (a JSON-ready dict); with ``kernels`` also the
     time of each kernel of a step on the settled bed (`dem.profile.kernel_times`)."""
+    nx, ny = tile_counts(n_spheres)
     warm = _warm_up(threads)
     t0 = time.perf_counter()
     sim = bench_simulation(n_spheres, threads).prepare()
     sim.run(sim.dt)  # the insertion happens at the first step
-    setup_seconds = time.perf_counter() - t0
+    insertion_seconds = time.perf_counter() - t0
+    if n_spheres > 3000:  # that was the insertion timing; the bed is tiled from the 3000 case
+        sim = bench_simulation(3000, threads).prepare()
+        sim.run(sim.dt)
     total = fill_steps + 2 * bench_steps
     fill_steps -= 1  # the insertion step above
 
+    offset = [0]  # steps done on earlier simulations (the tiled bed counts from 0 again)
+
     def progress(s, frac):
         if on_progress is not None:
-            on_progress(s.step / total)
+            on_progress((offset[0] + s.step) / total)
 
     segments = []
     for label, n in (("fill", fill_steps), ("settling", bench_steps), ("quasi_static", bench_steps)):
+        if label == "settling" and (nx, ny) != (1, 1):
+            offset[0] = sim.step
+            sim = tiled_bed(sim, nx, ny, threads)
         rebuilds0 = sim.stats.rebuilds
         step0 = sim.step
         t0 = time.perf_counter()
@@ -147,7 +194,8 @@ def run_bench(
         "mean_z_m": float(np.mean(z)) if z.size else 0.0,
         "kinetic_energy_J": sum(sim.kinetic_energy()),
         "dt": sim.dt,
-        "insertion_seconds": setup_seconds,
+        "insertion_seconds": insertion_seconds,
+        "tiles": [nx, ny],
         "state_bytes_per_sphere": state_bytes(sim) / max(sim.n_spheres, 1),
         **warm,
         **extra,

@@ -2,10 +2,11 @@
 
 An `Insertion` places particles of a template mixture in a box or a vertical cylinder, either all
 at once at ``start`` or in batches every ``interval`` seconds at ``rate`` particles per second,
-until a target count or mass is reached. Each particle is placed by random sequential addition:
-a centre drawn uniformly where the particle's bounding sphere fits inside the region, a uniformly
-random orientation (Shoemake's method), accepted if none of its spheres overlaps a sphere already
-in the simulation or placed before it; up to ``max_attempts`` tries per particle. A particle that
+until a target count or mass is reached. Each particle is placed by random sequential addition
+(compiled: `dem.placement.place_batch`): a centre drawn uniformly where the particle's bounding
+sphere fits inside the region, a uniformly random orientation (Shoemake's method), accepted if
+none of its spheres overlaps a sphere already in the simulation or placed before it; up to
+``max_attempts`` tries per particle. A particle that
 finds no room is carried over to the next batch (and reported once in the log). With a target
 mass the last particle is the one that brings the inserted mass closest to the target.
 """
@@ -20,6 +21,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .integrate_math import quat_matrix
+from .placement import REGION_BOX, REGION_CYLINDER, place_batch
 
 log = logging.getLogger(__name__)
 
@@ -31,7 +33,8 @@ class BoxRegion:
     lower: tuple[float, float, float]
     upper: tuple[float, float, float]
 
-    def sample_centres(self, rng: np.random.Generator, margin: float, n: int) -> np.ndarray:
+    def check_fits(self, margin: float) -> None:
+        """Refuse a box smaller than a particle of bounding radius ``margin`` (m)."""
         lo = np.asarray(self.lower) + margin
         hi = np.asarray(self.upper) - margin
         if np.any(hi < lo):
@@ -39,7 +42,10 @@ class BoxRegion:
                 f"insertion region box {list(self.lower)}..{list(self.upper)} is smaller than a "
                 f"particle (bounding radius {margin:.4g} m); enlarge the region"
             )
-        return lo + (hi - lo) * rng.random((n, 3))
+
+    def kernel_spec(self) -> tuple[int, np.ndarray]:
+        """(kind, parameters) as `dem.placement.place_batch` reads them."""
+        return REGION_BOX, np.array([*self.lower, *self.upper], dtype=float)
 
     @property
     def volume(self) -> float:
@@ -54,21 +60,17 @@ class CylinderRegion:
     radius: float
     height: float
 
-    def sample_centres(self, rng: np.random.Generator, margin: float, n: int) -> np.ndarray:
-        r = self.radius - margin
-        h = self.height - 2 * margin
-        if r < 0 or h < 0:
+    def check_fits(self, margin: float) -> None:
+        """Refuse a cylinder smaller than a particle of bounding radius ``margin`` (m)."""
+        if self.radius - margin < 0 or self.height - 2 * margin < 0:
             raise ConfigError(
                 f"insertion region cylinder (radius {self.radius} m, height {self.height} m) is "
                 f"smaller than a particle (bounding radius {margin:.4g} m); enlarge the region"
             )
-        u = rng.random((n, 3))
-        rho = r * np.sqrt(u[:, 0])
-        phi = 2 * math.pi * u[:, 1]
-        c = np.asarray(self.center, dtype=float)
-        return np.column_stack(
-            [c[0] + rho * np.cos(phi), c[1] + rho * np.sin(phi), c[2] + margin + h * u[:, 2]]
-        )
+
+    def kernel_spec(self) -> tuple[int, np.ndarray]:
+        """(kind, parameters) as `dem.placement.place_batch` reads them."""
+        return REGION_CYLINDER, np.array([*self.center, self.radius, self.height, 0.0], dtype=float)
 
     @property
     def volume(self) -> float:
@@ -114,50 +116,11 @@ class Insertion:
             raise ConfigError(f"{key}.max_attempts: {self.max_attempts!r} is not allowed; allowed: an integer > 0")
 
 
-def random_quaternions(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Uniformly distributed unit quaternions (n, 4), scalar first (Shoemake 1992)."""
-    u = rng.random((n, 3))
-    a, b = np.sqrt(1 - u[:, 0]), np.sqrt(u[:, 0])
-    t1, t2 = 2 * math.pi * u[:, 1], 2 * math.pi * u[:, 2]
-    return np.column_stack([b * np.cos(t2), a * np.sin(t1), a * np.cos(t1), b * np.sin(t2)])
-
-
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of a unit quaternion (scalar first); the kernels' own formula."""
     out = np.empty((3, 3))
     quat_matrix(float(q[0]), float(q[1]), float(q[2]), float(q[3]), out)
     return out
-
-
-class SpatialHash:
-    """Uniform hash grid of spheres for overlap checks during placement."""
-
-    def __init__(self, cell: float):
-        self.cell = cell
-        self.cells: dict[tuple[int, int, int], list[int]] = {}
-        self.x: list[np.ndarray] = []
-        self.r: list[float] = []
-
-    def _key(self, p) -> tuple[int, int, int]:
-        return (int(math.floor(p[0] / self.cell)), int(math.floor(p[1] / self.cell)), int(math.floor(p[2] / self.cell)))
-
-    def add(self, p: np.ndarray, r: float) -> None:
-        self.cells.setdefault(self._key(p), []).append(len(self.x))
-        self.x.append(np.asarray(p, dtype=float))
-        self.r.append(float(r))
-
-    def overlaps(self, p: np.ndarray, r: float) -> bool:
-        kx, ky, kz = self._key(p)
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                for dz in (-1, 0, 1):
-                    for k in self.cells.get((kx + dx, ky + dy, kz + dz), ()):
-                        q = self.x[k]
-                        s = r + self.r[k]
-                        d0, d1, d2 = p[0] - q[0], p[1] - q[1], p[2] - q[2]
-                        if d0 * d0 + d1 * d1 + d2 * d2 < s * s:
-                            return True
-        return False
 
 
 class Inserter:
@@ -204,46 +167,60 @@ class Inserter:
         # stop when one more particle would take the total further from the target than now
         return self.inserted_mass + 0.5 * next_mass >= s.mass
 
-    def batch(self, t: float, rng: np.random.Generator, grid: SpatialHash, template_spheres):
-        """Place the particles due at time t.
+    def batch(self, t: float, rng: np.random.Generator, xs: np.ndarray, rs: np.ndarray, alive: np.ndarray,
+              cell: float, template_spheres):
+        """Place the particles due at time t among the live spheres (xs, rs, alive) already there.
 
-        template_spheres[tid] = (body_offsets (n,3), radii (n,)). Returns a list of
-        (template_id, centre (3,), quaternion (4,)) and updates ``grid``.
+        template_spheres[tid] = (body_offsets (n,3), radii (n,)); ``cell`` (m) >= the largest
+        sphere diameter. Returns (template ids (n,), centres (n, 3), quaternions (n, 4)).
         """
         s = self.spec
-        placed = []
         target = self.due_count(t)
-        while self.inserted < target:
-            k = self.mixture.next_index()
-            if self._finished(self.masses[k]):
+        k_n = len(self.template_ids)
+        s_max = max(template_spheres[tid][1].shape[0] for tid in self.template_ids)
+        offsets = np.zeros((k_n, s_max, 3))
+        radii = np.zeros((k_n, s_max))
+        nsph = np.zeros(k_n, dtype=np.int64)
+        for k, tid in enumerate(self.template_ids):
+            offs, rad = template_spheres[tid]
+            nsph[k] = rad.shape[0]
+            offsets[k, : rad.shape[0]] = offs
+            radii[k, : rad.shape[0]] = rad
+        for k in range(k_n):
+            if self.mixture.fractions[k] > 0:
+                s.region.check_fits(float(self.bounding[k]))
+        n_max = max(0, min(target, 10**9) - self.inserted)
+        if s.count is not None:
+            n_max = min(n_max, s.count - self.inserted)
+        if s.mass is not None:
+            n_max = min(n_max, int(math.ceil(max(s.mass - self.inserted_mass, 0.0) / float(np.min(self.masses)))) + 1)
+        tids = np.empty(0, dtype=np.int64)
+        centres = np.empty((0, 3))
+        quats = np.empty((0, 4))
+        if n_max > 0:
+            kind, params = s.region.kernel_spec()
+            counts = self.mixture.counts.astype(np.int64)
+            n, kinds, centres, quats, status = place_batch(
+                int(rng.integers(0, 2**63 - 1)), xs, rs, alive, float(cell), kind, params, offsets, radii,
+                nsph, self.bounding, self.masses, self.mixture.fractions, counts, self.inserted_mass,
+                -1 if s.count is None else int(s.count), -1.0 if s.mass is None else float(s.mass),
+                int(n_max), int(s.max_attempts), bool(s.random_orientation),
+            )
+            kinds, centres, quats = kinds[:n], centres[:n], quats[:n]
+            self.mixture.record_many(kinds)
+            self.inserted += n
+            for k in kinds:  # in order, as the kernel summed it
+                self.inserted_mass += self.masses[k]
+            tids = np.asarray(self.template_ids, dtype=np.int64)[kinds]
+            if status == 1:
                 self.done = True
-                break
-            tid = self.template_ids[k]
-            offs, radii = template_spheres[tid]
-            ok = False
-            cands = s.region.sample_centres(rng, self.bounding[k], s.max_attempts)
-            quats = random_quaternions(rng, s.max_attempts) if s.random_orientation else None
-            for a in range(s.max_attempts):
-                q = quats[a] if quats is not None else np.array([1.0, 0.0, 0.0, 0.0])
-                pts = cands[a] + offs @ quat_to_matrix(q).T
-                if not any(grid.overlaps(p, r) for p, r in zip(pts, radii)):
-                    ok = True
-                    break
-            if not ok:
-                if not self._warned:
-                    log.warning(
-                        "insertion %r: no room for a particle after %d attempts at t = %.4g s "
-                        "(%d inserted so far); the rest waits for the next batch",
-                        s.name, s.max_attempts, t, self.inserted,
-                    )
-                    self._warned = True
-                break
-            for p, r in zip(pts, radii):
-                grid.add(p, r)
-            self.mixture.record(k)
-            self.inserted += 1
-            self.inserted_mass += self.masses[k]
-            placed.append((tid, cands[a].copy(), q.copy()))
+            elif status == 2 and not self._warned:
+                log.warning(
+                    "insertion %r: no room for a particle after %d attempts at t = %.4g s "
+                    "(%d inserted so far); the rest waits for the next batch",
+                    s.name, s.max_attempts, t, self.inserted,
+                )
+                self._warned = True
         if not self.done and self._finished(self.masses[self.mixture.next_index()]):
             self.done = True
         self.batches += 1
@@ -254,4 +231,4 @@ class Inserter:
                 s.name, self.inserted,
             )
             self.done = True
-        return placed
+        return tids, centres, quats

@@ -24,7 +24,7 @@ from . import jit
 from .contact.models import ContactModel
 from .errors import ConfigError, SimulationError
 from .forces import ERR_NAN, ERR_OVERLAP, ERR_SPEED, history_width
-from .insertion import Inserter, Insertion, SpatialHash, quat_to_matrix
+from .insertion import Inserter, Insertion, quat_to_matrix
 from .integrate import sphere_kinematics
 from .loop import C_REBUILDS, C_REMOVED, C_STEPS, NL_FIELDS, empty_lists, run_segment
 from .materials import Interaction, Material, interaction_table, rayleigh_time
@@ -216,7 +216,7 @@ class Simulation:
         tid = template if isinstance(template, int) else self.template_index[template]
         mid = self.material_index[material]
         self._check_pairs(material)
-        self._append_bodies([(tid, np.asarray(position, float), np.asarray(quaternion, float))], mid,
+        self._append_bodies([tid], np.asarray(position, float), np.asarray(quaternion, float), mid,
                             np.asarray(velocity, float), np.asarray(angular_velocity, float))
         return self.n_bodies - 1
 
@@ -242,7 +242,7 @@ class Simulation:
             raise ConfigError(f"add_bodies: {len(tids)} templates for {n} positions; give one per body")
         mid = self.material_index[material]
         self._check_pairs(material)
-        self._append_bodies(list(zip(tids, pos, quat)), mid, vel, omg)
+        self._append_bodies(tids, pos, quat, mid, vel, omg)
 
     def remove_bodies(self, mask) -> int:
         """Remove the live bodies where ``mask`` (n_bodies,) is True (e.g. levelling a bed);
@@ -308,48 +308,59 @@ class Simulation:
     def n_alive(self) -> int:
         return int(np.count_nonzero(self.balive))
 
-    def _append_bodies(self, placed, mid: int, velocity, omega=np.zeros(3)) -> None:
-        if not placed:
+    def _append_bodies(self, tids, pos, quats, mid: int, velocity, omega=np.zeros(3)) -> None:
+        """Append bodies of templates ``tids`` (n,) at centres ``pos`` (n, 3) with orientations
+        ``quats`` (n, 4) (normalised here), velocities and angular velocities (3,) or (n, 3)."""
+        tids = np.asarray(tids, dtype=np.int64).reshape(-1)
+        nnew = tids.shape[0]
+        if nnew == 0:
             return
+        pos = np.asarray(pos, float).reshape(nnew, 3)
+        quats = np.asarray(quats, float).reshape(nnew, 4)
         mat = self.materials[mid]
         nb0 = self.n_bodies
-        rows = {k: [] for k in ("xb", "vb", "lb", "wb", "bq", "bprin", "bmass", "bclump", "btemplate")}
-        soff, srad, sbody = [], [], []
-        velocity = np.broadcast_to(np.asarray(velocity, float), (len(placed), 3))
-        omega = np.broadcast_to(np.asarray(omega, float), (len(placed), 3))
-        cache: dict[int, object] = {}
-        for n, (tid, pos, q) in enumerate(placed):
-            if tid not in cache:
-                cache[tid] = mass_properties(self.templates[tid], mat.density)
-            props = cache[tid]
-            clump = props.body_offsets.shape[0] > 1 or bool(np.any(props.body_offsets != 0))
-            prin = np.asarray(props.principal_moments, dtype=float)
-            rows["xb"].append(pos)
-            rows["vb"].append(velocity[n])
-            rows["bq"].append(np.asarray(q, float) / np.linalg.norm(q))
-            rows["bprin"].append(prin)
-            rows["bmass"].append(props.mass)
-            rows["bclump"].append(clump)
-            rows["btemplate"].append(tid)
-            # L = R I R^T omega
-            rot = quat_to_matrix(rows["bq"][-1])
-            lw = rot @ (prin * (rot.T @ omega[n]))
-            rows["lb"].append(lw)
-            rows["wb"].append(omega[n])
-            soff.append(props.body_offsets)
-            srad.append(props.radii)
-            sbody.append(np.full(props.radii.shape[0], nb0 + n))
+        velocity = np.broadcast_to(np.asarray(velocity, float), (nnew, 3))
+        omega = np.broadcast_to(np.asarray(omega, float), (nnew, 3))
+        used = np.unique(tids)
+        props = {int(t): mass_properties(self.templates[int(t)], mat.density) for t in used}
+        n_t = len(self.templates)
+        s_max = max(p.radii.shape[0] for p in props.values())
+        t_prin = np.zeros((n_t, 3))
+        t_mass = np.zeros(n_t)
+        t_clump = np.zeros(n_t, dtype=bool)
+        t_n = np.zeros(n_t, dtype=np.int64)
+        t_off = np.zeros((n_t, s_max, 3))
+        t_rad = np.zeros((n_t, s_max))
+        for t, pr in props.items():
+            k = pr.radii.shape[0]
+            t_prin[t] = np.asarray(pr.principal_moments, dtype=float)
+            t_mass[t] = pr.mass
+            t_clump[t] = k > 1 or bool(np.any(pr.body_offsets != 0))
+            t_n[t] = k
+            t_off[t, :k] = pr.body_offsets
+            t_rad[t, :k] = pr.radii
+        bq = quats / np.linalg.norm(quats, axis=1)[:, None]
+        prin = t_prin[tids]
+        lb = np.zeros((nnew, 3))
+        for n in np.flatnonzero(np.any(omega != 0.0, axis=1)):  # L = R I R^T omega
+            rot = quat_to_matrix(bq[n])
+            lb[n] = rot @ (prin[n] * (rot.T @ omega[n]))
+        rows = {"xb": pos, "vb": velocity, "lb": lb, "wb": omega, "bq": bq, "bprin": prin,
+                "bmass": t_mass[tids], "bclump": t_clump[tids], "btemplate": tids}
+        counts = t_n[tids]
+        sphere_mask = np.arange(s_max)[None, :] < counts[:, None]  # (n, s_max)
+        soff = [t_off[tids][sphere_mask]]
+        srad = [t_rad[tids][sphere_mask]]
+        sbody = [np.repeat(np.arange(nb0, nb0 + nnew), counts)]
         cat = lambda a, b: np.concatenate([a, np.asarray(b, dtype=a.dtype).reshape((-1,) + a.shape[1:])])  # noqa: E731
         for k, v in rows.items():
             setattr(self, k, cat(getattr(self, k), v))
-        nnew = len(placed)
         self.balive = cat(self.balive, [True] * nnew)
         self.bmaterial = cat(self.bmaterial, [mid] * nnew)
         self.fb = cat(self.fb, np.zeros((nnew, 3)))
         self.tb = cat(self.tb, np.zeros((nnew, 3)))
-        counts = [len(r) for r in srad]
         self.bstart = np.concatenate([self.bstart, self.bstart[-1] + np.cumsum(counts)]).astype(np.int64)
-        ns_new = sum(counts)
+        ns_new = int(counts.sum())
         self.boff = cat(self.boff, np.vstack(soff))
         self.rs = cat(self.rs, np.concatenate(srad))
         self.sbody = cat(self.sbody, np.concatenate(sbody))
@@ -455,18 +466,14 @@ class Simulation:
         due = [ins for ins in self._inserters if ins.next_time() <= self.time + 1e-12]
         if not due:
             return
-        grid = SpatialHash(max(2.0 * self._r_max, 1e-9))
-        for s in range(self.n_spheres):
-            if self.salive[s]:
-                grid.add(self.xs[s], self.rs[s])
         spheres = {}
         for ins in due:
             for tid in ins.template_ids:
                 if tid not in spheres:
                     p = mass_properties(self.templates[tid], self.materials[self.material_index[ins.spec.material]].density)
                     spheres[tid] = (np.asarray(p.body_offsets), np.asarray(p.radii))
-            placed = ins.batch(self.time, self.rng, grid, spheres)
-            self._append_bodies(placed, self.material_index[ins.spec.material], np.asarray(ins.spec.velocity, float))
+            tids, pos, quats = ins.batch(self.time, self.rng, self.xs, self.rs, self.salive, max(2.0 * self._r_max, 1e-9), spheres)
+            self._append_bodies(tids, pos, quats, self.material_index[ins.spec.material], np.asarray(ins.spec.velocity, float))
             self.stats.inserted[ins.spec.name] = ins.inserted
 
     def _next_insertion_step(self) -> int:

@@ -844,6 +844,16 @@ class Mixture:
             )
         self._counts[int(index)] += 1
 
+    def record_many(self, indices) -> None:
+        """Record a successful insertion of each template in ``indices`` (n,) int."""
+        idx = np.asarray(indices, dtype=np.int64).reshape(-1)
+        if idx.size and (idx.min() < 0 or idx.max() >= len(self.names)):
+            raise ConfigError(
+                f"mixture: template indices {idx.min()}..{idx.max()} are not allowed; give integers in "
+                f"[0, {len(self.names) - 1}] (templates {list(self.names)})"
+            )
+        self._counts += np.bincount(idx, minlength=len(self.names))
+
     def mass_fractions(self) -> np.ndarray:
         """Realised mass fractions of the recorded insertions, shape (k,) (zeros if none)."""
         per = self._counts * self._masses
