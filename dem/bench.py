@@ -10,7 +10,8 @@ Throughput = spheres x steps / seconds of a timed segment, as LIGGGHTS' "Loop ti
 For the scaling check (`surrogate-cal bench --spheres N`, N a multiple of 3000) the bed of 3000
 spheres is filled as above and then laid out N / 3000 times side by side (tiles of 60 x 60 mm in a
 box as much wider, the walls between tiles left out), so that every size has the same bed height,
-packing and contacts per sphere; the timed segments run on the tiled bed. The insertion of N
+packing and contacts per sphere; the timed segments run on the tiled bed, its bodies in random
+order (as an insertion would leave them; `--ordered-tiles` keeps each tile's bodies together). The insertion of N
 spheres is timed separately, in the in.bench box widened by sqrt(N / 3000).
 """
 
@@ -78,29 +79,38 @@ def bench_simulation(
 
 def tile_counts(n_spheres: int) -> tuple[int, int]:
     """Tiles (along x, along y) of the 3000-sphere bed for a bed of ``n_spheres``, as square as
-    the count allows (10 -> 2 x 5, 100 -> 10 x 10)."""
-    if n_spheres < 3000 or n_spheres % 3000:
+    the count allows (10 -> 2 x 5, 100 -> 10 x 10); a bed of up to 3000 spheres is one box."""
+    if n_spheres <= 0 or (n_spheres > 3000 and n_spheres % 3000):
         raise ConfigError(
-            f"spheres: {n_spheres!r} is not allowed; use a multiple of 3000 (the LIGGGHTS case is "
-            f"3000; 30000 and 300000 are the scaling sizes)"
+            f"spheres: {n_spheres!r} is not allowed; use up to 3000 (one box; the LIGGGHTS case is "
+            f"3000) or a multiple of 3000 (tiles of it; 30000 and 300000 are the scaling sizes)"
         )
+    if n_spheres <= 3000:
+        return 1, 1
     k = n_spheres // 3000
     nx = max(d for d in range(1, math.isqrt(k) + 1) if k % d == 0)
     return nx, k // nx
 
 
-def tiled_bed(base: Simulation, nx: int, ny: int, threads: int | None = None) -> Simulation:
+def tiled_bed(base: Simulation, nx: int, ny: int, threads: int | None = None, shuffle: bool = True) -> Simulation:
     """``nx`` x ``ny`` copies of the bench bed ``base`` side by side (positions, velocities and
-    angular velocities; contact histories start afresh) in a box as much wider."""
+    angular velocities; contact histories start afresh) in a box as much wider.
+
+    ``shuffle`` puts the bodies in random order, as an insertion of the whole bed would (neighbours
+    in space far apart in memory); without it each tile's bodies stay together (a bed that is
+    already sorted by region)."""
     width = base.upper[:2] - base.lower[:2]
     sim = bench_simulation(threads=threads, half_width=(0.5 * width[0] * nx, 0.5 * width[1] * ny), insert=False)
     alive = base.balive
     pos, vel, omg = base.xb[alive], base.vb[alive], base.wb[alive]
     quat = np.tile([1.0, 0.0, 0.0, 0.0], (pos.shape[0], 1))
-    for ix in range(nx):
-        for iy in range(ny):
-            shift = np.array([(ix - 0.5 * (nx - 1)) * width[0], (iy - 0.5 * (ny - 1)) * width[1], 0.0])
-            sim.add_bodies(["sphere"] * pos.shape[0], "soil", pos + shift, quat, vel, omg)
+    shifts = [np.array([(ix - 0.5 * (nx - 1)) * width[0], (iy - 0.5 * (ny - 1)) * width[1], 0.0])
+              for ix in range(nx) for iy in range(ny)]
+    p_all = np.vstack([pos + d for d in shifts])
+    v_all, w_all = np.vstack([vel] * len(shifts)), np.vstack([omg] * len(shifts))
+    order = np.random.default_rng(1).permutation(p_all.shape[0]) if shuffle else np.arange(p_all.shape[0])
+    sim.add_bodies(["sphere"] * p_all.shape[0], "soil", p_all[order], np.tile(quat, (len(shifts), 1)),
+                   v_all[order], w_all[order])
     return sim.prepare()
 
 
@@ -129,7 +139,7 @@ def state_bytes(sim: Simulation) -> int:
 
 def run_bench(
     threads: int | None = None, n_spheres: int = 3000, fill_steps: int = 30000, bench_steps: int = 20000,
-    on_progress=None, kernels: bool = False,
+    on_progress=None, kernels: bool = False, shuffle_tiles: bool = True,
 ) -> dict:
     """Run the benchmark and return its figures (a JSON-ready dict); with ``kernels`` also the
     time of each kernel of a step on the settled bed (`dem.profile.kernel_times`)."""
@@ -139,7 +149,7 @@ def run_bench(
     sim = bench_simulation(n_spheres, threads).prepare()
     sim.run(sim.dt)  # the insertion happens at the first step
     insertion_seconds = time.perf_counter() - t0
-    if n_spheres > 3000:  # that was the insertion timing; the bed is tiled from the 3000 case
+    if (nx, ny) != (1, 1):  # that was the insertion timing; the bed is tiled from the 3000 case
         sim = bench_simulation(3000, threads).prepare()
         sim.run(sim.dt)
     total = fill_steps + 2 * bench_steps
@@ -155,7 +165,7 @@ def run_bench(
     for label, n in (("fill", fill_steps), ("settling", bench_steps), ("quasi_static", bench_steps)):
         if label == "settling" and (nx, ny) != (1, 1):
             offset[0] = sim.step
-            sim = tiled_bed(sim, nx, ny, threads)
+            sim = tiled_bed(sim, nx, ny, threads, shuffle=shuffle_tiles)
         rebuilds0 = sim.stats.rebuilds
         step0 = sim.step
         t0 = time.perf_counter()
@@ -196,6 +206,7 @@ def run_bench(
         "dt": sim.dt,
         "insertion_seconds": insertion_seconds,
         "tiles": [nx, ny],
+        "tiles_shuffled": bool(shuffle_tiles and (nx, ny) != (1, 1)),
         "state_bytes_per_sphere": state_bytes(sim) / max(sim.n_spheres, 1),
         **warm,
         **extra,

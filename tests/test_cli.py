@@ -86,3 +86,24 @@ def test_parquet_output(tmp_path):
     df = pd.read_parquet(tmp_path / "o" / "particles" / "bodies_000001.parquet")
     assert len(df) == 40 and {"x", "y", "z", "v_x", "omega_z", "q0"} <= set(df.columns)
     assert not (tmp_path / "o" / "vtk").exists() or not any((tmp_path / "o" / "vtk").iterdir())
+
+
+def test_bench_tiles_and_kernel_profile(capsys):
+    """--spheres 6000 lays the filled 3000-sphere bed out twice (same contacts per sphere, random
+    body order); --kernels times every kernel of a step; a size that is neither <= 3000 nor a
+    multiple of 3000 is refused naming the allowed sizes."""
+    from dem.bench import tile_counts
+    from dem.errors import ConfigError
+
+    assert tile_counts(3000) == (1, 1) and tile_counts(30000) == (2, 5) and tile_counts(300000) == (10, 10)
+    with pytest.raises(ConfigError, match="multiple of 3000"):
+        tile_counts(4500)
+    assert main(["bench", "--json", "--threads", "1", "--spheres", "6000", "--fill-steps", "300", "--steps", "50",
+                 "--kernels"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["spheres"] == 6000 and res["tiles"] == [1, 2] and res["tiles_shuffled"]
+    assert res["state_bytes_per_sphere"] > 0 and res["insertion_seconds"] > 0
+    k = res["kernel_us"]
+    assert {"kick", "drift", "sphere_pair_forces", "body_forces", "wall_totals", "rebuild", "step"} <= set(k)
+    assert all(v > 0 for v in k.values())
+    assert k["step"] == pytest.approx(sum(v for n, v in k.items() if n not in ("rebuild", "step")) + k["kick"])
