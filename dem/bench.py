@@ -10,8 +10,9 @@ Throughput = spheres x steps / seconds of a timed segment, as LIGGGHTS' "Loop ti
 For the scaling check (`surrogate-cal bench --spheres N`, N a multiple of 3000) the bed of 3000
 spheres is filled as above and then laid out N / 3000 times side by side (tiles of 60 x 60 mm in a
 box as much wider, the walls between tiles left out), so that every size has the same bed height,
-packing and contacts per sphere; the timed segments run on the tiled bed, its bodies in random
-order (as an insertion would leave them; `--ordered-tiles` keeps each tile's bodies together). The insertion of N
+packing and contacts per sphere; the timed segments run on the tiled bed, its bodies numbered in
+Z-order as an insertion numbers them (`--tile-order random` for the order an insertion gave
+before it sorted, `tiles` for tile after tile). The insertion of N
 spheres is timed separately, in the in.bench box widened by sqrt(N / 3000).
 """
 
@@ -26,6 +27,7 @@ from .contact.models import ContactModel
 from .errors import ConfigError
 from .insertion import BoxRegion, Insertion
 from .materials import Interaction, Material
+from .placement import morton_order
 from .simulation import Simulation, TimeStep
 from .templates import ClumpTemplate
 from .walls import primitives as P
@@ -92,13 +94,18 @@ def tile_counts(n_spheres: int) -> tuple[int, int]:
     return nx, k // nx
 
 
-def tiled_bed(base: Simulation, nx: int, ny: int, threads: int | None = None, shuffle: bool = True) -> Simulation:
+TILE_ORDERS = ("morton", "random", "tiles")
+
+
+def tiled_bed(base: Simulation, nx: int, ny: int, threads: int | None = None, order: str = "morton") -> Simulation:
     """``nx`` x ``ny`` copies of the bench bed ``base`` side by side (positions, velocities and
     angular velocities; contact histories start afresh) in a box as much wider.
 
-    ``shuffle`` puts the bodies in random order, as an insertion of the whole bed would (neighbours
-    in space far apart in memory); without it each tile's bodies stay together (a bed that is
-    already sorted by region)."""
+    ``order`` of the bodies in memory: "morton" (Z-order of the centres, as an insertion numbers
+    them), "random" (as an insertion numbered them before it sorted: neighbours in space far apart
+    in memory) or "tiles" (tile after tile, each in its base order)."""
+    if order not in TILE_ORDERS:
+        raise ConfigError(f"tile order: {order!r} is not allowed; allowed: {', '.join(TILE_ORDERS)}")
     width = base.upper[:2] - base.lower[:2]
     sim = bench_simulation(threads=threads, half_width=(0.5 * width[0] * nx, 0.5 * width[1] * ny), insert=False)
     alive = base.balive
@@ -108,9 +115,14 @@ def tiled_bed(base: Simulation, nx: int, ny: int, threads: int | None = None, sh
               for ix in range(nx) for iy in range(ny)]
     p_all = np.vstack([pos + d for d in shifts])
     v_all, w_all = np.vstack([vel] * len(shifts)), np.vstack([omg] * len(shifts))
-    order = np.random.default_rng(1).permutation(p_all.shape[0]) if shuffle else np.arange(p_all.shape[0])
-    sim.add_bodies(["sphere"] * p_all.shape[0], "soil", p_all[order], np.tile(quat, (len(shifts), 1)),
-                   v_all[order], w_all[order])
+    if order == "morton":
+        perm = morton_order(p_all, 0.004)
+    elif order == "random":
+        perm = np.random.default_rng(1).permutation(p_all.shape[0])
+    else:
+        perm = np.arange(p_all.shape[0])
+    sim.add_bodies(["sphere"] * p_all.shape[0], "soil", p_all[perm], np.tile(quat, (len(shifts), 1)),
+                   v_all[perm], w_all[perm])
     return sim.prepare()
 
 
@@ -139,7 +151,7 @@ def state_bytes(sim: Simulation) -> int:
 
 def run_bench(
     threads: int | None = None, n_spheres: int = 3000, fill_steps: int = 30000, bench_steps: int = 20000,
-    on_progress=None, kernels: bool = False, shuffle_tiles: bool = True,
+    on_progress=None, kernels: bool = False, tile_order: str = "morton",
 ) -> dict:
     """Run the benchmark and return its figures (a JSON-ready dict); with ``kernels`` also the
     time of each kernel of a step on the settled bed (`dem.profile.kernel_times`)."""
@@ -165,7 +177,7 @@ def run_bench(
     for label, n in (("fill", fill_steps), ("settling", bench_steps), ("quasi_static", bench_steps)):
         if label == "settling" and (nx, ny) != (1, 1):
             offset[0] = sim.step
-            sim = tiled_bed(sim, nx, ny, threads, shuffle=shuffle_tiles)
+            sim = tiled_bed(sim, nx, ny, threads, order=tile_order)
         rebuilds0 = sim.stats.rebuilds
         step0 = sim.step
         t0 = time.perf_counter()
@@ -206,7 +218,7 @@ def run_bench(
         "dt": sim.dt,
         "insertion_seconds": insertion_seconds,
         "tiles": [nx, ny],
-        "tiles_shuffled": bool(shuffle_tiles and (nx, ny) != (1, 1)),
+        "tile_order": tile_order if (nx, ny) != (1, 1) else None,
         "state_bytes_per_sphere": state_bytes(sim) / max(sim.n_spheres, 1),
         **warm,
         **extra,

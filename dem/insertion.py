@@ -21,7 +21,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .integrate_math import quat_matrix
-from .placement import REGION_BOX, REGION_CYLINDER, place_batch
+from .placement import REGION_BOX, REGION_CYLINDER, morton_order, place_batch
 
 log = logging.getLogger(__name__)
 
@@ -172,7 +172,8 @@ class Inserter:
         """Place the particles due at time t among the live spheres (xs, rs, alive) already there.
 
         template_spheres[tid] = (body_offsets (n,3), radii (n,)); ``cell`` (m) >= the largest
-        sphere diameter. Returns (template ids (n,), centres (n, 3), quaternions (n, 4)).
+        sphere diameter. Returns (template ids (n,), centres (n, 3), quaternions (n, 4)), in
+        Z-order of the centres (`dem.placement.morton_order`).
         """
         s = self.spec
         target = self.due_count(t)
@@ -212,6 +213,8 @@ class Inserter:
             for k in kinds:  # in order, as the kernel summed it
                 self.inserted_mass += self.masses[k]
             tids = np.asarray(self.template_ids, dtype=np.int64)[kinds]
+            order = morton_order(centres, float(cell))  # neighbours in space near in memory
+            tids, centres, quats = tids[order], centres[order], quats[order]
             if status == 1:
                 self.done = True
             elif status == 2 and not self._warned:

@@ -209,3 +209,25 @@ def place_batch(
         mass += masses[k]
         n += 1
     return n, kinds, centres, quats, status
+
+
+def _spread_bits(v: np.ndarray) -> np.ndarray:
+    """The low 21 bits of each v spread to every third bit (for 3-d Morton keys)."""
+    v = v.astype(np.uint64) & np.uint64(0x1FFFFF)
+    for shift, mask in ((32, 0x1F00000000FFFF), (16, 0x1F0000FF0000FF), (8, 0x100F00F00F00F00F),
+                        (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249)):
+        v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+    return v
+
+
+def morton_order(points: np.ndarray, cell: float) -> np.ndarray:
+    """Order (a permutation) of ``points`` (n, 3) along the Z-order curve of cells of size ``cell``.
+
+    Bodies numbered in this order lie near their neighbours in memory, so the pair loop reads its
+    partners from cache; inserted particles get it (a random placement order would scatter them).
+    """
+    if points.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    c = np.floor((points - points.min(axis=0)) / cell).astype(np.int64)
+    key = _spread_bits(c[:, 0]) | (_spread_bits(c[:, 1]) << np.uint64(1)) | (_spread_bits(c[:, 2]) << np.uint64(2))
+    return np.argsort(key, kind="stable")

@@ -56,7 +56,7 @@ def cmd_bench(args) -> int:
         task = prog.add_task("bench (in.bench)", total=1.0)
         res = run_bench(threads=args.threads, n_spheres=args.spheres, fill_steps=args.fill_steps,
                         bench_steps=args.steps, on_progress=lambda f: prog.update(task, completed=f),
-                        kernels=args.kernels, shuffle_tiles=not args.ordered_tiles)
+                        kernels=args.kernels, tile_order=args.tile_order)
     if args.json:
         print(json.dumps(res))
     else:
@@ -477,8 +477,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--fill-steps", type=int, default=30000, help="steps before the timed segments (default 30000)")
     b.add_argument("--steps", type=int, default=20000, help="steps of each timed segment (default 20000)")
     b.add_argument("--kernels", action="store_true", help="also time each kernel of a step on the settled bed")
-    b.add_argument("--ordered-tiles", action="store_true",
-                   help="with --spheres > 3000: keep each tile's bodies together in memory (default: random order)")
+    b.add_argument("--tile-order", choices=("morton", "random", "tiles"), default="morton",
+                   help="with --spheres > 3000: bodies in memory in Z-order (default, as an insertion numbers them), "
+                        "in random order, or tile after tile")
     b.set_defaults(func=cmd_bench)
 
     from experiments import experiment_names

@@ -89,8 +89,8 @@ def test_parquet_output(tmp_path):
 
 
 def test_bench_tiles_and_kernel_profile(capsys):
-    """--spheres 6000 lays the filled 3000-sphere bed out twice (same contacts per sphere, random
-    body order); --kernels times every kernel of a step; a size that is neither <= 3000 nor a
+    """--spheres 6000 lays the filled 3000-sphere bed out twice (same contacts per sphere, bodies
+    in Z-order); --kernels times every kernel of a step; a size that is neither <= 3000 nor a
     multiple of 3000 is refused naming the allowed sizes."""
     from dem.bench import tile_counts
     from dem.errors import ConfigError
@@ -101,7 +101,7 @@ def test_bench_tiles_and_kernel_profile(capsys):
     assert main(["bench", "--json", "--threads", "1", "--spheres", "6000", "--fill-steps", "300", "--steps", "50",
                  "--kernels"]) == 0
     res = json.loads(capsys.readouterr().out)
-    assert res["spheres"] == 6000 and res["tiles"] == [1, 2] and res["tiles_shuffled"]
+    assert res["spheres"] == 6000 and res["tiles"] == [1, 2] and res["tile_order"] == "morton"
     assert res["state_bytes_per_sphere"] > 0 and res["insertion_seconds"] > 0
     k = res["kernel_us"]
     assert {"kick", "drift", "sphere_pair_forces", "body_forces", "wall_totals", "rebuild", "step"} <= set(k)

@@ -133,3 +133,17 @@ def test_same_seed_same_batch_and_mass_target_closest():
     assert a[0] == b[0] == 10 and a[4] == 1  # 10 particles are closest to 10.4 particle masses
     np.testing.assert_array_equal(a[2][:10], b[2][:10])
     assert not np.array_equal(a[2][:10], c[2][:10])
+
+
+def test_morton_order_keeps_neighbours_close():
+    """Points of a grid in Z-order: a permutation, and on average far closer to the point before
+    them than in a random order."""
+    from dem.placement import morton_order
+
+    g = np.stack(np.meshgrid(*[np.arange(16)] * 3, indexing="ij"), axis=-1).reshape(-1, 3) * 1.0
+    rng = np.random.default_rng(0)
+    g = g[rng.permutation(len(g))]
+    order = morton_order(g, 1.0)
+    np.testing.assert_array_equal(np.sort(order), np.arange(len(g)))
+    step = np.linalg.norm(np.diff(g[order], axis=0), axis=1).mean()
+    assert step < 2.0 < np.linalg.norm(np.diff(g, axis=0), axis=1).mean()
