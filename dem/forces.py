@@ -39,15 +39,7 @@ ERR_NAN = 1
 ERR_OVERLAP = 2
 ERR_SPEED = 4
 PJ_WIDTH = 9  # columns of the per-pair partner slot (see sphere_pair_forces)
-# per contact: tangential displacement (0:3, m), and with type C rolling its moment (3:6, N m)
-HIST_WIDTH = 6
 
-
-@kernel
-def history_width(roll_code):
-    """Columns of per-contact history the model needs: 6 with type C rolling, else 3 (a narrower
-    history keeps the pair arrays in cache)."""
-    return HIST_WIDTH if roll_code == ROLL_TYPE_C else 3
 
 
 @parallel_kernel
@@ -60,7 +52,9 @@ def sphere_pair_forces(
     Parameters (arrays are float64 unless said)
     ----------
     start (ns+1,) int64, nbr (np,) int64 : half Verlet list (pairs owned by i, partners j)
-    hist (np, history_width(roll_code)) : contact history per pair (see HIST_WIDTH), updated in place
+    hist (np, w) : contact history per pair, updated in place: the tangential displacement (0:3, m),
+        with type C rolling its stored moment (3:6, N m); w = ContactModel.history_width (3 or 6:
+        a narrower history keeps the pair arrays in cache)
     xs, vs, ws (ns, 3) : sphere centre, velocity (m/s) and angular velocity (rad/s)
     rs (ns,) : radius (m); sbody, smat (ns,) int64 : owning body, material; salive (ns,) bool
     xb (nb, 3) : body centres of mass; bmass (nb,) kg

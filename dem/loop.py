@@ -37,7 +37,7 @@ C_REMOVED = 2
 @kernel
 def empty_lists(ns, nw, hist_width):
     """A neighbour state that forces a build at the first step (contact history of
-    ``hist_width`` columns, `dem.forces.history_width`)."""
+    ``hist_width`` columns, `dem.contact.models.ContactModel.history_width`)."""
     z = np.zeros(ns + 1, dtype=np.int64)
     e = np.empty(0, dtype=np.int64)
     h = np.empty((0, hist_width))

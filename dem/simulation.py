@@ -23,7 +23,7 @@ import numpy as np
 from . import jit
 from .contact.models import ContactModel
 from .errors import ConfigError, SimulationError
-from .forces import ERR_NAN, ERR_OVERLAP, ERR_SPEED, history_width
+from .forces import ERR_NAN, ERR_OVERLAP, ERR_SPEED
 from .insertion import Inserter, Insertion, quat_to_matrix
 from .integrate import sphere_kinematics
 from .loop import C_REBUILDS, C_REMOVED, C_STEPS, NL_FIELDS, empty_lists, run_segment
@@ -510,7 +510,7 @@ class Simulation:
         while self.step < end_step:
             self._insert_due()
             if self._nl is None:
-                self._nl = empty_lists(self.n_spheres, len(self.walls), history_width(roll))
+                self._nl = empty_lists(self.n_spheres, len(self.walls), self.contact.history_width)
             stop = min(end_step, self._next_insertion_step(), self.step + chunk_steps)
             if snap_n:
                 stop = min(stop, (self.step // snap_n + 1) * snap_n)

@@ -166,3 +166,23 @@ def test_mindlin_displacement_turned_into_new_tangent_plane():
         assert abs(np.dot(s_new, n)) < 1e-12 * np.linalg.norm(s)
         assert np.allclose(s_new / np.linalg.norm(s_new), proj / np.linalg.norm(proj), atol=1e-12)
         assert np.allclose(ft, -8.0 * gstar * a * s_new, rtol=1e-12, atol=0)
+
+
+def test_every_sub_model_declares_its_history_and_coefficients():
+    """The declarations in dem/contact/models.py cover every registered sub-model, name only real
+    interaction coefficients, and give the history width the kernels use (type C: 6 columns)."""
+    import dataclasses
+
+    from dem.contact import models
+    from dem.materials import Interaction
+
+    fields = {f.name for f in dataclasses.fields(Interaction)}
+    for key, table in (("normal", models.NORMAL_MODELS), ("tangential", models.TANGENTIAL_MODELS),
+                       ("rolling", models.ROLLING_MODELS)):
+        for name in table:
+            sub = models.SUB_MODELS[(key, name)]
+            assert set(sub.coefficients) <= fields
+    assert models.ContactModel(rolling="type_c").history_width == 6
+    assert {models.ContactModel(rolling=r).history_width for r in ("none", "type_a", "cdt")} == {3}
+    assert "rolling_damping" in models.ContactModel(rolling="type_c").coefficients
+    assert "rolling_damping" not in models.ContactModel(rolling="cdt").coefficients

@@ -21,6 +21,29 @@ NORMAL_MODELS = {"hertz": 0}
 TANGENTIAL_MODELS = {"mindlin": 0, "none": 1}
 ROLLING_MODELS = {"none": 0, "type_a": 1, "cdt": 2, "type_c": 3}
 
+
+@dataclass(frozen=True)
+class SubModel:
+    """What a sub-model needs: the per-contact history columns it keeps and the interaction
+    coefficients it reads (`dem.materials.Interaction` field names)."""
+
+    history: int
+    coefficients: tuple[str, ...]
+
+
+# Declared once; the history layout follows from it: the tangential displacement in columns 0-2
+# (kept even with `none`, which never writes it), then the rolling model's own columns.
+TANGENTIAL_HISTORY = 3
+SUB_MODELS = {
+    ("normal", "hertz"): SubModel(0, ("restitution",)),
+    ("tangential", "mindlin"): SubModel(3, ("static_friction",)),
+    ("tangential", "none"): SubModel(0, ()),
+    ("rolling", "none"): SubModel(0, ()),
+    ("rolling", "type_a"): SubModel(0, ("rolling_friction",)),
+    ("rolling", "cdt"): SubModel(0, ("rolling_friction",)),
+    ("rolling", "type_c"): SubModel(3, ("rolling_friction", "rolling_damping")),
+}
+
 ROLL_NONE = 0
 ROLL_TYPE_A = 1
 ROLL_CDT = 2
@@ -54,6 +77,21 @@ class ContactModel:
             ("rolling", ROLLING_MODELS),
         ):
             _check_name(f"contact.{key}", getattr(self, key), table)
+
+    @property
+    def history_width(self) -> int:
+        """Columns of per-contact history the kernels keep: 3 (tangential displacement) plus the
+        rolling model's own (type C: its stored moment, columns 3-5)."""
+        return TANGENTIAL_HISTORY + SUB_MODELS[("rolling", self.rolling)].history
+
+    @property
+    def coefficients(self) -> tuple[str, ...]:
+        """The interaction coefficients the chosen sub-models read (cohesion and surface_energy
+        act whenever they are non-zero, whatever the model)."""
+        out = []
+        for key in ("normal", "tangential", "rolling"):
+            out += [c for c in SUB_MODELS[(key, getattr(self, key))].coefficients if c not in out]
+        return tuple(out + ["cohesion", "surface_energy"])
 
     @property
     def codes(self) -> tuple[int, int, int]:
