@@ -1,4 +1,4 @@
-# The repose test set to the apparatus of the LIGGGHTS peer case shared/peers/liggghts/in.pile, for the
+# The repose test set to the apparatus of the LIGGGHTS peer case tools/liggghts/in.pile, for the
 # cross-check in tools/liggghts_repose_crosscheck.py and docs/liggghts_pile.md: 3000 spheres of r = 2 mm
 # poured at 6000 /s through a funnel (outlet r 15 mm at z = 0.10 m, inlet r 40 mm at z = 0.16 m) onto a
 # steel floor, LIGGGHTS-compatible rolling friction (cdt), 1.5 s simulated as in the peer run.

@@ -1,4 +1,4 @@
-"""The engine benchmark: the dense-bed case of ../shared/peers/liggghts/in.bench, run identically.
+"""The engine benchmark: the dense-bed case of tools/liggghts/in.bench, run identically.
 
 3000 spheres (R = 2 mm, rho = 1250 kg/m3, G = 1e8 Pa, nu = 0.36) inserted once, non-overlapping,
 in a 56 x 56 x 150 mm box (20 % solid fraction) falling at 0.5 m/s into a 60 x 60 mm steel box

@@ -1,6 +1,6 @@
 """Materials, material-pair interactions and the effective contact properties derived from them.
 
-Effective values follow Hertz-Mindlin as in EDEM and LIGGGHTS (../shared/PHYSICS.md section 1):
+Effective values follow Hertz-Mindlin as in EDEM and LIGGGHTS (docs/engine.md, "Physics"):
 
     E = 2 G (1 + nu)
     1/E* = (1 - nu_i^2)/E_i + (1 - nu_j^2)/E_j

@@ -1,4 +1,4 @@
-# The LIGGGHTS peer case shared/peers/liggghts/in.pile (+ common.liggghts), run with -var tsim 1.5,
+# The LIGGGHTS peer case tools/liggghts/in.pile (+ common.liggghts), run with -var tsim 1.5,
 # written in our scene format for a side-by-side cross-check (tools/liggghts_pile_compare.py,
 # docs/liggghts_pile.md). 3000 soil spheres (r = 2 mm) poured through a conical steel funnel (STL
 # from make_funnel_stl.py: outlet r 15 mm at z = 0.10 m, inlet r 40 mm at z = 0.16 m) onto a flat
@@ -74,7 +74,7 @@ walls:
   - name: funnel
     kind: mesh
     material: steel
-    file: liggghts_funnel.stl # python3 shared/peers/liggghts/make_funnel_stl.py scenes/liggghts_funnel.stl
+    file: liggghts_funnel.stl # python3 tools/liggghts/make_funnel_stl.py scenes/liggghts_funnel.stl
     scale: 1.0
   - name: floor
     kind: plane

@@ -14,7 +14,7 @@ import pytest
 from dem.errors import ConfigError
 from dem.walls.stl import read_stl, triangle_normals, write_stl
 
-FUNNEL_SCRIPT = Path("/work/shared/peers/liggghts/make_funnel_stl.py")
+FUNNEL_SCRIPT = Path(__file__).resolve().parents[1] / "tools" / "liggghts" / "make_funnel_stl.py"
 
 
 def _mesh(n: int = 5, seed: int = 0) -> np.ndarray:

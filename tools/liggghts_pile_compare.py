@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Side-by-side cross-check of our engine against LIGGGHTS 3.8 on the peer pile case.
 
-The case is shared/peers/liggghts/in.pile (3000 spheres poured through a conical funnel onto a
+The case is tools/liggghts/in.pile (3000 spheres poured through a conical funnel onto a
 steel plate, 1.5 s simulated); scenes/liggghts_pile.yaml is the same case in our scene format.
 This script
 
@@ -57,7 +57,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-PEER_DIR_DEFAULT = ROOT.parent / "shared" / "peers" / "liggghts"
+PEER_DIR_DEFAULT = ROOT / "tools" / "liggghts"
 SCENE_DEFAULT = ROOT / "scenes" / "liggghts_pile.yaml"
 OUT_DEFAULT = ROOT / "out" / "liggghts_pile_compare"
 NPART = 3000
@@ -383,7 +383,7 @@ def main(argv=None) -> int:
     out = Path(args.out)
     mopts = dict(n_sectors=args.sectors, bin_width=args.bin, floor_zmax=args.floor_zmax, lo=args.fit_lo,
                  hi=args.fit_hi, centre=args.centre)
-    res = {"case": "shared/peers/liggghts/in.pile, 3000 spheres, 1.5 s",
+    res = {"case": "tools/liggghts/in.pile, 3000 spheres, 1.5 s",
            "procedure": {"sectors": args.sectors, "bin_width_m": args.bin, "floor_zmax_m": args.floor_zmax,
                          "fit_lo": args.fit_lo, "fit_hi": args.fit_hi, "centre": args.centre},
            "liggghts": {}, "ours": {}}

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Cross-check of the project's repose *experiment* against LIGGGHTS 3.8 (issue 3).
 
-Runs the LIGGGHTS peer case shared/peers/liggghts/in.pile for several insertion seeds, and the
+Runs the LIGGGHTS peer case tools/liggghts/in.pile for several insertion seeds, and the
 project's `repose` experiment set to the same apparatus, spheres and LIGGGHTS-compatible rolling
 option (configs/liggghts_pile.yaml) for as many seeds; measures every final state with the
 project's procedure (`experiments.measure.repose.measure_repose`, the settings of the config's

@@ -11,7 +11,7 @@ only accumulate the magnitude M_i = sum(mu_r F_n R_i) per body, and `dem.forces.
 applies ``-min(M_i, (h . L_pred)/dt) h`` with L_pred = L + T dt the angular momentum the body
 would have after the step without rolling resistance and h the unit vector of its angular
 velocity: while a body turns h is omega_hat_i (to first order in dt); the torque can stop a
-rotation within a step but never reverse it (../shared/PHYSICS.md section 4, point 5); and a body
+rotation within a step but never reverse it (docs/engine.md, "Physics"); and a body
 at rest is held at rest while its other torques need less than M_i (EDEM's formula is undefined
 at omega = 0, where a naive implementation lets bodies creep at omega ~ T dt / I). F_n is the elastic (Hertz) normal
 force, as LIGGGHTS uses; EDEM's help does not say whether damping is included.
