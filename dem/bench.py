@@ -8,7 +8,8 @@ in a 56 x 56 x 150 mm box (20 % solid fraction) falling at 0.5 m/s into a 60 x 6
 Throughput = spheres x steps / seconds of a timed segment, as LIGGGHTS' "Loop time".
 
 For the scaling check (`surrogate-cal bench --spheres N`, N a multiple of 3000) the bed of 3000
-spheres is filled as above and then laid out N / 3000 times side by side (tiles of 60 x 60 mm in a
+spheres is run as above (fill and both 20 000-step segments; reported together as its "fill")
+and then laid out N / 3000 times side by side (tiles of 60 x 60 mm in a
 box as much wider, the walls between tiles left out), so that every size has the same bed height,
 packing and contacts per sphere; the timed segments run on the tiled bed, its bodies numbered in
 Z-order as an insertion numbers them (`--tile-order random` for the order an insertion gave
@@ -151,21 +152,26 @@ def state_bytes(sim: Simulation) -> int:
 
 def run_bench(
     threads: int | None = None, n_spheres: int = 3000, fill_steps: int = 30000, bench_steps: int = 20000,
-    on_progress=None, kernels: bool = False, tile_order: str = "morton",
+    on_progress=None, kernels: bool = False, tile_order: str = "morton", tile_base_extra_steps: int = 40000,
 ) -> dict:
     """Run the benchmark and return its figures (a JSON-ready dict); with ``kernels`` also the
-    time of each kernel of a step on the settled bed (`dem.profile.kernel_times`)."""
+    time of each kernel of a step on the settled bed (`dem.profile.kernel_times`). A tiled bed's
+    3000-sphere base runs ``fill_steps + tile_base_extra_steps`` before it is tiled."""
     nx, ny = tile_counts(n_spheres)
     warm = _warm_up(threads)
     t0 = time.perf_counter()
     sim = bench_simulation(n_spheres, threads).prepare()
     sim.run(sim.dt)  # the insertion happens at the first step
     insertion_seconds = time.perf_counter() - t0
-    if (nx, ny) != (1, 1):  # that was the insertion timing; the bed is tiled from the 3000 case
+    tiled = (nx, ny) != (1, 1)
+    if tiled:  # that was the insertion timing; the bed is tiled from the 3000 case, settled
         sim = bench_simulation(3000, threads).prepare()
         sim.run(sim.dt)
-    total = fill_steps + 2 * bench_steps
-    fill_steps -= 1  # the insertion step above
+    # a tiled bed is made from the whole 3000-sphere run (fill and both segments of 20 000 steps),
+    # so that its tiles start settled, with the contacts per sphere of the timed 3000 case
+    base_steps = fill_steps + (tile_base_extra_steps if tiled else 0)
+    total = base_steps + 2 * bench_steps
+    fill_steps = base_steps - 1  # the insertion step above
 
     offset = [0]  # steps done on earlier simulations (the tiled bed counts from 0 again)
 
@@ -175,7 +181,7 @@ def run_bench(
 
     segments = []
     for label, n in (("fill", fill_steps), ("settling", bench_steps), ("quasi_static", bench_steps)):
-        if label == "settling" and (nx, ny) != (1, 1):
+        if label == "settling" and tiled:
             offset[0] = sim.step
             sim = tiled_bed(sim, nx, ny, threads, order=tile_order)
         rebuilds0 = sim.stats.rebuilds

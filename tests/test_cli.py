@@ -98,9 +98,9 @@ def test_bench_tiles_and_kernel_profile(capsys):
     assert tile_counts(3000) == (1, 1) and tile_counts(30000) == (2, 5) and tile_counts(300000) == (10, 10)
     with pytest.raises(ConfigError, match="multiple of 3000"):
         tile_counts(4500)
-    assert main(["bench", "--json", "--threads", "1", "--spheres", "6000", "--fill-steps", "300", "--steps", "50",
-                 "--kernels"]) == 0
-    res = json.loads(capsys.readouterr().out)
+    from dem.bench import run_bench
+
+    res = run_bench(threads=1, n_spheres=6000, fill_steps=300, bench_steps=50, kernels=True, tile_base_extra_steps=0)
     assert res["spheres"] == 6000 and res["tiles"] == [1, 2] and res["tile_order"] == "morton"
     assert res["state_bytes_per_sphere"] > 0 and res["insertion_seconds"] > 0
     k = res["kernel_us"]
