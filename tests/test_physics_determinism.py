@@ -96,7 +96,9 @@ def test_compiled_and_cached_engines_agree(tmp_path):
     sums differently in the JIT and in the cached object code, docs/engine.md "Determinism";
     with ``reassoc`` put back this test fails: the two runs take different numbers of steps.) Two child processes share an empty cache folder: the first compiles
     and writes it, the second only loads it (no cache file is written or touched). Each runs a
-    small fast-preset funnel test (30 g; funnel, cone and disc walls, clumps, rolling friction)."""
+    small fast-preset funnel test (40 g; funnel, cone and disc walls, clumps, rolling friction;
+    with the insertion of 2026-12-18 a 30 g pile came out 14.9 mm high, under the 3 sphere
+    diameters the read-out needs, and the run stopped with a MeasurementError)."""
     import json
     import os
     import subprocess
@@ -110,9 +112,10 @@ def test_compiled_and_cached_engines_agree(tmp_path):
     runs = []
     for name in ("compiled", "cached"):
         cmd = [sys.executable, "-m", "surrogate_cal.cli", "experiment", "repose", "--config",
-               str(root / "configs" / "demo.yaml"), "--set", "mass_g=30", "--threads", "1",
+               str(root / "configs" / "demo.yaml"), "--set", "mass_g=40", "--threads", "1",
                "--out", str(tmp_path / name), "--json"]
-        done = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
+        done = subprocess.run(cmd, env=env, capture_output=True, text=True)
+        assert done.returncode == 0, f"{name} run failed: {done.stderr[-2000:]}"
         runs.append((json.loads(done.stdout.strip().splitlines()[-1]), _cache_files(tmp_path / "cache")))
     (compiled, after_compile), (cached, after_load) = runs
     assert len(after_compile) > 10, "the first child did not write the engine's cache"
