@@ -117,10 +117,22 @@ experiments:
       # threshold lags the onset by well under a degree (see experiments/measure/sliding.py).
       speed_deg_s: 2.0
       max_angle_deg: 45.0
+      # Two speeds (docs/experiments.md, "sliding"): tilt at fast_speed_deg_s, keeping a saved state every
+      # checkpoint_every_deg, until the read-out passes precursor_fraction of the threshold; then go back
+      # to the latest saved state from which the slow rate is reached margin_deg below that angle and
+      # tilt on at speed_deg_s: the angle is always read at speed_deg_s. Rate changes are ramps of at
+      # most acceleration_deg_s2 (0 to 40 deg/s in 0.1 s); the slow-down is also held to the soil's
+      # unloading (the decelerating plate relieves it of part of its weight): 40 to 2 deg/s in ~0.4 s.
+      # fast_speed_deg_s: null and acceleration_deg_s2: null = the single-speed tilt of before.
+      fast_speed_deg_s: 40.0
+      acceleration_deg_s2: 400.0
+      precursor_fraction: 0.25
+      margin_deg: 2.5
+      checkpoint_every_deg: 0.2
     measure:
       threshold: 0.002         # m of soil displacement relative to the plate (see the sliding docs)
       sample_every_deg: 0.1
-      stop_after_deg: 1.0      # keep tilting this far past the crossing (for the plot), then stop
+      stop_after_deg: 0.2      # keep tilting this far past the crossing (for the plot), then stop
     vtk: true
   draft:
     # The paper's field validation (Table 10): a layered-fertilisation furrow opener in a

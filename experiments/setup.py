@@ -161,6 +161,16 @@ class Recorder:
                                         f"movie_{k:05d}_wall_{{wall}}.vtp")
         vtk.write_pvd(self.out / "movie.pvd", self.entries)
 
+    def rewind(self, time: float) -> None:
+        """Forget the frames after simulated ``time`` (a test went back to a saved state): their
+        files are deleted and the collection rewritten; recording goes on from ``time``."""
+        gone = [e for e in self.entries if e[0] > time + 1e-12]
+        for _, name, _ in gone:
+            (self.out / name).unlink(missing_ok=True)
+        self.entries = [e for e in self.entries if e[0] <= time + 1e-12]
+        self.next_time = (self.entries[-1][0] + self.every * (1 - 1e-6)) if self.entries else 0.0
+        vtk.write_pvd(self.out / "movie.pvd", self.entries)
+
     def run(self, sim: Simulation, duration: float) -> None:
         if self.count == 0:
             self(sim)  # the first frame: the state before the recorded run

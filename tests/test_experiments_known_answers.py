@@ -49,3 +49,19 @@ def test_rigid_block_slides_at_atan_mu(mu, tmp_path):
     assert np.all(np.abs(d[a < expected - 1.0]) < 1e-4)
     assert (tmp_path / "sliding_slip.png").stat().st_size > 1000
     assert (tmp_path / "sliding_series.csv").exists() and (tmp_path / "result.json").exists()
+
+
+def test_the_two_speed_tilt_reads_the_block_as_the_single_speed_tilt_does():
+    """A rigid block is the slowest Coulomb onset: tilted at 40 deg/s it passes the 0.5 mm precursor
+    about 3.3 deg past atan(mu), more than the 2.5 deg margin. The slow tilt then sees the block move
+    before its rate was reached, goes back a second margin and reads the single-speed angle."""
+    two = run_experiment(block_config(0.3), "sliding", preset="paper", seed=3)
+    raw = block_config(0.3)
+    set_value(raw, "experiments.sliding.tilt.fast_speed_deg_s", None)
+    set_value(raw, "experiments.sliding.tilt.acceleration_deg_s2", None)
+    one = run_experiment(raw, "sliding", preset="paper", seed=3)
+    assert one.details["protocol"] == "single-speed" and two.details["protocol"] == "two-speed"
+    assert len(two.details["restores_deg"]) == 2 and "went back further" in two.details["restore_notes"][0]
+    assert two.details["slow_precursor_deg"] > two.details["slow_from_deg"]
+    assert two.value == pytest.approx(one.value, abs=0.05)
+    assert two.simulation["steps"] < 0.5 * one.simulation["steps"]

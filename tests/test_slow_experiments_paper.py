@@ -1,4 +1,4 @@
-"""The two virtual tests at the paper preset (slow: about 1 and 10 minutes on one core)."""
+"""The two virtual tests at the paper preset (slow: about 1 and 3 minutes on one core)."""
 
 import math
 

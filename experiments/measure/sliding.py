@@ -117,13 +117,18 @@ def sliding_angle(plate_angle_deg, displacement_m, threshold_m: float) -> Slidin
     return SlidingMeasurement(ang, thr, i, (float(a0), float(a1)), len(a), smax, tuple(warnings))
 
 
-def plot_sliding(measurement: SlidingMeasurement, plate_angle_deg, displacement_m, path) -> Path:
-    """Slip vs plate angle PNG with the threshold line and the detected angle marked. Returns path."""
+def plot_sliding(measurement: SlidingMeasurement, plate_angle_deg, displacement_m, path,
+                 slow_from_deg: float | None = None) -> Path:
+    """Slip vs plate angle PNG with the threshold line and the detected angle marked; with
+    ``slow_from_deg`` the slow part of a two-speed tilt is shaded. Returns path."""
     plt = pyplot()
 
     a = np.asarray(plate_angle_deg, dtype=float)
     s = np.asarray(displacement_m, dtype=float)
     fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
+    if slow_from_deg is not None and len(a):
+        ax.axvspan(slow_from_deg, max(float(a[-1]), slow_from_deg), color="0.9", lw=0,
+                   label=f"slow tilt from {slow_from_deg:.1f}\N{DEGREE SIGN}")
     ax.plot(a, s * 1e3, ".-", ms=3, lw=1, label="soil displacement relative to the plate")
     ax.axhline(measurement.threshold_m * 1e3, color="tab:red", ls="--", lw=1,
                label=f"threshold {measurement.threshold_m * 1e3:.3g} mm")
