@@ -21,7 +21,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .integrate_math import quat_matrix
-from .placement import REGION_BOX, REGION_CYLINDER, morton_order, place_batch
+from .placement import REGION_BOX, REGION_CYLINDER, morton_order, padded_spheres, place_batch
 
 log = logging.getLogger(__name__)
 
@@ -178,15 +178,7 @@ class Inserter:
         s = self.spec
         target = self.due_count(t)
         k_n = len(self.template_ids)
-        s_max = max(template_spheres[tid][1].shape[0] for tid in self.template_ids)
-        offsets = np.zeros((k_n, s_max, 3))
-        radii = np.zeros((k_n, s_max))
-        nsph = np.zeros(k_n, dtype=np.int64)
-        for k, tid in enumerate(self.template_ids):
-            offs, rad = template_spheres[tid]
-            nsph[k] = rad.shape[0]
-            offsets[k, : rad.shape[0]] = offs
-            radii[k, : rad.shape[0]] = rad
+        offsets, radii, nsph = padded_spheres([template_spheres[tid] for tid in self.template_ids])
         for k in range(k_n):
             if self.mixture.fractions[k] > 0:
                 s.region.check_fits(float(self.bounding[k]))

@@ -231,3 +231,22 @@ def morton_order(points: np.ndarray, cell: float) -> np.ndarray:
     c = np.floor((points - points.min(axis=0)) / cell).astype(np.int64)
     key = _spread_bits(c[:, 0]) | (_spread_bits(c[:, 1]) << np.uint64(1)) | (_spread_bits(c[:, 2]) << np.uint64(2))
     return np.argsort(key, kind="stable")
+
+
+def padded_spheres(templates) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-template sphere layouts as padded tables, the form `place_batch` reads.
+
+    ``templates``: a sequence of (body-frame offsets (n, 3) m, radii (n,) m), or None for an entry
+    not needed (left empty). Returns (offsets (k, s_max, 3), radii (k, s_max), counts (k,) int64).
+    """
+    s_max = max((len(t[1]) for t in templates if t is not None), default=1)
+    offsets = np.zeros((len(templates), s_max, 3))
+    radii = np.zeros((len(templates), s_max))
+    counts = np.zeros(len(templates), dtype=np.int64)
+    for k, t in enumerate(templates):
+        if t is not None:
+            n = len(t[1])
+            counts[k] = n
+            offsets[k, :n] = t[0]
+            radii[k, :n] = t[1]
+    return offsets, radii, counts

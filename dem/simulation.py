@@ -25,6 +25,7 @@ from .contact.models import ContactModel
 from .errors import ConfigError, SimulationError
 from .forces import ERR_NAN, ERR_OVERLAP, ERR_SPEED
 from .insertion import Inserter, Insertion, quat_to_matrix
+from .placement import padded_spheres
 from .integrate import sphere_kinematics
 from .loop import C_REBUILDS, C_REMOVED, C_STEPS, NL_FIELDS, empty_lists, run_segment
 from .materials import Interaction, Material, interaction_table, rayleigh_time
@@ -324,21 +325,16 @@ class Simulation:
         used = np.unique(tids)
         props = {int(t): mass_properties(self.templates[int(t)], mat.density) for t in used}
         n_t = len(self.templates)
-        s_max = max(p.radii.shape[0] for p in props.values())
+        t_off, t_rad, t_n = padded_spheres(
+            [(props[t].body_offsets, props[t].radii) if t in props else None for t in range(n_t)])
+        s_max = t_off.shape[1]
         t_prin = np.zeros((n_t, 3))
         t_mass = np.zeros(n_t)
         t_clump = np.zeros(n_t, dtype=bool)
-        t_n = np.zeros(n_t, dtype=np.int64)
-        t_off = np.zeros((n_t, s_max, 3))
-        t_rad = np.zeros((n_t, s_max))
         for t, pr in props.items():
-            k = pr.radii.shape[0]
             t_prin[t] = np.asarray(pr.principal_moments, dtype=float)
             t_mass[t] = pr.mass
-            t_clump[t] = k > 1 or bool(np.any(pr.body_offsets != 0))
-            t_n[t] = k
-            t_off[t, :k] = pr.body_offsets
-            t_rad[t, :k] = pr.radii
+            t_clump[t] = pr.radii.shape[0] > 1 or bool(np.any(pr.body_offsets != 0))
         bq = quats / np.linalg.norm(quats, axis=1)[:, None]
         prin = t_prin[tids]
         lb = np.zeros((nnew, 3))
