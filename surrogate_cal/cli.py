@@ -234,7 +234,7 @@ def cmd_diagnose(args) -> int:
         return 0
     print(pub["failure_signs"]["overall"])
     for e in pub["effects"]:
-        print(f"  {e['name']}: removes {e['score']:.1f} of chi-square (z = {e['z']:.1f}, dAIC = {e['delta_aic']:.1f})")
+        print(f"  {e['name']}: removes {e['score']:.1f} of chi-square (z = {e['z']:.2f}, dAIC = {e['delta_aic']:.1f})")
     for t in pub["verdict"]:
         print(t)
     print(f"report: {pub['report']}")
@@ -296,12 +296,12 @@ def cmd_demo(args) -> int:
     print(f"demo: {sum(store.counts().values()) - before} new DEM runs (the rest from the store) in "
           f"{(time.perf_counter() - t0) / 60:.1f} min")
     print("1. calibrate the friction-only model against the measurements: " + pub["failure_signs"]["overall"])
-    for key in ("outliers", "trends", "unreachable", "incompatible"):
+    for key in ("outliers", "trends", "unreachable", "at_bound", "incompatible"):
         for item in pub["failure_signs"].get(key) or []:
             print("   - " + (item["text"] if isinstance(item, dict) else str(item)))
     print("2. which effect is missing (chi-square each removes beyond what the parameters absorb):")
     for e in pub["effects"]:
-        print(f"   {e['name']}: {e['score']:.1f} (z = {e['z']:.1f})")
+        print(f"   {e['name']}: {e['score']:.1f} (z = {e['z']:.2f})")
     print("3. " + " ".join(pub["verdict"]))
     for c in pub["confirmed"]:
         iv = "; ".join(f"{k} = {v['value']:.4g} (95 %: {v['low95']:.4g} .. {v['high95']:.4g})"

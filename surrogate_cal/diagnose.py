@@ -19,7 +19,8 @@ Starting from a calibrated model version (`model_fit.fit_model`):
    design and DEM verification); the version with the lower AIC (chi2 + 2 parameters) wins.
 5. **Words**: the winner, the share of the misfit it explains, the tests and conditions that carry
    the pattern; "no candidate effect is needed" when the fit is already consistent (p >= 0.01)
-   and no candidate removes a significant share (z < 3); when two candidates' signatures are
+   and no candidate removes a significant share (z < 3); "the data cannot decide" when the fit is
+   consistent and a candidate lowers the AIC, screened and refitted, but its z stays below 3; when two candidates' signatures are
    nearly parallel (cosine > 0.9) the data cannot tell them apart, and the report says which
    measured conditions separate them best and what each effect's signature predicts elsewhere.
 """
@@ -130,31 +131,52 @@ def _row_label(fit, i):
 
 
 def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
-    """The verdict in words, the winner, and whether the data can tell the candidates apart."""
+    """The verdict in words, the winner, and whether the data can decide or tell the candidates apart.
+
+    Needed: the best candidate's evidence beyond what the parameters absorb is z >= 3, its
+    dAIC < -2, and its confirmed refit has the lower AIC. When the fit is consistent (p >= 0.01) and
+    the candidate lowers the AIC (screen and refit) but its z stays below 3, the data cannot decide:
+    the verdict says so and where more measurements would decide, rather than "no effect needed".
+    """
     consistent = fit["fit_dof"] > 0 and fit["p_value"] >= 0.01
     best = ranked[0] if ranked else None
     lines = []
+    aic = fit["chi2"] + 2 * fit["n_parameters"]
+    conf = next((c for c in confirmed if best is not None and c["name"] == best["name"]), None)
+    lower_aic = best is not None and best["delta_aic"] < -2 and (conf is None or conf["aic"] < aic)
     needed = best is not None and best["z"] >= Z_NEEDED and best["delta_aic"] < -2
     if confirmed:
         c = min(confirmed, key=lambda v: v["aic"])
-        needed = needed and c["aic"] < fit["chi2"] + 2 * fit["n_parameters"]
-    if consistent and not needed:
+        needed = needed and c["aic"] < aic
+    undecided = consistent and not needed and lower_aic and best["score"] > 0
+    if undecided:
+        carried = "; ".join(_row_label(fit, i) for i in best["carried_by"])
+        refit = (f" (refit with it: chi-square per dof {fit['chi2_per_dof']:.2f} -> {conf['chi2_per_dof']:.2f}, "
+                 f"AIC {aic:.1f} -> {conf['aic']:.1f})" if conf is not None else "")
+        lines.append(f"The data cannot decide whether {best['name']} is missing. The model fits within the "
+                     f"uncertainties (chi-square per dof {fit['chi2_per_dof']:.2f}, p = {fit['p_value']:.2g} >= 0.01), "
+                     f"and adding {best['name']} improves the fit{refit}, but its evidence beyond what the current "
+                     f"parameters absorb is z = {best['z']:.2f}, below the {Z_NEEDED:.0f} this verdict requires. "
+                     f"The pattern is carried by {carried}: more replicates there, or conditions where its "
+                     f"signature is larger ({best['signature_text']}), would decide.")
+        winner = None
+    elif consistent and not needed:
         lines.append("No candidate effect is needed: the model fits within the uncertainties "
                      f"(chi-square per dof {fit['chi2_per_dof']:.2f}) and no candidate explains a significant share "
-                     f"of what is left (best: {best['name']}, z = {best['z']:.1f})." if best else
+                     f"of what is left (best: {best['name']}, z = {best['z']:.2f})." if best else
                      "No candidate effect is needed: the model fits within the uncertainties.")
         winner = None
     elif not needed:
         lines.append("The model misses something that none of the candidate effects explains "
                      + (f"(best: {best['name']}, removing {100 * best['fraction']:.0f} % of the misfit, z = "
-                        f"{best['z']:.1f})" if best else "") + ": look at the failure signs for the pattern.")
+                        f"{best['z']:.2f})" if best else "") + ": look at the failure signs for the pattern.")
         winner = None
     else:
         winner = best["name"]
         carried = "; ".join(_row_label(fit, i) for i in best["carried_by"])
         lines.append(f"Missing effect: {best['name']} ({best['description']}). Beyond what the current parameters "
                      f"absorb, it removes {best['score']:.1f} of the chi-square ({100 * best['fraction']:.0f} % of the "
-                     f"misfit; z = {best['z']:.1f}, dAIC = {best['delta_aic']:.1f}). The pattern is carried by "
+                     f"misfit; z = {best['z']:.2f}, dAIC = {best['delta_aic']:.1f}). The pattern is carried by "
                      f"{carried}. Its signature: {best['signature_text']}.")
     apart = []
     if len(ranked) >= 2 and ranked[0]["score"] > 0 and ranked[1]["score"] > 0:
@@ -168,7 +190,8 @@ def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
                          f"{_row_label(fit, cal[sep])}: measure more conditions like it. "
                          f"{ranked[0]['name']}: {ranked[0]['signature_text']}. "
                          f"{ranked[1]['name']}: {ranked[1]['signature_text']}.")
-    return {"winner": winner, "needed": bool(winner), "text": lines + apart, "indistinguishable": bool(apart)}
+    return {"winner": winner, "needed": bool(winner), "undecided": bool(undecided), "text": lines + apart,
+            "indistinguishable": bool(apart)}
 
 
 def diagnose(raw: dict, preset: str | None, measurements, out, workers=None, progress=None,
@@ -204,6 +227,7 @@ def diagnose(raw: dict, preset: str | None, measurements, out, workers=None, pro
 def diagnose_public(res: dict) -> dict:
     """JSON view: chi2_per_dof, effects (best first), the verdict, failure signs, confirmed refits."""
     return {"chi2_per_dof": res["chi2_per_dof"], "p_value": res["p_value"], "effects": res["effects"],
-            "winner": res["verdict"]["winner"], "needed": res["verdict"]["needed"], "verdict": res["verdict"]["text"],
+            "winner": res["verdict"]["winner"], "needed": res["verdict"]["needed"],
+            "undecided": res["verdict"]["undecided"], "verdict": res["verdict"]["text"],
             "failure_signs": res["failure_signs"], "model": public(res["fit"]),
             "confirmed": [{k: v for k, v in c.items() if k != "fit"} for c in res["confirmed"]]}

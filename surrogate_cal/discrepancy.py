@@ -7,6 +7,8 @@
   measurement changes with that condition;
 - **unreachable**: a measurement that no parameter set inside the ranges can reach on its own
   (the best |z| over the whole box, from its surrogate, stays above 2);
+- **at a bound**: a fitted parameter on a bound of its range (the data would move it further: the
+  range is too narrow, or the model lacks an effect that the parameter stands in for);
 - **incompatible tests**: calibrated one test at a time, the tests pull the parameters to places
   that fit jointly much worse (chi-square of the joint fit minus the sum of the separate ones,
   p < 0.01), with the parameters each test wants.
@@ -82,6 +84,19 @@ def unreachable(fit: dict, limit: float = 2.0, n: int = 2048) -> list[str]:
     return out
 
 
+def at_bound(fit: dict, rel: float = 1e-6) -> list[str]:
+    out = []
+    for name, iv in fit["intervals"].items():
+        lo, hi = iv["range"]
+        tol = rel * (hi - lo)
+        for side, b in (("lower", lo), ("upper", hi)):
+            if abs(iv["value"] - b) <= tol:
+                out.append(f"{name} = {iv['value']:.4g} sits on the {side} bound of its range [{lo:.4g}, {hi:.4g}]: "
+                           "the data would move it further (the range is too narrow, or the model lacks an effect "
+                           "it stands in for)")
+    return out
+
+
 def incompatible(fit: dict, alpha: float = 0.01) -> list[str]:
     """Calibrate each test alone on the surrogates; compare with the joint fit."""
     from .doe import to_actual
@@ -122,4 +137,4 @@ def incompatible(fit: dict, alpha: float = 0.01) -> list[str]:
 
 def failure_signs(fit: dict) -> dict:
     return {"overall": overall(fit), "outliers": outliers(fit), "trends": trends(fit),
-            "unreachable": unreachable(fit), "incompatible": incompatible(fit)}
+            "unreachable": unreachable(fit), "at_bound": at_bound(fit), "incompatible": incompatible(fit)}

@@ -103,7 +103,7 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
 
         signs = failure_signs(fit)
     items = [signs["overall"]] + signs["outliers"] + [t["text"] for t in signs["trends"]] + signs["unreachable"] \
-        + signs["incompatible"]
+        + signs.get("at_bound", []) + signs["incompatible"]
     parts.append("<h2>Where the model fails</h2><ul>" + "".join(f"<li>{_esc(t)}</li>" for t in items) + "</ul>")
     parts.append("<h2>Measured vs model</h2>" + _table(rows))
     parts.append("<p>model = mean of the DEM runs at the solution (verification seeds); model_band = their "
