@@ -137,6 +137,8 @@ def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
     dAIC < -2, and its confirmed refit has the lower AIC. When the fit is consistent (p >= 0.01) and
     the candidate lowers the AIC (screen and refit) but its z stays below 3, the data cannot decide:
     the verdict says so and where more measurements would decide, rather than "no effect needed".
+    With no degrees of freedom left (rows <= parameters the fit can move) the data cannot test the
+    model at all, and the verdict says that.
     """
     consistent = fit["fit_dof"] > 0 and fit["p_value"] >= 0.01
     best = ranked[0] if ranked else None
@@ -148,8 +150,14 @@ def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
     if confirmed:
         c = min(confirmed, key=lambda v: v["aic"])
         needed = needed and c["aic"] < aic
-    undecided = consistent and not needed and lower_aic and best["score"] > 0
-    if undecided:
+    untestable = fit["fit_dof"] <= 0
+    undecided = untestable or (consistent and not needed and lower_aic and best["score"] > 0)
+    if untestable:
+        lines.append(f"The data cannot test this model: {fit.get('n_calibrate', 'its')} calibration rows and "
+                     f"{fit['n_parameters']} parameters leave no degrees of freedom, so any measurements fit and no "
+                     "effect can be judged. Add conditions or tests.")
+        winner, needed = None, False
+    elif undecided:
         carried = "; ".join(_row_label(fit, i) for i in best["carried_by"])
         refit = (f" (refit with it: chi-square per dof {fit['chi2_per_dof']:.2f} -> {conf['chi2_per_dof']:.2f}, "
                  f"AIC {aic:.1f} -> {conf['aic']:.1f})" if conf is not None else "")

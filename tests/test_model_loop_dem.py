@@ -16,6 +16,12 @@ On configs/loop.yaml (repose at 200 and 300 g, sliding at 20 and 40 g) unless sa
    stream) happened to scatter 2.1 deg there and gave friction-only 7.24 and the verdict
    "cohesion". `.ci/run` runs this case end to end (diagnose the shipped data, add the effect);
    that synth reproduces the shipped file is its own test (20 more DEM runs).
+1b. the same truth with 10 readings a row (dem_cohesion_10.csv, DEM seeds 11-20), as the verdict
+   above advises: the data decide. Measured: friction-only chi2/dof 5.49 (19.6 on 3.57 effective
+   dof, p 2.2e-4; the 300 g heap above everything friction reaches), cohesion first (z 3.93,
+   dAIC -13.4; adhesion z -3.92), with it chi2/dof 0.79 (p 0.52), k 3.02e4 [2.20e4, 3.85e4].
+   It starts from the store of case 1 (the design runs do not depend on the data): about 80
+   new DEM runs.
 2. hidden particle-65Mn adhesion, `surrogate-cal demo` (configs/demo.yaml, demo_adhesion.csv: the
    lean loop, 124 DEM runs): adhesion ranked first, the refit with it consistent with the data
    (p >= 0.05; measured: chi2 2.58 on 3.06 effective degrees of freedom, p 0.49, against 23.5 per
@@ -28,6 +34,7 @@ Slow (minutes of DEM each): `python -m pytest -m slow tests/test_model_loop_dem.
 
 import json
 import os
+import shutil
 
 import numpy as np
 import pandas as pd
@@ -40,6 +47,12 @@ DATA = os.path.join(ROOT, "tests", "data")
 LOOP = os.path.join(ROOT, "configs", "loop.yaml")
 
 pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def cohesion_out(tmp_path_factory):
+    """One output folder (and results store) for the hidden-cohesion cases of this module."""
+    return tmp_path_factory.mktemp("cohesion") / "d"
 
 
 def run_json(capsys, argv):
@@ -62,9 +75,9 @@ def test_dem_synth_reproduces_the_shipped_cohesion_data(tmp_path, capsys):
     assert_same_measurements(meas, os.path.join(DATA, "dem_cohesion.csv"))
 
 
-def test_dem_hidden_cohesion_end_to_end(tmp_path, capsys):
+def test_dem_hidden_cohesion_end_to_end(cohesion_out, capsys):
     meas = os.path.join(DATA, "dem_cohesion.csv")
-    out = tmp_path / "d"
+    out = cohesion_out
     d = run_json(capsys, ["diagnose", LOOP, "--measurements", meas, "--out", str(out), "--json"])
     # friction-only: a poor fit (p < 0.05) that the 1 % test still accepts, friction on its bound
     assert 0.01 <= d["p_value"] < 0.05
@@ -84,6 +97,21 @@ def test_dem_hidden_cohesion_end_to_end(tmp_path, capsys):
                           "--out", str(out), "--json"])
     assert r["chi2_per_dof"] <= 2 and r["effects"] == ["cohesion"]
     assert (out / "model.html").exists() and (out / "model_versions.png").exists()
+
+
+def test_dem_hidden_cohesion_ten_readings_decide(cohesion_out, tmp_path, capsys):
+    meas = os.path.join(DATA, "dem_cohesion_10.csv")
+    out = tmp_path / "d10"
+    out.mkdir()
+    if (cohesion_out / "results.sqlite").exists():  # the design runs of case 1, if it ran first
+        shutil.copy(cohesion_out / "results.sqlite", out / "results.sqlite")
+    d = run_json(capsys, ["diagnose", LOOP, "--measurements", meas, "--out", str(out), "--json"])
+    assert d["p_value"] < 0.01  # the friction-only model fails
+    assert d["effects"][0]["name"] == "cohesion" and d["winner"] == "cohesion" and not d["undecided"]
+    conf = d["confirmed"][0]
+    assert conf["name"] == "cohesion" and conf["chi2_per_dof"] <= 2 and conf["p_value"] >= 0.05
+    k = conf["intervals"]["soil_soil.cohesion"]
+    assert k["low95"] <= 3.0e4 <= k["high95"]  # the truth
 
 
 def test_dem_hidden_adhesion_demo(tmp_path, capsys):

@@ -57,3 +57,11 @@ def test_at_bound_names_the_parameter_and_the_side():
     assert len(signs) == 2
     assert signs[0].startswith("a = 0.7 sits on the upper bound of its range [0.3, 0.7]")
     assert signs[1].startswith("b = 0.3 sits on the lower bound")
+
+
+def test_no_degrees_of_freedom_cannot_test_the_model():
+    fit = _fit(1.0, chi2=0.0, fit_dof=0)
+    fit["n_calibrate"] = 2
+    v = explain(fit, [_cand(0.0, 2.0, score=0.0)], [])
+    assert v["winner"] is None and not v["needed"] and v["undecided"]
+    assert v["text"][0].startswith("The data cannot test this model: 2 calibration rows and 2 parameters")
