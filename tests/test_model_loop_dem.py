@@ -24,10 +24,11 @@ On configs/loop.yaml (repose at 200 and 300 g, sliding at 20 and 40 g) unless sa
    new DEM runs.
 2. hidden particle-65Mn adhesion, `surrogate-cal demo` (configs/demo.yaml, demo_adhesion.csv: the
    lean loop, 124 DEM runs): adhesion ranked first, the refit with it consistent with the data
-   (p >= 0.05; measured: chi2 2.58 on 3.06 effective degrees of freedom, p 0.49, against 23.5 per
-   dof without it), the truth k in its interval (measured 2.71e4, 95 % 2.07e4-3.35e4; truth
-   2.5e4). dem_adhesion.csv is the same truth on loop.yaml.
-3. no hidden effect (dem_none.csv): no candidate effect is needed.
+   (p >= 0.05; measured 2026-12-18: chi2 2.76 on 3.6 effective degrees of freedom, p 0.55, against
+   83.1 per dof without it), the truth k in its interval (measured 2.08e4, 95 % 1.21e4-2.94e4;
+   truth 2.5e4). dem_adhesion.csv is the same truth on loop.yaml.
+3. no hidden effect (dem_none.csv): no candidate effect is needed (measured 2026-12-18: chi2/dof
+   0.45, p 0.76, best adhesion z 0.81).
 
 Slow (minutes of DEM each): `python -m pytest -m slow tests/test_model_loop_dem.py`.
 """
