@@ -197,8 +197,8 @@ calibration:
   # must recover that optimum where the data can identify it.
   targets:
     paper:
-      repose: {value: 32.1, std: 1.0, note: "NOT measured (paper tables missing): engine at the printed optimum, friction pair swapped, seeds 1-3: 32.95, 31.00, 32.41"}
-      sliding: {value: 15.2, std: 0.12, note: "NOT measured: engine at the printed optimum, seeds 1-2: 15.29, 15.12"}
+      repose: {value: 33.1, std: 1.0, note: "NOT measured (paper tables missing): engine at the printed optimum, friction pair swapped, seeds 1-3 (2026-12-18, dfb2c23): 33.78, 31.93, 33.69"}
+      sliding: {value: 15.6, std: 0.24, note: "NOT measured: engine at the printed optimum, seeds 1-6 (2026-12-18, dfb2c23, two-speed tilt): 15.45 15.82 15.86 15.27 15.51 15.81"}
     fast:
       repose: {value: 27.0, std: 2.2, note: "NOT measured: engine at the printed optimum (pair swapped), fast preset, seeds 1-5"}
       sliding: {value: 15.6, std: 0.3, note: "NOT measured: engine at the printed optimum, fast preset, seeds 1-5"}
