@@ -69,6 +69,20 @@ def slsqp_multistart(predictors, targets, k: int, starts: int = 40, seed: int = 
     return out
 
 
+def problem_digest(predictors, targets, names: list[str], sampler: str, seed: int) -> str:
+    """A fingerprint of a search problem: the targets, the factor names, the sampler and its seed,
+    and each surrogate's predictions at 16 fixed points of the coded box (a refitted surrogate or a
+    changed target is another problem, so a persistent study never mixes trial values of two)."""
+    import hashlib
+    import json
+
+    probe = 2 * qmc.Sobol(d=len(names), scramble=True, seed=12345).random(16) - 1
+    key = {"targets": {n: [float(v) for v in targets[n]] for n in sorted(targets)}, "names": list(names),
+           "sampler": sampler, "seed": int(seed),
+           "surrogates": {n: [float(f"{v:.10g}") for v in np.ravel(predictors[n](probe))] for n in sorted(predictors)}}
+    return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+
+
 def optuna_search(predictors, targets, names: list[str], trials: int = 200, seed: int = 0,
                   sampler: str = "tpe", storage: str | None = None, study_name: str = "calibration") -> list[Solution]:
     import optuna
@@ -80,6 +94,8 @@ def optuna_search(predictors, targets, names: list[str], trials: int = 200, seed
         from dem.errors import ConfigError
 
         raise ConfigError(f"search.sampler: {sampler!r} is not allowed; allowed: {', '.join(samplers)}")
+    if storage is not None:  # a stored study resumes only for the same problem (its trial values stay true)
+        study_name = f"{study_name}-{problem_digest(predictors, targets, names, sampler, seed)}"
     study = optuna.create_study(direction="minimize", sampler=samplers[sampler](), storage=storage,
                                 study_name=study_name, load_if_exists=storage is not None)
 
