@@ -84,16 +84,19 @@ def unreachable(fit: dict, limit: float = 2.0, n: int = 2048) -> list[str]:
     return out
 
 
-def at_bound(fit: dict, rel: float = 1e-6) -> list[str]:
+def at_bound(fit: dict) -> list[str]:
+    """The parameters the fit left on a bound: the same mask (``_state["free"]``) by which the
+    chi-square's reference counts them as fitting nothing (surrogate_cal.goodness)."""
+    st = fit["_state"]
     out = []
-    for name, iv in fit["intervals"].items():
+    for f, free, x in zip(st["factors"], st["free"], st["x_hat"]):
+        if free:
+            continue
+        iv = fit["intervals"][f.name]
         lo, hi = iv["range"]
-        tol = rel * (hi - lo)
-        for side, b in (("lower", lo), ("upper", hi)):
-            if abs(iv["value"] - b) <= tol:
-                out.append(f"{name} = {iv['value']:.4g} sits on the {side} bound of its range [{lo:.4g}, {hi:.4g}]: "
-                           "the data would move it further (the range is too narrow, or the model lacks an effect "
-                           "it stands in for)")
+        out.append(f"{f.name} = {iv['value']:.4g} sits on the {'upper' if x > 0 else 'lower'} bound of its range "
+                   f"[{lo:.4g}, {hi:.4g}]: the data would move it further (the range is too narrow, or the model "
+                   "lacks an effect it stands in for)")
     return out
 
 

@@ -51,8 +51,12 @@ def test_a_poor_fit_no_candidate_explains():
 
 
 def test_at_bound_names_the_parameter_and_the_side():
+    from types import SimpleNamespace
+
     fit = {"intervals": {"a": {"value": 0.7, "range": [0.3, 0.7]}, "b": {"value": 0.3, "range": [0.3, 0.6]},
-                         "c": {"value": 0.45, "range": [0.3, 0.6]}}}
+                         "c": {"value": 0.45, "range": [0.3, 0.6]}},
+           "_state": {"factors": [SimpleNamespace(name=n) for n in "abc"], "x_hat": [1.0, -1.0, 0.0],
+                      "free": [False, False, True]}}
     signs = at_bound(fit)
     assert len(signs) == 2
     assert signs[0].startswith("a = 0.7 sits on the upper bound of its range [0.3, 0.7]")
