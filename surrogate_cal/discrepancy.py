@@ -2,16 +2,18 @@
 
 - **outliers**: measurements whose standardised residual z = (model - measured) / sqrt(sigma^2 +
   band^2) is beyond 3;
-- **trends**: within one test, z against a condition with at least 3 distinct values: a weighted
-  straight line whose slope differs from 0 (t test, p < 0.01): the model misses how the
-  measurement changes with that condition;
+- **trends**: within one test and role (calibrate or validate rows), the residual against a
+  condition with at least 3 distinct values: a weighted straight line (weights 1 / total sigma^2)
+  whose slope differs from 0 (t test, p < 0.01): the model misses how the measurement changes
+  with that condition;
 - **unreachable**: a measurement that no parameter set inside the ranges can reach on its own
   (the best |z| over the whole box, from its surrogate, stays above 2);
 - **at a bound**: a fitted parameter on a bound of its range (the data would move it further: the
   range is too narrow, or the model lacks an effect that the parameter stands in for);
 - **incompatible tests**: calibrated one test at a time, the tests pull the parameters to places
   that fit jointly much worse (chi-square of the joint fit minus the sum of the separate ones,
-  p < 0.01), with the parameters each test wants.
+  p < 0.01, on sum over tests of the parameter directions each test alone pins down minus those
+  the joint fit does), with the parameters each test wants.
 """
 
 from __future__ import annotations
@@ -42,26 +44,49 @@ def outliers(fit: dict, limit: float = 3.0) -> list[str]:
     return out
 
 
+def weighted_slope(x, y, sigma) -> tuple[float, float, float]:
+    """Weighted least-squares line y = a + b x (weights 1 / sigma^2): (b, its standard error, the
+    two-sided t-test p-value of b = 0 on n - 2 degrees of freedom, the scale estimated from the
+    scatter about the line). NaN p-value with fewer than 3 points or distinct x values."""
+    x, y, w = np.asarray(x, float), np.asarray(y, float), 1.0 / np.asarray(sigma, float)
+    n = len(x)
+    if n < 3 or len(np.unique(x)) < 2:
+        return float("nan"), float("nan"), float("nan")
+    A = np.column_stack([w, w * x])
+    coef, *_ = np.linalg.lstsq(A, w * y, rcond=None)
+    resid = w * y - A @ coef
+    s2 = float(resid @ resid) / (n - 2)
+    cov = s2 * np.linalg.inv(A.T @ A)
+    se = float(np.sqrt(cov[1, 1]))
+    if se == 0.0:
+        return float(coef[1]), 0.0, 0.0 if coef[1] != 0 else 1.0
+    t = float(coef[1]) / se
+    return float(coef[1]), se, float(2.0 * stats.t.sf(abs(t), n - 2))
+
+
 def trends(fit: dict, alpha: float = 0.01) -> list[dict]:
-    """Per test and condition with >= 3 distinct values: weighted slope of z against it."""
+    """Per test, role (calibrate, validate) and condition with >= 3 distinct values: the weighted
+    slope of the residual (model - measured, weights 1 / total sigma^2) against the condition,
+    t test. Calibrate and validate rows are not mixed: the fit has shrunk the first, not the second."""
     found = []
     rows = fit["rows"]
     for test in sorted({r["test"] for r in rows}):
-        sub = [r for r in rows if r["test"] == test]
-        keys = sorted({k for r in sub for k in r["conditions"]})
-        for k in keys:
-            pts = [(r["conditions"][k], r["z"]) for r in sub
-                   if isinstance(r["conditions"].get(k), (int, float))]
-            xs = np.array([p[0] for p in pts], float)
-            if len(np.unique(xs)) < 3:
-                continue
-            zs = np.array([p[1] for p in pts], float)
-            res = stats.linregress(xs, zs)
-            if res.pvalue < alpha:
-                found.append({"test": test, "condition": k, "slope": float(res.slope), "p": float(res.pvalue),
-                              "text": f"{test}: the residual changes with {k.split('.')[-1]} (slope of z "
-                                      f"{res.slope:+.3g} per unit, p = {res.pvalue:.2g}): the model misses how "
-                                      f"the measurement depends on it"})
+        for role in ("calibrate", "validate"):
+            sub = [r for r in rows if r["test"] == test and r["role"] == role]
+            keys = sorted({k for r in sub for k in r["conditions"]})
+            for k in keys:
+                pts = [r for r in sub if isinstance(r["conditions"].get(k), (int, float))
+                       and not isinstance(r["conditions"].get(k), bool)]
+                xs = np.array([r["conditions"][k] for r in pts], float)
+                if len(np.unique(xs)) < 3:
+                    continue
+                slope, se, p = weighted_slope(xs, [r["residual"] for r in pts], [r["total_sigma"] for r in pts])
+                if p < alpha:
+                    unit = k.split(".")[-1]
+                    found.append({"test": test, "role": role, "condition": k, "slope": slope, "se": se, "p": p,
+                                  "text": f"{test} ({role} rows): the residual changes with {unit} (slope "
+                                          f"{slope:+.3g} +- {se:.2g} per unit of {unit}, p = {p:.2g}): the model "
+                                          f"misses how the measurement depends on it"})
     return found
 
 
@@ -100,6 +125,15 @@ def at_bound(fit: dict) -> list[str]:
     return out
 
 
+def _rank(J: np.ndarray, rel_tol: float = 1e-3) -> int:
+    """The number of parameter directions the rows of ``J`` tell apart (the tolerance of
+    `model_fit.linear_intervals`)."""
+    if J.size == 0:
+        return 0
+    sv = np.linalg.svd(J, compute_uv=False)
+    return int(np.sum(sv > rel_tol * sv.max())) if sv.max() > 0 else 0
+
+
 def incompatible(fit: dict, alpha: float = 0.01) -> list[str]:
     """Calibrate each test alone on the surrogates; compare with the joint fit."""
     from .doe import to_actual
@@ -124,7 +158,15 @@ def incompatible(fit: dict, alpha: float = 0.01) -> list[str]:
         c, x = solve([i for i in st["cal_rows"] if ms[i].test == t])
         sep += c
         where[t] = dict(zip([f.name for f in st["factors"]], to_actual(x[None, :], st["factors"])[0]))
-    delta, dof = joint - sep, k * (len(tests) - 1)
+    # the separate fits move sum_t rank(J_t) parameter directions, the joint fit rank(J): the
+    # difference is chi-square with that many degrees of freedom (k (T - 1) only when every test
+    # alone pins down all k parameters)
+    J = st["J"]
+    pos = {row: n for n, row in enumerate(st["cal_rows"])}
+    dof = sum(_rank(J[[pos[i] for i in st["cal_rows"] if ms[i].test == t]]) for t in tests) - _rank(J)
+    if dof <= 0:  # no test sees a direction the others do not: they cannot pull apart
+        return []
+    delta = joint - sep
     p = float(stats.chi2.sf(delta, dof))
     if p >= alpha:
         return []

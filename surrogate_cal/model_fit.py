@@ -36,7 +36,8 @@ A model version = the base factors + the effects switched on. Its fit (`fit_mode
    ``refine`` times, those runs join the surrogates' data (replicates at the solution) and steps
    3-4 repeat: the surrogates are then right where it matters (``refine_rounds`` in the result);
 5. parameter 95 % intervals from the surrogates' Jacobian at the solution (linearised, chi-square
-   weights); a parameter the data cannot pin down gets an interval wider than its range;
+   weights, clipped to the ranges; `linear_intervals`); a parameter the data cannot pin down is
+   "not identified" and gets its whole range;
 6. chi-square over the calibration rows of z = (DEM mean - measured) / sqrt(sigma^2 + band^2),
    referred to its own distribution for a correct model (`goodness`): ``dof`` is its mean (the
    DEM means carry noise the fit never saw, so it lies between rows - free parameters and rows),
@@ -249,17 +250,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     dof = ref.dof
     # linearised parameter intervals (coded -> actual)
     J = J_raw / np.array([rows[i]["total_sigma"] for i in cal_rows])[:, None]
-    sv = np.linalg.svd(J, compute_uv=False)
-    rank = int(np.sum(sv > 1e-3 * sv.max())) if sv.size and sv.max() > 0 else 0  # parameters the data tell apart
-    cov = np.linalg.pinv(J.T @ J)
-    sd_coded = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    intervals = {}
-    for k, f in enumerate(factors):
-        half = 0.5 * (f.high - f.low)
-        sd = float(sd_coded[k] * half)
-        intervals[f.name] = {"value": params[f.name], "sd": sd, "low95": params[f.name] - Z95 * sd,
-                             "high95": params[f.name] + Z95 * sd, "identified": bool(sd_coded[k] < 0.5),
-                             "range": [f.low, f.high]}
+    rank, intervals = linear_intervals(J, factors, params)
     meas_sha = measurements_sha(ms)
     per_test = {}
     for t in sorted({m.test for m in ms}):
@@ -286,6 +277,46 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
                    "section": sec, "J": J, "preset": preset,
                    "free": np.abs(x_hat) < 1 - 1e-6},
     }
+
+
+def linear_intervals(J: np.ndarray, factors, params: dict) -> tuple[int, dict]:
+    """Linearised 95 % intervals of the parameters from the standardised Jacobian ``J`` (rows x
+    parameters, coded units), and the number of parameter directions the data tell apart.
+
+    A parameter is *identified* only if its own direction lies in the row space of J (the data
+    constrain it whatever the other parameters do) and its coded sd is below 0.5 (a 95 % interval
+    narrower than about its range). A parameter outside the row space (fewer rows than
+    parameters, a derivative of zero, two parameters the data see only together) has no finite
+    sd: ``sd`` is None and its interval is its whole range. Intervals are clipped to the range
+    (the fit never leaves it); ``clipped`` says where.
+    """
+    k = J.shape[1]
+    if J.size and np.all(np.isfinite(J)):
+        _, sv, Vt = np.linalg.svd(J, full_matrices=False)
+    else:
+        sv, Vt = np.zeros(0), np.zeros((0, k))
+    keep = sv > 1e-3 * sv.max() if sv.size and sv.max() > 0 else np.zeros(sv.shape, bool)
+    rank = int(np.sum(keep))
+    V = Vt[keep].T  # (k, rank): the directions the data see
+    inside = np.sum(V ** 2, axis=1) if rank else np.zeros(k)  # |projection of e_k on them|^2
+    cov = (V / sv[keep] ** 2) @ V.T if rank else np.zeros((k, k))
+    intervals = {}
+    for j, f in enumerate(factors):
+        half = 0.5 * (f.high - f.low)
+        value = params[f.name]
+        seen = inside[j] > 1.0 - 1e-6
+        if seen:
+            sd = float(np.sqrt(max(cov[j, j], 0.0)) * half)
+            lo, hi = value - Z95 * sd, value + Z95 * sd
+        else:
+            sd, lo, hi = None, f.low, f.high
+        intervals[f.name] = {
+            "value": value, "sd": sd, "low95": float(max(lo, f.low)), "high95": float(min(hi, f.high)),
+            "identified": bool(seen and sd < 0.5 * half),
+            "clipped": [name for name, c in (("low", lo < f.low), ("high", hi > f.high)) if c],
+            "range": [f.low, f.high],
+        }
+    return rank, intervals
 
 
 def store_path(raw: dict, out) -> Path:
