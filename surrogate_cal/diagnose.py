@@ -4,9 +4,11 @@ Starting from a calibrated model version (`model_fit.fit_model`):
 
 1. **Signature** of each candidate effect: full DEM at the solution with the effect switched on
    at a probe strength (``model.probe_fraction`` of its range above its off value), every
-   condition set, the same seeds as the solution's runs (common random numbers: the seed noise
-   largely cancels in the difference). Standardised per measurement: g = (probe - solution) /
-   sigma_total.
+   condition set, minus runs at the solution with the same seeds (common random numbers: the
+   seed noise largely cancels in the difference). Those seeds (``model.signature_seeds``) are not
+   the verification seeds whose runs define the residuals: a shared baseline would put the same
+   noise into the signature and the residual and bias z upward. Standardised per measurement:
+   g = (probe - baseline) / sigma_total.
 2. **What the current parameters can absorb**: the Jacobian of the standardised model with respect
    to the current parameters, J (from the surrogates). Residuals r = (measured - model) / sigma
    and signatures are projected onto the complement of J's column space: r_perp, g_perp.
@@ -14,7 +16,8 @@ Starting from a calibrated model version (`model_fit.fit_model`):
    non-negative strength t (an effect is switched on, never below off): t = max(0, g.r / g.g),
    dchi2 = 2 t g.r - t^2 g.g (NNLS for an effect with several parameters); with an Akaike-type
    criterion dAIC = -dchi2 + 2 q (q = its parameter count). z = g.r / |g| is the projection's
-   significance (about N(0, 1) when nothing is missing).
+   significance (N(0, 1) when nothing is missing, the signature's noise being independent of the
+   residual's).
 4. **Confirm**: the best ``model.confirm_top`` candidates are added and the model refitted (full
    design and DEM verification); the version with the lower AIC (chi2 + 2 parameters) wins.
 5. **Words**: the winner, the share of the misfit it explains, the tests and conditions that carry
@@ -46,27 +49,45 @@ def _orth_complement(J: np.ndarray, v: np.ndarray, rel_tol: float = 1e-6) -> np.
     return v - U @ (U.T @ v)
 
 
+def signature_column(P: np.ndarray, B: np.ndarray, row_set, total_sigma) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One standardised signature from runs at the probe ``P`` and at the solution ``B`` (condition
+    sets x seeds, the same seeds in both: common random numbers): (per row: mean difference of its
+    set / the row's total sigma, per set: the mean difference, its standard error)."""
+    diff = np.nanmean(P - B, axis=1)
+    diff_se = np.nanstd(P - B, axis=1, ddof=1) / np.sqrt(P.shape[1])
+    col = np.array([diff[j] / s for j, s in zip(row_set, total_sigma)])
+    return col, diff, diff_se
+
+
 def signatures(fit: dict, candidates: list[str], workers=None, progress=None) -> dict:
     """Per candidate: standardised signature matrix G (calibrate rows x its parameters), the probe
-    values, and the signature at every row (for the report)."""
+    values, and the signature at every row (for the report).
+
+    A signature is the probe's runs minus runs at the solution with the same seeds
+    (``model.signature_seeds``), not minus the solution's verification runs: those define the
+    residuals, and a signature that shared their noise would correlate with the residual and bias
+    every z upward (with the verification runs as the baseline z averaged +0.8 under the null;
+    tests/test_failure_signs.py)."""
     from dem.effects import get_effect
 
+    from .model_fit import signature_seeds
     from .pipeline import run_grid
 
     st = fit["_state"]
     sec, sets, ms = st["section"], st["sets"], st["measurements"]
+    seeds = signature_seeds(sec)
+    shape = (len(sets), len(seeds))
+    row_set = st["row_set"]
+    sig = [fit["rows"][i]["total_sigma"] for i in range(len(ms))]
+
+    def runs(raw, values, label):
+        pts = [_points(cs, values, s) for cs in sets for s in seeds]
+        return run_grid(raw, st["preset"], st["store"], pts, shape, workers, progress, label)
+
+    base = runs(st["raw"], fit["parameters"], "signature baseline")
 
     def column(raw, values, label):
-        """(standardised signature per row, mean difference per set, its standard error): the
-        model at the solution with ``values`` and ``raw`` against the solution's own runs, same
-        seeds (common random numbers)."""
-        pts = [_points(cs, values, s) for cs in sets for s in sec.verify_seeds]
-        P = run_grid(raw, st["preset"], st["store"], pts, (len(sets), len(sec.verify_seeds)), workers, progress,
-                     f"signature {label}")
-        diff = np.nanmean(P - st["V"], axis=1)
-        diff_se = np.nanstd(P - st["V"], axis=1, ddof=1) / np.sqrt(P.shape[1])
-        col = np.array([diff[st["row_set"][i]] / fit["rows"][i]["total_sigma"] for i in range(len(ms))])
-        return col, diff, diff_se
+        return signature_column(runs(raw, values, f"signature {label}"), base, row_set, sig)
 
     out = {}
     for name in candidates:

@@ -11,6 +11,7 @@ The ``model`` section of a config says what is calibrated against the measuremen
       design_seed: 5
       seed: 1                    # DEM seed of the design runs
       verify_seeds: [101, 102, 103]
+      signature_seeds: null      # diagnose's signature runs (null = verify_seeds + 1000)
       surrogate: gp
       std_floor: 0.0             # floors of a measurement's uncertainty (surrogate_cal.measurements)
       rel_std_floor: 0.0
@@ -76,6 +77,10 @@ class ModelSection(_Model):
     design_seed: Int = Field(5, ge=0, description="seed of the Latin hypercube")
     seed: Int = Field(1, ge=0, description="DEM seed of the design runs")
     verify_seeds: list[int] = Field([101, 102, 103], min_length=2, description="DEM seeds at the solution")
+    signature_seeds: Optional[list[int]] = Field(
+        None, min_length=2, description="diagnose: DEM seeds of the effect signatures, at the solution and at each "
+        "probe (common random numbers between the two); they must differ from verify_seeds, whose runs define "
+        "the residuals, so that a signature's noise is independent of theirs (null = verify_seeds + 1000)")
     surrogate: str = Field("gp", description="surrogate kind or a name under calibration.surrogates")
     std_floor: Real = Field(0.0, ge=0, description="absolute floor of a measurement's uncertainty")
     rel_std_floor: Real = Field(0.0, ge=0, description="relative floor of a measurement's uncertainty")
@@ -97,6 +102,15 @@ class ModelSection(_Model):
                                                 "design of its own")
 
 
+SIGNATURE_SEED_OFFSET = 1000
+
+
+def signature_seeds(sec: "ModelSection") -> list[int]:
+    """The DEM seeds of diagnose's signatures (``model.signature_seeds``, default verify_seeds + 1000)."""
+    return list(sec.signature_seeds) if sec.signature_seeds is not None else \
+        [s + SIGNATURE_SEED_OFFSET for s in sec.verify_seeds]
+
+
 def model_section(raw: dict) -> ModelSection:
     src = str(raw.get("_source", "config"))
     sec = raw.get("model")
@@ -108,6 +122,18 @@ def model_section(raw: dict) -> ModelSection:
 
     for e in m.effects + (m.candidates or []):
         get_effect(e, "model.effects")
+    for key, seeds in (("verify_seeds", m.verify_seeds), ("signature_seeds", signature_seeds(m))):
+        if len(set(seeds)) != len(seeds):
+            dup = sorted({x for x in seeds if seeds.count(x) > 1})
+            raise ConfigError(f"{src}: model.{key}: {seeds} repeats {dup}; allowed: distinct seeds (a repeated "
+                              f"seed is the same DEM run twice and makes the standard error look smaller); "
+                              f"fix: give each seed once")
+    shared = sorted(set(m.verify_seeds) & set(signature_seeds(m)))
+    if shared:
+        raise ConfigError(f"{src}: model.signature_seeds: {signature_seeds(m)} shares {shared} with verify_seeds "
+                          f"{m.verify_seeds}; allowed: seeds not in verify_seeds (the signatures' runs must be "
+                          f"independent of the runs that define the residuals); fix: drop {shared} or set "
+                          f"signature_seeds: null (verify_seeds + {SIGNATURE_SEED_OFFSET})")
     return m
 
 

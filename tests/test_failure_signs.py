@@ -11,7 +11,7 @@ import pytest
 import statsmodels.api as sm
 
 from surrogate_cal import discrepancy
-from surrogate_cal.diagnose import rank
+from surrogate_cal.diagnose import rank, signature_column
 from surrogate_cal.discrepancy import incompatible, trends, unreachable, weighted_slope
 from surrogate_cal.doe import Factor
 from surrogate_cal.model_fit import linear_intervals
@@ -125,6 +125,41 @@ def test_rank_z_is_standard_normal_for_an_independent_signature():
     n = len(zs)
     assert abs(zs.mean()) < 3 / np.sqrt(n) and abs(zs.std() - 1) < 3 / np.sqrt(2 * n)
     assert _mc_ok(int(np.sum(zs >= 2)), n, 0.02275)
+
+
+def _null_z(baseline_shared, n, rng):
+    """z of one candidate under the null in the loop's DEM layout: 4 condition sets of one row
+    each, 5 seeds, a run's scatter tau = 2 (the band of a mean 0.89) against a reading sigma 0.5,
+    two parameters; the probe's run with a seed correlates 0.5 with the baseline's run with the
+    same seed (common random numbers). The residual's model value is the mean of the verification
+    runs; the signature's baseline is those same runs (``baseline_shared``, the construction before
+    2026-12-20) or runs at other seeds (model.signature_seeds)."""
+    n_sets, n_seeds, tau, sig_m, rho = 4, 5, 2.0, 0.5, 0.5
+    total = np.full(n_sets, np.sqrt(sig_m ** 2 + tau ** 2 / n_seeds))
+    J = np.array([[1.0, 0.2], [0.8, -0.5], [0.3, 1.0], [-0.4, 0.6]]) / total[:, None]
+    delta = np.array([1.0, 2.0, -0.5, 0.3])  # the effect's true signature at its probe
+    zs = np.empty(n)
+    for k in range(n):
+        eps_v = rng.normal(size=(n_sets, n_seeds))
+        meas = sig_m * rng.normal(size=n_sets)  # about a true value 0
+        r = (meas - tau * eps_v.mean(axis=1)) / total
+        eps_b = eps_v if baseline_shared else rng.normal(size=(n_sets, n_seeds))
+        base = tau * eps_b
+        probe = delta[:, None] + tau * (rho * eps_b + np.sqrt(1 - rho ** 2) * rng.normal(size=(n_sets, n_seeds)))
+        g, _, _ = signature_column(probe, base, range(n_sets), total)
+        zs[k] = rank(_screen_fit(J, r), _sig(g))[0]["z"]
+    return zs
+
+
+def test_signature_on_its_own_seeds_gives_an_unbiased_z():
+    # issue 18, item 1: with the verification runs as the signature's baseline z is biased upward
+    # under the null; with a baseline on other seeds z ~ N(0, 1)
+    n = 4000
+    zs = _null_z(False, n, np.random.default_rng(21))
+    assert abs(zs.mean()) < 3 / np.sqrt(n) and abs(zs.std() - 1) < 3 / np.sqrt(2 * n)
+    assert _mc_ok(int(np.sum(zs >= 2)), n, 0.02275)
+    old = _null_z(True, n, np.random.default_rng(21))
+    assert old.mean() > 10 / np.sqrt(n)  # the bias this construction removes is far beyond MC error
 
 
 # ------------------------------------------------------------------ trends
