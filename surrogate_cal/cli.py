@@ -201,7 +201,10 @@ def cmd_run_measurements(args, raw) -> int:
 
     print(f"model {'+'.join(fit['effects']) or 'friction only'}: {overall(fit)}")
     for k, v in fit["intervals"].items():
-        print(f"  {k} = {v['value']:.4g} (95 %: {v['low95']:.4g} .. {v['high95']:.4g})")
+        print(f"  {k} = {v['value']:.4g} (95 %: {v['low95']:.4g} .. {v['high95']:.4g}"
+              f"{'' if v['identified'] else '; not identified by these data'})")
+    for w in fit.get("warnings", []):
+        print(f"warning: {w}")
     print(f"report: {report}")
     return 0
 
@@ -237,6 +240,9 @@ def cmd_diagnose(args) -> int:
         print(f"  {e['name']}: removes {e['score']:.1f} of chi-square (z = {e['z']:.2f}, dAIC = {e['delta_aic']:.1f})")
     for t in pub["verdict"]:
         print(t)
+    for w in pub["model"].get("warnings", []) + [f"{e['name']}: {t}" for e in pub["effects"]
+                                                 for t in e.get("beyond_range", [])]:
+        print(f"warning: {w}")
     print(f"report: {pub['report']}")
     return 0
 

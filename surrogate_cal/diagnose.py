@@ -18,7 +18,7 @@ Starting from a calibrated model version (`model_fit.fit_model`):
    criterion dAIC = -dchi2 + 2 q (q = its parameter count). z = g.r / |g| is the projection's
    significance (N(0, 1) when nothing is missing, the signature's noise being independent of the
    residual's).
-4. **Confirm**: the best ``model.confirm_top`` candidates are added and the model refitted (full
+4. **Confirm**: the best ``model.confirm_top`` candidates with dAIC < -2 are added and the model refitted (full
    design and DEM verification); the version with the lower AIC (chi2 + 2 parameters) wins.
 5. **Words**: the winner, the share of the misfit it explains, the tests and conditions that carry
    the pattern; "no candidate effect is needed" when the fit is already consistent (p >= 0.01)
@@ -99,13 +99,14 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
             out[name] = {"effect": eff, "probes": {}, "switch": True,
                          "columns": [("switch", *column(raw_on, fit["parameters"], name))]}
             continue
-        cols, probes = [], {}
+        cols, probes, highs = [], {}, {}
         for pname, (_, hi, off) in params.items():
             if pname in sec.effect_ranges:
                 hi = sec.effect_ranges[pname].high
             probes[pname] = off + sec.probe_fraction * (hi - off)
+            highs[pname] = hi
             cols.append((pname, *column(st["raw"], {**fit["parameters"], pname: probes[pname]}, name)))
-        out[name] = {"effect": eff, "probes": probes, "columns": cols}
+        out[name] = {"effect": eff, "probes": probes, "highs": highs, "columns": cols}
     return out
 
 
@@ -131,11 +132,15 @@ def rank(fit: dict, sigs: dict) -> list[dict]:
         z = float(g @ r_perp / gn) if gn > 0 else 0.0
         contrib = (g * r_perp)
         top = np.argsort(-contrib)[:3]
+        strength = ({"switch": "on"} if s.get("switch") else
+                    {c[0]: float(s["probes"][c[0]] * tk) for c, tk in zip(s["columns"], t)})
+        beyond = [f"{p} = {v:.3g} is above the top of its range ({s['highs'][p]:.3g}): the linear screen "
+                  f"extrapolates; the refit, inside the range, decides"
+                  for p, v in strength.items() if p in s.get("highs", {}) and v > s["highs"][p]]
         ranked.append({
             "name": name, "score": dchi2, "fraction": dchi2 / float(r @ r) if r @ r > 0 else 0.0,
             "z": z, "delta_aic": -dchi2 + 2 * q,
-            "strength": ({"switch": "on"} if s.get("switch") else
-                         {c[0]: float(s["probes"][c[0]] * tk) for c, tk in zip(s["columns"], t)}),
+            "strength": strength, "beyond_range": beyond,
             "parameters": [] if s.get("switch") else [c[0] for c in s["columns"]], "signature_perp": g.tolist(),
             "carried_by": [int(cal[i]) for i in top if contrib[i] > 0],
             "description": s["effect"].description, "signature_text": s["effect"].signature,
@@ -239,7 +244,7 @@ def diagnose(raw: dict, preset: str | None, measurements, out, workers=None, pro
     ranked = rank(fit, sigs)
     confirmed = []
     for e in ranked[: sec.confirm_top]:
-        if e["score"] <= 0:
+        if e["score"] <= 0 or e["delta_aic"] >= -2:  # a refit cannot make it needed nor undecided (explain)
             continue
         refit = fit_model(raw, preset, measurements, out, effects=fit["effects"] + [e["name"]], workers=workers,
                           progress=progress)

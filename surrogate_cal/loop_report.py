@@ -22,6 +22,13 @@ def _esc(x) -> str:
     return html.escape(str(x))
 
 
+def _strength_text(strength: dict) -> str:
+    """An effect's screened strength in words: 'switched on', or 'name = value' per parameter."""
+    if "switch" in strength:
+        return "switched on"
+    return "; ".join(f"{k} = {v:.3g}" for k, v in strength.items())
+
+
 def _rows_frame(fit: dict) -> pd.DataFrame:
     recs = []
     for r in fit["rows"]:
@@ -97,6 +104,11 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
              f"({fit['effective_parameters']} the data can tell apart); {fit['dem_runs']} DEM runs.</p>"]
     if diagnosis is not None:
         parts.append("<h2>Verdict</h2>" + "".join(f"<p><b>{_esc(t)}</b></p>" for t in diagnosis["verdict"]["text"]))
+    notes = list(fit.get("warnings", []))
+    if diagnosis is not None:
+        notes += [f"{e['name']}: {t}" for e in diagnosis["effects"] for t in e.get("beyond_range", [])]
+    if notes:
+        parts.append("<h2>Warnings</h2><ul>" + "".join(f"<li>{_esc(t)}</li>" for t in notes) + "</ul>")
     signs = diagnosis["failure_signs"] if diagnosis is not None else None
     if signs is None:
         from .discrepancy import failure_signs
@@ -114,7 +126,7 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
                      f"<figcaption>{_esc(cap)}</figcaption></figure>")
     if effects:
         ef = pd.DataFrame([{"effect": e["name"], "chi2_removed": e["score"], "share_%": 100 * e["fraction"],
-                            "z": e["z"], "dAIC": e["delta_aic"], "strength": json.dumps(e["strength"]),
+                            "z": e["z"], "dAIC": e["delta_aic"], "strength": _strength_text(e["strength"]),
                             "refit chi2/dof": e.get("confirmed_chi2_per_dof", np.nan),
                             "signature": e["signature_text"]} for e in effects]).set_index("effect")
         ef.to_csv(out / "model_effects.csv")

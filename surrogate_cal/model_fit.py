@@ -255,6 +255,12 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
                 Ys[j] = np.concatenate([Ys[j], V[j]])
         else:
             break
+    warnings = []
+    if rounds[-1]["max_z"] > sec.refine_z:
+        warnings.append(f"the surrogates still disagree with the DEM at the solution after {len(rounds) - 1} "
+                        f"refinement round(s): max |DEM mean - prediction| = {rounds[-1]['max_z']:.2f} bands, above "
+                        f"model.refine_z = {sec.refine_z:g}; the solution may not be the surrogates' optimum of the "
+                        f"DEM (raise model.refine, now {sec.refine}, or add design points)")
     dem_mean = np.nanmean(V, axis=1)
     band = _bands(surs, x_hat, V)
     rows = []
@@ -298,6 +304,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         "n_calibrate": len(cal_rows), "n_parameters": d, "effective_parameters": rank, "points": int(len(X)),
         "sets": [{"test": t, "conditions": dict(c)} for t, c in sets],
         "dem_runs": int(n_design_runs + verify_runs), "surrogate": sname, "refine_rounds": rounds,
+        "warnings": warnings,
         "_state": {"raw": raw_v, "factors": factors, "off": off, "surrogates": surs, "x_hat": x_hat, "sets": sets,
                    "row_set": row_set, "cal_rows": cal_rows, "measurements": ms, "V": V, "store": store,
                    "section": sec, "J": J, "preset": preset,

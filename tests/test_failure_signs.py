@@ -116,6 +116,18 @@ def test_rank_recovers_strength_and_score():
     assert e["strength"]["e.k"] == 0.0 and e["score"] == pytest.approx(0.0, abs=1e-12) and e["z"] < 0
 
 
+def test_rank_flags_a_strength_beyond_the_effect_range():
+    J = np.ones((4, 1))
+    g = np.array([1.0, -1.0, 1.0, -1.0])
+    sig = _sig(g)
+    sig["e"]["highs"] = {"e.k": 2.0}
+    e = rank(_screen_fit(J, 5 * g), sig)[0]
+    assert e["strength"]["e.k"] == pytest.approx(5.0)
+    assert e["beyond_range"] == ["e.k = 5 is above the top of its range (2): the linear screen extrapolates; "
+                                 "the refit, inside the range, decides"]
+    assert rank(_screen_fit(J, 1.5 * g), sig)[0]["beyond_range"] == []
+
+
 def test_rank_z_is_standard_normal_for_an_independent_signature():
     # under the null with a signature independent of the residual's noise, z ~ N(0, 1)
     rng = np.random.default_rng(3)
