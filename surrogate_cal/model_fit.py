@@ -122,6 +122,27 @@ def model_section(raw: dict) -> ModelSection:
 
     for e in m.effects + (m.candidates or []):
         get_effect(e, "model.effects")
+    if m.effect_ranges:
+        import difflib
+
+        from dem.effects import effect_names
+
+        known = {}
+        for e in effect_names():
+            try:
+                known.update({p: e for p in get_effect(e).parameters(raw)})
+            except (KeyError, TypeError, AttributeError, ConfigError):  # an effect that does not apply here
+                continue
+        for key, rng in m.effect_ranges.items():
+            if key not in known:
+                close = difflib.get_close_matches(key, list(known), n=1)
+                raise ConfigError(
+                    f"{src}: model.effect_ranges.{key}: not a parameter of any effect of this config; allowed: "
+                    f"{', '.join(sorted(known)) or 'none'}." + (f" Did you mean {close[0]!r}?" if close else "")
+                    + " fix: correct the name (a typo would silently keep the effect's default range)")
+            if not rng.high > rng.low:
+                raise ConfigError(f"{src}: model.effect_ranges.{key}: low {rng.low:g} >= high {rng.high:g}; allowed: "
+                                  f"low < high; fix: swap or widen them")
     for key, seeds in (("verify_seeds", m.verify_seeds), ("signature_seeds", signature_seeds(m))):
         if len(set(seeds)) != len(seeds):
             dup = sorted({x for x in seeds if seeds.count(x) > 1})

@@ -25,3 +25,17 @@ def test_signature_seeds_shared_with_verify_seeds_are_refused():
     with pytest.raises(ConfigError, match=r"model.signature_seeds: \[102, 200\] shares \[102\] with verify_seeds.*"
                                           r"fix: drop \[102\] or set signature_seeds: null"):
         model_section(_raw(verify_seeds=[101, 102], signature_seeds=[102, 200]))
+
+
+def test_a_misspelt_effect_range_is_refused_with_the_close_name():
+    from experiments.config import load_config
+
+    raw = load_config("configs/loop.yaml")
+    assert set(model_section(raw).effect_ranges) == {"soil_soil.cohesion", "soil_steel.cohesion"}
+    raw["model"]["effect_ranges"]["soil_soil.cohesoin"] = {"low": 0.0, "high": 1.0}
+    with pytest.raises(ConfigError, match=r"model.effect_ranges.soil_soil.cohesoin: not a parameter of any effect.*"
+                                          r"Did you mean 'soil_soil.cohesion'\?"):
+        model_section(raw)
+    raw["model"]["effect_ranges"] = {"soil_soil.cohesion": {"low": 5.0, "high": 1.0}}
+    with pytest.raises(ConfigError, match=r"low 5 >= high 1"):
+        model_section(raw)
