@@ -77,11 +77,12 @@ def test_a_different_hidden_effect_is_ranked_first_in_its_case(tmp_path, capsys,
 
 
 def test_no_hidden_effect_no_candidate_needed(tmp_path, capsys, loop_config):
-    # Nothing hidden: no effect may be claimed. Whether the verdict reads "no candidate effect is
-    # needed" or "the data cannot decide whether X is missing" (a candidate with 2 < z < 3 that lowers
-    # the AIC) depends on the draw: measured 2026-12-20 (numpy 2.4.6, scipy 1.17.1, scikit-learn
-    # 1.9.1): chi2/dof 1.35 (p 0.17), jkr_cohesion z 2.51, dAIC -4.3, "cannot decide"; with the
-    # libraries of 2026-12-18, "no candidate effect is needed"
+    # Nothing hidden: no effect may be claimed. "No candidate effect is needed" or, on a draw where a
+    # candidate reaches 2 < z < 3 and lowers the AIC, "the data cannot decide whether X is missing".
+    # Measured 2026-12-20 (numpy 2.4.6, scipy 1.17.1, scikit-learn 1.9.1): chi2/dof 1.35 (p 0.17),
+    # best size_spread z 0.41, "no candidate effect is needed". With the signatures measured against
+    # the verification runs (before 2026-12-20, biased upward) the same data gave jkr_cohesion z 2.51
+    # and "cannot decide"
     _, d = synth_and_diagnose(tmp_path, capsys, loop_config, "none")
     assert d["chi2_per_dof"] < 2.5 and d["p_value"] >= 0.01 and not d["needed"] and d["winner"] is None
     assert not any(t.startswith(("Missing effect", "The model misses something")) for t in d["verdict"])
