@@ -201,8 +201,9 @@ def cmd_run_measurements(args, raw) -> int:
 
     print(f"model {'+'.join(fit['effects']) or 'friction only'}: {overall(fit)}")
     for k, v in fit["intervals"].items():
-        print(f"  {k} = {v['value']:.4g} (95 %: {v['low95']:.4g} .. {v['high95']:.4g}"
-              f"{'' if v['identified'] else '; not identified by these data'})")
+        q = fit["posterior"]["parameters"][k]
+        print(f"  {k} = {v['value']:.4g} (posterior 95 %: {q['low95']:.4g} .. {q['high95']:.4g}; linearised "
+              f"{v['low95']:.4g} .. {v['high95']:.4g}{'' if q['identified'] else '; not identified by these data'})")
     for w in fit.get("warnings", []):
         print(f"warning: {w}")
     print(f"report: {report}")
@@ -310,8 +311,8 @@ def cmd_demo(args) -> int:
         print(f"   {e['name']}: {e['score']:.1f} (z = {e['z']:.2f})")
     print("3. " + " ".join(pub["verdict"]))
     for c in pub["confirmed"]:
-        iv = "; ".join(f"{k} = {v['value']:.4g} (95 %: {v['low95']:.4g} .. {v['high95']:.4g})"
-                       for k, v in c["intervals"].items())
+        iv = "; ".join(f"{k} = {v['value']:.4g} (posterior 95 %: {c['posterior'][k]['low95']:.4g} .. "
+                       f"{c['posterior'][k]['high95']:.4g})" for k, v in c["intervals"].items())
         print(f"4. with {c['name']} added: chi2/dof {pub['chi2_per_dof']:.2f} -> {c['chi2_per_dof']:.2f}; {iv}")
     print(f"report: {pub['report']}")
     return 0

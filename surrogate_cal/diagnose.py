@@ -250,7 +250,9 @@ def diagnose(raw: dict, preset: str | None, measurements, out, workers=None, pro
                           progress=progress)
         confirmed.append({"name": e["name"], "chi2": refit["chi2"], "chi2_per_dof": refit["chi2_per_dof"],
                           "p_value": refit["p_value"], "aic": refit["chi2"] + 2 * refit["n_parameters"],
-                          "intervals": {p: refit["intervals"][p] for p in e["parameters"]}, "fit": refit})
+                          "intervals": {p: refit["intervals"][p] for p in e["parameters"]},
+                          "posterior": {p: refit["posterior"]["parameters"][p] for p in e["parameters"]},
+                          "fit": refit})
         e["confirmed_chi2_per_dof"] = refit["chi2_per_dof"]
     words = explain(fit, ranked, confirmed)
     return {"chi2_per_dof": fit["chi2_per_dof"], "p_value": fit["p_value"], "failure_signs": signs,

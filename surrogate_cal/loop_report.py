@@ -22,6 +22,44 @@ def _esc(x) -> str:
     return html.escape(str(x))
 
 
+def _corner(fit: dict, out: Path) -> Path | None:
+    """Corner plot of the posterior samples: histograms on the diagonal, pair scatter below."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    A = fit["_state"].get("posterior_samples")
+    if A is None or not len(A):
+        return None
+    names = list(fit["posterior"]["parameters"])
+    k = len(names)
+    best = [fit["parameters"][n] for n in names]
+    fig, axes = plt.subplots(k, k, figsize=(2.3 * k + 0.5, 2.3 * k + 0.5), squeeze=False)
+    for i in range(k):
+        for j in range(k):
+            ax = axes[i, j]
+            if j > i:
+                ax.axis("off")
+                continue
+            if i == j:
+                ax.hist(A[:, i], bins=40, color="#4c72b0")
+                ax.axvline(best[i], color="k", lw=1)
+            else:
+                ax.plot(A[:, j], A[:, i], ",", alpha=0.3, color="#4c72b0")
+                ax.plot(best[j], best[i], "ko", ms=4)
+            if i == k - 1:
+                ax.set_xlabel(names[j], fontsize=8)
+            if j == 0 and i > 0:
+                ax.set_ylabel(names[i], fontsize=8)
+            ax.tick_params(labelsize=7)
+    fig.tight_layout()
+    path = out / "model_posterior.png"
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
 def _strength_text(strength: dict) -> str:
     """An effect's screened strength in words: 'switched on', or 'name = value' per parameter."""
     if "switch" in strength:
@@ -133,10 +171,24 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
         parts.append("<h2>Candidate effects</h2>" + _table(ef))
     iv = pd.DataFrame(fit["intervals"]).T[["value", "low95", "high95", "identified"]]
     iv.index.name = "parameter"
-    parts.append("<h2>Parameters (95 % intervals, linearised)</h2>" + _table(iv))
+    if fit.get("posterior"):
+        post = pd.DataFrame(fit["posterior"]["parameters"]).T[["mean", "median", "low95", "high95", "identified"]]
+        post.columns = [f"posterior {c}" for c in post.columns]
+        iv = iv.rename(columns={c: f"linearised {c}" for c in ("low95", "high95", "identified")}).join(post)
+        corner = _corner(fit, out)
+        parts.append("<h2>Parameters: the posterior on the surrogates (95 % credible intervals) and the "
+                     "linearised intervals</h2>" + _table(iv)
+                     + (f"<figure><img src='{corner.name}'><figcaption>Posterior of the parameters (MCMC on the "
+                        "surrogates, flat prior on the ranges): marginals and pairs; the dot is the fit's "
+                        "solution.</figcaption></figure>" if corner else ""))
+    else:
+        parts.append("<h2>Parameters (95 % intervals, linearised)</h2>" + _table(iv))
     if diagnosis is not None:
         for c in diagnosis["confirmed"]:
             ci = pd.DataFrame(c["intervals"]).T[["value", "low95", "high95"]]
+            ci.columns = ["value", "linearised low95", "linearised high95"]
+            if c.get("posterior"):
+                ci = ci.join(pd.DataFrame(c["posterior"]).T[["median", "low95", "high95"]].add_prefix("posterior "))
             ci.index.name = "parameter"
             parts.append(f"<h3>With {_esc(c['name'])} added: chi-square per dof {c['chi2_per_dof']:.2f}</h3>" + _table(ci))
     if versions:

@@ -38,7 +38,9 @@ A model version = the base factors + the effects switched on. Its fit (`fit_mode
    3-4 repeat: the surrogates are then right where it matters (``refine_rounds`` in the result);
 5. parameter 95 % intervals from the surrogates' Jacobian at the solution (linearised, chi-square
    weights, clipped to the ranges; `linear_intervals`); a parameter the data cannot pin down is
-   "not identified" and gets its whole range;
+   "not identified" and gets its whole range; and the posterior on the surrogates
+   (`surrogate_cal.posterior`: MCMC, 95 % credible intervals), which follows degenerate valleys
+   that the linearisation hides;
 6. chi-square over the calibration rows of z = (DEM mean - measured) / sqrt(sigma^2 + band^2),
    referred to its own distribution for a correct model (`goodness`): ``dof`` is its mean (the
    DEM means carry noise the fit never saw, so it lies between rows - free parameters and rows),
@@ -317,7 +319,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         "chi2": chi2, "dof": dof, "fit_dof": ref.fit_dof, "chi2_per_dof": chi2 / dof if dof > 0 else None,
         "parameters": params,
         "intervals": intervals, "per_test": per_test, "preset": preset})
-    return {
+    fit = {
         "version": vkey, "measurements_sha256": meas_sha, "per_test": per_test,
         "effects": effects, "parameters": params, "intervals": intervals, "rows": rows,
         "chi2": chi2, "dof": dof, "fit_dof": ref.fit_dof, "chi2_per_dof": chi2 / dof if dof > 0 else float("nan"),
@@ -331,6 +333,14 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
                    "section": sec, "J": J, "preset": preset,
                    "free": np.abs(x_hat) < 1 - 1e-6},
     }
+    # the posterior on the surrogates (surrogate_cal.posterior); its samples stay internal
+    from .posterior import sample
+
+    post = sample(fit)
+    fit["posterior"] = {k: v for k, v in post.items() if k != "samples"}
+    fit["_state"]["posterior_samples"] = post["samples"]
+    fit["warnings"].extend(post["warnings"])
+    return fit
 
 
 def linear_intervals(J: np.ndarray, factors, params: dict) -> tuple[int, dict]:

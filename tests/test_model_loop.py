@@ -58,8 +58,10 @@ def test_hidden_cohesion_is_found_added_and_its_strength_recovered(tmp_path, cap
     assert any("trend" in t or "changes with" in t for t in [x["text"] for x in d["failure_signs"]["trends"]])
     conf = d["confirmed"][0]
     assert conf["name"] == "cohesion" and conf["chi2_per_dof"] <= 2
-    k = conf["intervals"]["soil_soil.cohesion"]
-    assert k["low95"] <= 1.0e4 <= k["high95"]  # the truth
+    k = conf["posterior"]["soil_soil.cohesion"]
+    assert k["low95"] <= 1.0e4 <= k["high95"]  # the truth, in the posterior's 95 % interval
+    lin = conf["intervals"]["soil_soil.cohesion"]
+    assert lin["low95"] <= 1.0e4 <= lin["high95"]  # and in the linearised one
     assert (tmp_path / "d" / "model.html").exists() and (tmp_path / "d" / "model_effects.png").exists()
     # add it with --add-effect: a second model version, the error falls
     out = run_json(capsys, ["run", str(loop_config), "--measurements", str(meas), "--add-effect", "cohesion",
@@ -132,7 +134,7 @@ def test_reuse_base_adds_only_a_design_for_the_new_parameters(tmp_path, capsys, 
     assert new_runs == n_sets * (sec.points_per_parameter + len(sec.verify_seeds) * len(fit["refine_rounds"]))
     assert fit["points"] == len(base_vals) + sec.points_per_parameter
     assert base["chi2_per_dof"] >= 5 and fit["chi2_per_dof"] <= 2
-    iv = fit["intervals"]["soil_soil.cohesion"]
+    iv = fit["posterior"]["parameters"]["soil_soil.cohesion"]
     assert iv["low95"] <= 1.0e4 <= iv["high95"]
 
 

@@ -25,6 +25,9 @@ On configs/loop.yaml (repose at 200 and 300 g, sliding at 20 and 40 g) unless sa
    above advises: the data decide. Measured: friction-only chi2/dof 5.49 (19.6 on 3.57 effective
    dof, p 2.2e-4; the 300 g heap above everything friction reaches), cohesion first (z 3.93,
    dAIC -13.4; adhesion z -3.92), with it chi2/dof 0.79 (p 0.52), k 3.02e4 [2.20e4, 3.85e4].
+   Measured 2026-12-20 (signatures on their own seeds, the libraries of that day): friction-only
+   6.46 (23.1 on 3.57, p 3.8e-5), cohesion z 4.42, dAIC -17.6; with it 0.41 (p 0.78), k 3.93e4,
+   posterior 95 % 9.2e3 .. 4.27e4 (linearised 3.44e4 .. 4.41e4, which misses the truth).
    It starts from the store of case 1 (the design runs do not depend on the data): about 80
    new DEM runs.
 2. hidden particle-65Mn adhesion, `surrogate-cal demo` (configs/demo.yaml, demo_adhesion.csv: the
@@ -103,12 +106,11 @@ def test_dem_hidden_cohesion_end_to_end(cohesion_out, capsys):
     conf = d["confirmed"][0]
     assert conf["name"] == "cohesion" and conf["chi2_per_dof"] <= 2 and conf["p_value"] >= 0.05
     assert conf["aic"] < d["model"]["chi2"] + 2 * d["model"]["n_parameters"]
-    # The refit's k is 4.19e4 [3.03e4, 5.36e4]: the truth 3e4 lies 2.0 standard errors below the
-    # estimate, just outside this draw's 95 % interval. One draw cannot test an interval (a 95 %
-    # interval misses one draw in twenty); its coverage is a matter for simulation (issue 18). What
-    # this data set does show: cohesion is identified (its interval excludes zero).
-    k = conf["intervals"]["soil_soil.cohesion"]
-    assert k["low95"] > 0
+    # the truth in the posterior's 95 % interval (measured 2026-12-20: k 3.64e3 .. 4.64e4, median
+    # 3.07e4; soil-soil friction 0.32 .. 0.68, truth 0.65). The linearised interval had missed it
+    # (1.74e4 .. 3.91e4 contains it now; 3.03e4 .. 5.36e4 with the libraries of 2026-12-18 did not)
+    k = conf["posterior"]["soil_soil.cohesion"]
+    assert k["low95"] <= 3.0e4 <= k["high95"]
     # the user adds it anyway with --add-effect: every run is in the store already; the error fell
     r = run_json(capsys, ["run", LOOP, "--measurements", meas, "--add-effect", "cohesion",
                           "--out", str(out), "--json"])
@@ -127,7 +129,11 @@ def test_dem_hidden_cohesion_ten_readings_decide(cohesion_out, tmp_path, capsys)
     assert d["effects"][0]["name"] == "cohesion" and d["winner"] == "cohesion" and not d["undecided"]
     conf = d["confirmed"][0]
     assert conf["name"] == "cohesion" and conf["chi2_per_dof"] <= 2 and conf["p_value"] >= 0.05
-    k = conf["intervals"]["soil_soil.cohesion"]
+    # the truth in the posterior's 95 % interval (measured 2026-12-20: 9.2e3 .. 4.27e4, median 3.49e4),
+    # not in the linearised one (3.44e4 .. 4.41e4): the refit's solution (soil-soil friction 0.39,
+    # k 3.93e4) lies on a valley where friction trades against cohesion, which passes through the
+    # truth (0.65, 3e4); the linearisation at the solution sees only its width
+    k = conf["posterior"]["soil_soil.cohesion"]
     assert k["low95"] <= 3.0e4 <= k["high95"]  # the truth
 
 
@@ -136,8 +142,8 @@ def test_dem_hidden_adhesion_demo(tmp_path, capsys):
     assert d["effects"][0]["name"] == "adhesion" and d["winner"] == "adhesion"
     conf = d["confirmed"][0]
     assert conf["p_value"] >= 0.05 and conf["chi2_per_dof"] < d["chi2_per_dof"] / 5
-    k = conf["intervals"]["soil_steel.cohesion"]
-    assert k["low95"] <= 2.5e4 <= k["high95"]
+    k = conf["posterior"]["soil_steel.cohesion"]
+    assert k["low95"] <= 2.5e4 <= k["high95"]  # the truth, in the posterior's 95 % interval
     assert (tmp_path / "demo" / "model.html").exists()
 
 
