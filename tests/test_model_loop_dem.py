@@ -34,7 +34,9 @@ On configs/loop.yaml (repose at 200 and 300 g, sliding at 20 and 40 g) unless sa
    lean loop, 124 DEM runs): adhesion ranked first, the refit with it consistent with the data
    (p >= 0.05; measured 2026-12-18: chi2 2.76 on 3.6 effective degrees of freedom, p 0.55, against
    83.1 per dof without it), the truth k in its interval (measured 2.08e4, 95 % 1.21e4-2.94e4;
-   truth 2.5e4). dem_adhesion.csv is the same truth on loop.yaml.
+   truth 2.5e4). Measured 2026-12-20 (fresh clone, 156 DEM runs, 7.8 min): 70.2 per dof without
+   it, adhesion z 16.0, with it 0.97 (p 0.42), k 2.08e4, posterior 95 % 1.74e4-3.54e4.
+   dem_adhesion.csv is the same truth on loop.yaml.
 3. no hidden effect (dem_none.csv): no candidate effect is needed (measured 2026-12-18: chi2/dof
    0.45, p 0.76, best adhesion z 0.81).
 
