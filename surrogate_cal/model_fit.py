@@ -340,6 +340,10 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     fit["posterior"] = {k: v for k, v in post.items() if k != "samples"}
     fit["_state"]["posterior_samples"] = post["samples"]
     fit["warnings"].extend(post["warnings"])
+    if fit["fit_dof"] > 0 and fit["p_value"] < 0.01:
+        fit["warnings"].append(f"this model does not fit the measurements (p = {fit['p_value']:.2g}): its posterior is that "
+                               "of a wrong model, and its mass goes where the surrogates are least certain (often "
+                               "a bound), not to the truth; read the posterior of a model that fits")
     return fit
 
 
