@@ -60,6 +60,18 @@ def _corner(fit: dict, out: Path) -> Path | None:
     return path
 
 
+def _flatten(d, prefix: str = ""):
+    """(dotted key, value as text) for every leaf of a nested mapping (lists of scalars joined)."""
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            yield from _flatten(v, key + ".")
+        elif isinstance(v, (list, tuple)) and all(not isinstance(x, (dict, list, tuple)) for x in v):
+            yield key, ", ".join(str(x) for x in v)
+        else:
+            yield key, v if isinstance(v, str) else json.dumps(v, default=str)
+
+
 def _strength_text(strength: dict) -> str:
     """An effect's screened strength in words: 'switched on', or 'name = value' per parameter."""
     if "switch" in strength:
@@ -196,7 +208,8 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
                             **{f"rms z {t}": d.get("rms_z") for t, d in v.get("per_test", {}).items()},
                             "created": v["created"]} for v in versions]).set_index("version")
         parts.append("<h2>Model versions against these measurements</h2>" + _table(vf))
-    parts.append(f"<h2>Provenance</h2><pre>{_esc(json.dumps(provenance, indent=1, default=str))}</pre></body></html>")
+    prov = pd.DataFrame([{"item": k, "value": v} for k, v in _flatten(provenance)]).set_index("item")
+    parts.append("<h2>Provenance</h2>" + _table(prov) + "</body></html>")
     path = out / "model.html"
     path.write_text("\n".join(parts), encoding="utf-8")
     return path
