@@ -85,7 +85,15 @@ def sample(fit: dict, walkers: int | None = None, steps: int = 3000, burn: int =
     sampler.run_mcmc(start, steps, progress=False)
     chain = sampler.get_chain(discard=burn, flat=True)
     warnings = []
-    tau = np.asarray(sampler.get_autocorr_time(discard=burn, quiet=True), float)
+    import logging
+
+    log = logging.getLogger("emcee.autocorr")  # its "chain too short" message: judged below instead
+    level = log.level
+    log.setLevel(logging.ERROR)
+    try:
+        tau = np.asarray(sampler.get_autocorr_time(discard=burn, quiet=True), float)
+    finally:
+        log.setLevel(level)
     ess = nw * (steps - burn) / max(float(np.nanmax(tau)), 1.0)
     if ess < MIN_EFFECTIVE_SAMPLES:
         warnings.append(f"the posterior chain has about {ess:.0f} effective samples ({nw} walkers x {steps - burn} "
