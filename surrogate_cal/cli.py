@@ -241,8 +241,9 @@ def cmd_diagnose(args) -> int:
         print(f"  {e['name']}: removes {e['score']:.1f} of chi-square (z = {e['z']:.2f}, dAIC = {e['delta_aic']:.1f})")
     for t in pub["verdict"]:
         print(t)
-    for w in pub["model"].get("warnings", []) + [f"{e['name']}: {t}" for e in pub["effects"]
-                                                 for t in e.get("beyond_range", [])]:
+    from surrogate_cal.diagnose import effect_warnings
+
+    for w in pub["model"].get("warnings", []) + effect_warnings(pub["effects"]):
         print(f"warning: {w}")
     print(f"report: {pub['report']}")
     return 0

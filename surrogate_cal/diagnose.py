@@ -49,25 +49,23 @@ def _orth_complement(J: np.ndarray, v: np.ndarray, rel_tol: float = 1e-6) -> np.
     return v - U @ (U.T @ v)
 
 
-def signature_column(P: np.ndarray, B: np.ndarray, row_set, total_sigma) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def signature_column(P: np.ndarray, B: np.ndarray, row_set, total_sigma) -> np.ndarray:
     """One standardised signature from runs at the probe ``P`` and at the solution ``B`` (condition
-    sets x seeds, the same seeds in both: common random numbers): (per row: mean difference of its
-    set / the row's total sigma, per set: the mean difference, its standard error)."""
+    sets x seeds, the same seeds in both: common random numbers): per row, the mean difference of
+    its set over the row's total sigma."""
     diff = np.nanmean(P - B, axis=1)
-    diff_se = np.nanstd(P - B, axis=1, ddof=1) / np.sqrt(P.shape[1])
-    col = np.array([diff[j] / s for j, s in zip(row_set, total_sigma)])
-    return col, diff, diff_se
+    return np.array([diff[j] / s for j, s in zip(row_set, total_sigma)])
 
 
 def signatures(fit: dict, candidates: list[str], workers=None, progress=None) -> dict:
-    """Per candidate: standardised signature matrix G (calibrate rows x its parameters), the probe
-    values, and the signature at every row (for the report).
+    """Per candidate: its probe values and its columns (parameter name, standardised signature at
+    every row); `rank` takes the calibrate rows of them.
 
     A signature is the probe's runs minus runs at the solution with the same seeds
     (``model.signature_seeds``), not minus the solution's verification runs: those define the
     residuals, and a signature that shared their noise would correlate with the residual and bias
-    every z upward (with the verification runs as the baseline z averaged +0.8 under the null;
-    tests/test_failure_signs.py)."""
+    every z upward (with the verification runs as the baseline, z averaged +0.34 under the null in
+    the simulated layout of tests/test_failure_signs.py, and P(z >= 2) was twice its nominal rate)."""
     from dem.effects import get_effect
 
     from .model_fit import signature_seeds
@@ -97,7 +95,7 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
             raw_on = copy.deepcopy(st["raw"])
             eff.switch_on(raw_on)
             out[name] = {"effect": eff, "probes": {}, "switch": True,
-                         "columns": [("switch", *column(raw_on, fit["parameters"], name))]}
+                         "columns": [("switch", column(raw_on, fit["parameters"], name))]}
             continue
         cols, probes, highs = [], {}, {}
         for pname, (_, hi, off) in params.items():
@@ -105,9 +103,14 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
                 hi = sec.effect_ranges[pname].high
             probes[pname] = off + sec.probe_fraction * (hi - off)
             highs[pname] = hi
-            cols.append((pname, *column(st["raw"], {**fit["parameters"], pname: probes[pname]}, name)))
+            cols.append((pname, column(st["raw"], {**fit["parameters"], pname: probes[pname]}, name)))
         out[name] = {"effect": eff, "probes": probes, "highs": highs, "columns": cols}
     return out
+
+
+def effect_warnings(effects: list[dict]) -> list[str]:
+    """The ranked effects' warnings (a screened strength beyond its range), each named."""
+    return [f"{e['name']}: {t}" for e in effects for t in e.get("beyond_range", [])]
 
 
 def rank(fit: dict, sigs: dict) -> list[dict]:

@@ -125,13 +125,12 @@ def at_bound(fit: dict) -> list[str]:
     return out
 
 
-def _rank(J: np.ndarray, rel_tol: float = 1e-3) -> int:
-    """The number of parameter directions the rows of ``J`` tell apart (the tolerance of
-    `model_fit.linear_intervals`)."""
-    if J.size == 0:
-        return 0
-    sv = np.linalg.svd(J, compute_uv=False)
-    return int(np.sum(sv > rel_tol * sv.max())) if sv.max() > 0 else 0
+def _rank(J: np.ndarray) -> int:
+    """The number of parameter directions the rows of ``J`` tell apart (`model_fit.seen_directions`,
+    as the intervals count them)."""
+    from .model_fit import seen_directions
+
+    return len(seen_directions(J)[0])
 
 
 def incompatible(fit: dict, alpha: float = 0.01) -> list[str]:

@@ -156,7 +156,9 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
         parts.append("<h2>Verdict</h2>" + "".join(f"<p><b>{_esc(t)}</b></p>" for t in diagnosis["verdict"]["text"]))
     notes = list(fit.get("warnings", []))
     if diagnosis is not None:
-        notes += [f"{e['name']}: {t}" for e in diagnosis["effects"] for t in e.get("beyond_range", [])]
+        from .diagnose import effect_warnings
+
+        notes += effect_warnings(diagnosis["effects"])
     if notes:
         parts.append("<h2>Warnings</h2><ul>" + "".join(f"<li>{_esc(t)}</li>" for t in notes) + "</ul>")
     signs = diagnosis["failure_signs"] if diagnosis is not None else None

@@ -145,15 +145,16 @@ def model_section(raw: dict) -> ModelSection:
             if not rng.high > rng.low:
                 raise ConfigError(f"{src}: model.effect_ranges.{key}: low {rng.low:g} >= high {rng.high:g}; allowed: "
                                   f"low < high; fix: swap or widen them")
-    for key, seeds in (("verify_seeds", m.verify_seeds), ("signature_seeds", signature_seeds(m))):
+    sig_seeds = signature_seeds(m)
+    for key, seeds in (("verify_seeds", m.verify_seeds), ("signature_seeds", sig_seeds)):
         if len(set(seeds)) != len(seeds):
             dup = sorted({x for x in seeds if seeds.count(x) > 1})
             raise ConfigError(f"{src}: model.{key}: {seeds} repeats {dup}; allowed: distinct seeds (a repeated "
                               f"seed is the same DEM run twice and makes the standard error look smaller); "
                               f"fix: give each seed once")
-    shared = sorted(set(m.verify_seeds) & set(signature_seeds(m)))
+    shared = sorted(set(m.verify_seeds) & set(sig_seeds))
     if shared:
-        raise ConfigError(f"{src}: model.signature_seeds: {signature_seeds(m)} shares {shared} with verify_seeds "
+        raise ConfigError(f"{src}: model.signature_seeds: {sig_seeds} shares {shared} with verify_seeds "
                           f"{m.verify_seeds}; allowed: seeds not in verify_seeds (the signatures' runs must be "
                           f"independent of the runs that define the residuals); fix: drop {shared} or set "
                           f"signature_seeds: null (verify_seeds + {SIGNATURE_SEED_OFFSET})")
@@ -347,6 +348,18 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     return fit
 
 
+def seen_directions(J: np.ndarray, rel_tol: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
+    """The parameter directions the rows of ``J`` (rows x parameters) tell apart: the singular
+    values above ``rel_tol`` of the largest and their right singular vectors as columns,
+    (rank,), (parameters, rank); rank 0 for an empty or non-finite J."""
+    k = J.shape[1]
+    if not (J.size and np.all(np.isfinite(J))):
+        return np.zeros(0), np.zeros((k, 0))
+    _, sv, Vt = np.linalg.svd(J, full_matrices=False)
+    keep = sv > rel_tol * sv.max() if sv.max() > 0 else np.zeros(sv.shape, bool)
+    return sv[keep], Vt[keep].T
+
+
 def linear_intervals(J: np.ndarray, factors, params: dict) -> tuple[int, dict]:
     """Linearised 95 % intervals of the parameters from the standardised Jacobian ``J`` (rows x
     parameters, coded units), and the number of parameter directions the data tell apart.
@@ -359,15 +372,10 @@ def linear_intervals(J: np.ndarray, factors, params: dict) -> tuple[int, dict]:
     (the fit never leaves it); ``clipped`` says where.
     """
     k = J.shape[1]
-    if J.size and np.all(np.isfinite(J)):
-        _, sv, Vt = np.linalg.svd(J, full_matrices=False)
-    else:
-        sv, Vt = np.zeros(0), np.zeros((0, k))
-    keep = sv > 1e-3 * sv.max() if sv.size and sv.max() > 0 else np.zeros(sv.shape, bool)
-    rank = int(np.sum(keep))
-    V = Vt[keep].T  # (k, rank): the directions the data see
-    inside = np.sum(V ** 2, axis=1) if rank else np.zeros(k)  # |projection of e_k on them|^2
-    cov = (V / sv[keep] ** 2) @ V.T if rank else np.zeros((k, k))
+    sv, V = seen_directions(J)
+    rank = len(sv)
+    inside = np.sum(V ** 2, axis=1)  # |projection of e_k on the directions the data see|^2
+    cov = (V / sv ** 2) @ V.T
     intervals = {}
     for j, f in enumerate(factors):
         half = 0.5 * (f.high - f.low)

@@ -28,9 +28,19 @@ from __future__ import annotations
 import numpy as np
 
 
-def log_likelihood(X: np.ndarray, surrogates, row_set, cal_rows, values, sigmas) -> np.ndarray:
-    """Log-likelihood (up to a constant) of the calibration rows at coded points X (n, k); -inf
-    outside the box."""
+def _groups(surrogates, row_set, cal_rows, values, sigmas) -> list[tuple]:
+    """Per condition set with calibration rows: (its surrogate, the rows' values, their weights
+    1 / sigma^2, the sum of log sigma^2)."""
+    values, sigmas = np.asarray(values, float), np.asarray(sigmas, float)
+    out = []
+    for j, s in enumerate(surrogates):
+        rows = [k for k, i in enumerate(cal_rows) if row_set[i] == j]
+        if rows:
+            out.append((s, values[rows], 1.0 / sigmas[rows] ** 2, float(np.sum(np.log(sigmas[rows] ** 2)))))
+    return out
+
+
+def _log_likelihood(X: np.ndarray, groups) -> np.ndarray:
     X = np.atleast_2d(np.asarray(X, float))
     out = np.full(len(X), -np.inf)
     inside = np.all(np.abs(X) <= 1.0, axis=1)
@@ -38,20 +48,21 @@ def log_likelihood(X: np.ndarray, surrogates, row_set, cal_rows, values, sigmas)
     if not len(Xi):
         return out
     ll = np.zeros(len(Xi))
-    values, sigmas = np.asarray(values, float), np.asarray(sigmas, float)
-    for j, s in enumerate(surrogates):
-        rows = [k for k, i in enumerate(cal_rows) if row_set[i] == j]
-        if not rows:
-            continue
+    for s, v, w, log_det_sigma in groups:
         mu = s.predict(Xi)
         lat2 = s.latent_std(Xi) ** 2
-        d = values[rows][None, :] - mu[:, None]  # (n, r)
-        w = 1.0 / sigmas[rows] ** 2
+        d = v[None, :] - mu[:, None]  # (n, r)
         a = 1.0 + lat2 * w.sum()
         quad = (d ** 2 * w).sum(axis=1) - lat2 * ((d * w).sum(axis=1)) ** 2 / a
-        ll += -0.5 * quad - 0.5 * (np.log(a) + np.sum(np.log(sigmas[rows] ** 2)))
+        ll += -0.5 * quad - 0.5 * (np.log(a) + log_det_sigma)
     out[inside] = ll
     return out
+
+
+def log_likelihood(X: np.ndarray, surrogates, row_set, cal_rows, values, sigmas) -> np.ndarray:
+    """Log-likelihood (up to a constant) of the calibration rows at coded points X (n, k); -inf
+    outside the box."""
+    return _log_likelihood(X, _groups(surrogates, row_set, cal_rows, values, sigmas))
 
 
 MIN_EFFECTIVE_SAMPLES = 400  # fewer effective samples than this: the 2.5 / 97.5 % quantiles are rough
@@ -75,8 +86,10 @@ def sample(fit: dict, walkers: int | None = None, steps: int = 3000, burn: int =
     if nw % 2:
         nw += 1
 
+    groups = _groups(st["surrogates"], st["row_set"], cal, values, sigmas)  # once, not at every step
+
     def logp(X):
-        return log_likelihood(X, st["surrogates"], st["row_set"], cal, values, sigmas)
+        return _log_likelihood(X, groups)
 
     rng = np.random.default_rng(seed)
     start = np.clip(np.asarray(st["x_hat"], float)[None, :] + 0.05 * rng.normal(size=(nw, k)), -0.999, 0.999)

@@ -93,7 +93,7 @@ def _screen_fit(J, r):
 def _sig(g, name="e", switch=False):
     eff = SimpleNamespace(description=name, signature=name)
     return {name: {"effect": eff, "probes": {} if switch else {f"{name}.k": 1.0}, "switch": switch,
-                   "columns": [(f"{name}.k", np.asarray(g, float), None, None)]}}
+                   "columns": [(f"{name}.k", np.asarray(g, float))]}}
 
 
 def test_rank_a_signature_the_parameters_absorb_scores_nothing():
@@ -158,7 +158,7 @@ def _null_z(baseline_shared, n, rng):
         eps_b = eps_v if baseline_shared else rng.normal(size=(n_sets, n_seeds))
         base = tau * eps_b
         probe = delta[:, None] + tau * (rho * eps_b + np.sqrt(1 - rho ** 2) * rng.normal(size=(n_sets, n_seeds)))
-        g, _, _ = signature_column(probe, base, range(n_sets), total)
+        g = signature_column(probe, base, range(n_sets), total)
         zs[k] = rank(_screen_fit(J, r), _sig(g))[0]["z"]
     return zs
 
