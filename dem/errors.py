@@ -43,3 +43,14 @@ class MeasurementError(SurrogateCalError, RuntimeError):
 
 class NotFittedError(SurrogateCalError, RuntimeError):
     """A surrogate or model was used before `fit` was called."""
+
+
+class RunTimeLimitError(SimulationError):
+    """A run went past its wall-time limit (`dem.deadline.run_deadline`) and was stopped."""
+
+
+class StoreError(SurrogateCalError, RuntimeError):
+    """The results store cannot be read or written: a damaged file, a full disk, a locked database.
+
+    The message names the file, what happened, what was kept and the fix.
+    """

@@ -59,6 +59,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from .errors import ConfigError
+from . import plausible as pl
 
 __all__ = [
     "BUILTIN_TEMPLATES",
@@ -313,7 +314,7 @@ class TimeStepSettings(_Model):
     rayleigh_fraction: Real = Field(
         0.25, gt=0, le=1, description="step as a fraction of the Rayleigh step (-), used when value is null"
     )
-    value: Optional[Real] = Field(None, gt=0, description="explicit time step (s)")
+    value: Annotated[Optional[Real], pl.TIME_STEP] = Field(None, gt=0, description="explicit time step (s)")
     max_rayleigh_fraction: Real = Field(
         0.4, gt=0, le=1, description="largest accepted step as a fraction of the Rayleigh step (-)"
     )
@@ -342,7 +343,7 @@ class SafetySettings(_Model):
     max_overlap_fraction: Real = Field(
         0.25, gt=0, lt=1, description="largest overlap as a fraction of the smaller radius (-)"
     )
-    max_speed: Real = Field(50.0, gt=0, description="largest particle speed (m/s)")
+    max_speed: Annotated[Real, pl.Plausible(1e-3, 1e3, "m/s", "a speed limit")] = Field(50.0, gt=0, description="largest particle speed (m/s)")
 
 
 class OutputSettings(_Model):
@@ -362,8 +363,8 @@ class OutputSettings(_Model):
 
 
 class MaterialSpec(_Model):
-    density: Real = Field(gt=0, description="density (kg/m3)")
-    shear_modulus: Real = Field(gt=0, description="shear modulus G (Pa)")
+    density: Annotated[Real, pl.DENSITY] = Field(gt=0, description="density (kg/m3)")
+    shear_modulus: Annotated[Real, pl.SHEAR_MODULUS] = Field(gt=0, description="shear modulus G (Pa)")
     poisson_ratio: Real = Field(gt=-1, lt=0.5, description="Poisson's ratio (-)")
 
 
@@ -372,12 +373,12 @@ class InteractionSpec(_Model):
 
     materials: NamePair = Field(description="the two material names (order does not matter)")
     restitution: Real = Field(gt=0, le=1, description="coefficient of restitution (-)")
-    static_friction: Real = Field(ge=0, description="coefficient of static (sliding) friction (-)")
-    rolling_friction: Real = Field(ge=0, description="coefficient of rolling friction (-)")
-    cohesion: Real = Field(0.0, ge=0, description="linear cohesion energy density k (J/m3): attractive "
+    static_friction: Annotated[Real, pl.FRICTION] = Field(ge=0, description="coefficient of static (sliding) friction (-)")
+    rolling_friction: Annotated[Real, pl.FRICTION] = Field(ge=0, description="coefficient of rolling friction (-)")
+    cohesion: Annotated[Real, pl.COHESION_ENERGY] = Field(0.0, ge=0, description="linear cohesion energy density k (J/m3): attractive "
                                                   "F = k A while in contact; 0 = none (particle-wall: adhesion)")
     rolling_damping: Real = Field(0.3, ge=0, description="viscous damping ratio of the type C rolling model (-)")
-    surface_energy: Real = Field(0.0, ge=0, description="JKR surface energy gamma (J/m2): the JKR attraction while "
+    surface_energy: Annotated[Real, pl.SURFACE_ENERGY] = Field(0.0, ge=0, description="JKR surface energy gamma (J/m2): the JKR attraction while "
                                                         "in contact (dem.contact.jkr); 0 = none")
 
     def key(self) -> frozenset[str]:
@@ -409,6 +410,11 @@ class TemplateSpec(_Model):
                     sub=f"[{i}]",
                 )
         return spheres
+
+    def plausible_items(self):
+        """Each sphere's radius times `scale` against the plausible particle size (`dem.plausible`)."""
+        return [(f"spheres[{i}] (radius x scale)", s[3] * self.scale, pl.PARTICLE_RADIUS)
+                for i, s in enumerate(self.spheres or ())]
 
     @model_validator(mode="after")
     def _one_source(self) -> TemplateSpec:
@@ -781,6 +787,9 @@ class Scene(_Model):
     insertions: list[InsertionSpec] = Field(default_factory=list, description="particle insertions")
     walls: list[Wall] = Field(default_factory=list, description="walls")
     outputs: OutputSettings = Field(default_factory=OutputSettings, description="what to write")
+    allow_implausible: list[str] = Field(
+        default_factory=list, description="dotted keys whose values may lie outside their plausible range "
+                                          "(dem.plausible); 'section.*' for a whole section")
 
     @model_validator(mode="after")
     def _consistent(self) -> Scene:
@@ -1364,6 +1373,7 @@ def parse_scene(
         _raise(converted + problems, _source)
     if problems:  # cannot happen when the model validated, but never hand back an unchecked scene
         _raise(problems, _source)
+    pl.check([(scene, "")], scene.allow_implausible, _source)
     return scene
 
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import jit
+from . import deadline, jit
 from .contact.models import ContactModel
 from .errors import ConfigError, SimulationError
 from .forces import ERR_NAN, ERR_OVERLAP, ERR_SPEED
@@ -540,6 +540,7 @@ class Simulation:
             counters[C_REBUILDS] = counters[C_REMOVED] = 0
             if err[0]:
                 raise self._error(err)
+            deadline.check(f"at step {self.step} (t = {self.time:.6g} s)")
             if wall_n and self.step % wall_n == 0 and on_wall_sample is not None:
                 on_wall_sample(self._wall_sample())
             if snap_n and self.step % snap_n == 0 and self.step < end_step and on_snapshot is not None:

@@ -21,6 +21,7 @@ NOT_ENGINE = (
     "dem/bench.py",                  # the benchmark case, not on any experiment's path
     "dem/runner.py",                 # `surrogate-cal simulate` (scene files); experiments do not use it
     "dem/errors.py",                 # exception classes only
+    "dem/deadline.py",               # a run's wall-time limit: it stops runs, a stored result never depends on it
     "dem/versions.py",               # this file: it states versions, computes nothing
     "experiments/measure/_figures.py",  # matplotlib plumbing for the PNG figures
 )

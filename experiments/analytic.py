@@ -30,6 +30,7 @@ from typing import Optional
 import numpy as np
 from pydantic import Field
 
+from dem import deadline
 from dem.errors import ConfigError, SimulationError
 from dem.scene import Real, _Model
 
@@ -113,8 +114,10 @@ class Analytic:
         t_start = time.perf_counter()
         s: AnalyticSettings = cfg.settings
         truth = self.evaluate(cfg)
-        if s.delay_s:
-            time.sleep(s.delay_s)
+        end = time.monotonic() + s.delay_s
+        while time.monotonic() < end:  # in slices, so that a run's wall-time limit can stop it
+            time.sleep(min(0.05, max(end - time.monotonic(), 0.0)))
+            deadline.check("while sleeping delay_s")
         if s.fail_above is not None and truth > s.fail_above:
             raise SimulationError(f"analytic: value {truth:.6g} above fail_above = {s.fail_above:g} (a simulated failure)")
         key = sorted(cfg.parameters().items()) + ([("condition", s.condition)] if s.condition else [])

@@ -35,6 +35,7 @@ from typing import Any, Optional
 import yaml
 from pydantic import Field, field_validator, model_validator
 
+from dem import plausible
 from dem.errors import ConfigError
 from dem.scene import (
     BUILTIN_TEMPLATES,
@@ -125,6 +126,10 @@ class CommonConfig(_Model):
     calibration: Optional[dict] = Field(None, description="designs, targets and search (surrogate_cal.calibration)")
     model: Optional[dict] = Field(None, description="model vs measurement: factors, effects, candidates "
                                                     "(surrogate_cal.model_section)")
+    allow_implausible: list[str] = Field(
+        default_factory=list, description="dotted keys whose values may lie outside their plausible range "
+                                          "(dem.plausible), e.g. [experiments.sliding.sample.mass]; 'section.*' "
+                                          "for a whole section")
 
     def soil_mix(self) -> list[tuple[str, TemplateSpec, float]]:
         """(template name, spec, mass fraction) of the particles inserted: the mixture, each
@@ -333,7 +338,7 @@ class ResolvedConfig:
         """The resolved shared sections a run depends on (what `config_hash` covers besides the
         experiment's own section)."""
         skip = ("experiments", "presets", "default_preset", "_source", "parameters", "name", "seed", "threads",
-                "calibration", "model")
+                "calibration", "model", "allow_implausible")
         return {k: v for k, v in self.data.items() if k not in skip}
 
     def key_parameters(self) -> dict[str, float]:
@@ -410,6 +415,8 @@ def resolve(raw: Mapping, experiment: str, preset: str | None = None, overrides=
     if settings_model is not None:
         settings = validate_model(settings_model, exps[experiment] or {}, f"{source}: experiments.{experiment}")
     _check_names(common, source)
+    checked = [(common, "")] + ([] if settings is None else [(settings, f"experiments.{experiment}")])
+    plausible.check(checked, common.allow_implausible, source)
     warnings = []
     values = {f"{p}.{c}": float(getattr(s, c)) for p, s in common.interactions.items() for c in COEFFICIENTS}
     for name, rng in common.parameters.items():

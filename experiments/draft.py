@@ -63,11 +63,12 @@ import os
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Literal, Optional
+from typing import Annotated, Literal, Optional
 
 import numpy as np
 from pydantic import Field
 
+from dem import plausible as pl
 from dem.errors import ConfigError
 from dem.insertion import BoxRegion
 from dem.scene import Real, Vec3, _Model
@@ -96,9 +97,9 @@ BED_FORMAT = 1  # bump when the bed file or the way a bed is made changes
 
 
 class DraftBin(_Model):
-    length: Real = Field(0.6, gt=0, description="inside length along the travel direction x (m)")
-    width: Real = Field(0.25, gt=0, description="inside width across the travel y (m)")
-    soil_depth: Real = Field(0.1, gt=0, description="depth of the levelled soil bed (m)")
+    length: Annotated[Real, pl.LENGTH_LAB] = Field(0.6, gt=0, description="inside length along the travel direction x (m)")
+    width: Annotated[Real, pl.LENGTH_LAB] = Field(0.25, gt=0, description="inside width across the travel y (m)")
+    soil_depth: Annotated[Real, pl.LENGTH_LAB] = Field(0.1, gt=0, description="depth of the levelled soil bed (m)")
     material: str = Field(description="material of the bin's floor and walls")
 
 
@@ -109,7 +110,7 @@ class DraftFill(_Model):
     interval: Real = Field(0.01, gt=0, description="time between pouring batches (s)")
     gap: Real = Field(0.02, ge=0, description="bottom of the pouring slab above the bed's surface (m)")
     height: Real = Field(0.06, gt=0, description="height of the pouring slab (m)")
-    speed: Real = Field(1.0, ge=0, description="downward speed of poured particles (m/s)")
+    speed: Annotated[Real, pl.SPEED] = Field(1.0, ge=0, description="downward speed of poured particles (m/s)")
     settle: SettleSettings = Field(
         default_factory=lambda: SettleSettings(ke_per_particle=1e-6, check_interval=0.05, min_time=0.1, max_time=2.0))
     resettle_time: Real = Field(0.05, ge=0, description="settling after levelling and after reloading a bed (s)")
@@ -142,7 +143,7 @@ class DraftSettings(OutputSettings):
     scale: DraftScale = Field(default_factory=DraftScale)
     tool: DraftTool
     speed_kmh: Real = Field(6.0, gt=0, le=40, description="travel speed (km/h)")
-    depth: Real = Field(0.06, gt=0, description="working depth of the tool's tip below the surface (m)")
+    depth: Annotated[Real, pl.LENGTH_LAB] = Field(0.06, gt=0, description="working depth of the tool's tip below the surface (m)")
     pit_gap: Real = Field(0.03, ge=0, description="soil removed this far ahead of the tip at the start (m)")
     start_delay: Real = Field(0.1, ge=0, description="settling of the reloaded bed and the pit before the tool moves (s)")
     start_gap: Real = Field(0.02, ge=0, description="rear of the tool from the front wall at the start (m)")

@@ -28,11 +28,12 @@ from __future__ import annotations
 import csv
 import time
 from pathlib import Path
-from typing import Optional
+from typing import Annotated, Optional
 
 import numpy as np
 from pydantic import Field, model_validator
 
+from dem import plausible as pl
 from dem.errors import ConfigError, MeasurementError
 from dem.insertion import CylinderRegion
 from dem.scene import Int, Real, Vec2, _fail, _Model
@@ -56,16 +57,16 @@ from .setup import (
 
 
 class ReposeSample(_Model):
-    mass: Real = Field(0.2, gt=0, description="soil mass poured (kg)")
+    mass: Annotated[Real, pl.SAMPLE_MASS] = Field(0.2, gt=0, description="soil mass poured (kg)")
 
 
 class Funnel(_Model):
     """A conical funnel on the vertical axis through the plate centre."""
 
-    top_diameter: Real = Field(0.1, gt=0, description="inner diameter at the top rim (m)")
-    outlet_diameter: Real = Field(0.04, gt=0, description="inner diameter of the outlet (m)")
-    height: Real = Field(0.06, gt=0, description="height from outlet to top rim (m)")
-    outlet_height: Real = Field(0.1, gt=0, description="height of the outlet above the plate (m)")
+    top_diameter: Annotated[Real, pl.LENGTH_LAB] = Field(0.1, gt=0, description="inner diameter at the top rim (m)")
+    outlet_diameter: Annotated[Real, pl.LENGTH_LAB] = Field(0.04, gt=0, description="inner diameter of the outlet (m)")
+    height: Annotated[Real, pl.LENGTH_LAB] = Field(0.06, gt=0, description="height from outlet to top rim (m)")
+    outlet_height: Annotated[Real, pl.LENGTH_LAB] = Field(0.1, gt=0, description="height of the outlet above the plate (m)")
     material: str = Field(description="wall material")
 
     @model_validator(mode="after")
@@ -82,7 +83,7 @@ class Funnel(_Model):
 
 
 class Plate(_Model):
-    size: Vec2 = Field((0.3, 0.3), description="plate side lengths along x and y (m)")
+    size: Annotated[Vec2, pl.LENGTH_LAB] = Field((0.3, 0.3), description="plate side lengths along x and y (m)")
     material: str = Field(description="plate material")
 
 
@@ -90,12 +91,12 @@ class Base(_Model):
     """The fixed-base method: the pile forms on a disc smaller than the heap would be; the excess
     falls off its edge (and leaves the domain), so the heap's toe is the disc's rim."""
 
-    radius: Real = Field(gt=0, description="radius of the base disc (m)")
+    radius: Annotated[Real, pl.LENGTH_LAB] = Field(gt=0, description="radius of the base disc (m)")
     material: Optional[str] = Field(None, description="disc material; null = the plate's")
 
 
 class Fill(_Model):
-    rate: Real = Field(0.5, gt=0, description="factory rate (kg/s)")
+    rate: Annotated[Real, pl.FLOW_RATE] = Field(0.5, gt=0, description="factory rate (kg/s)")
     interval: Real = Field(0.01, gt=0, description="time between factory batches (s)")
     region_height: Real = Field(0.04, gt=0, description="height of the factory cylinder (m)")
     region_bottom: Optional[Real] = Field(
@@ -104,7 +105,7 @@ class Fill(_Model):
     region_radius: Optional[Real] = Field(
         None, gt=0, description="radius of the factory cylinder (m); null = the rim radius less 10 % of a particle"
     )
-    speed: Real = Field(0.5, ge=0, description="initial downward speed of new particles (m/s)")
+    speed: Annotated[Real, pl.SPEED] = Field(0.5, ge=0, description="initial downward speed of new particles (m/s)")
 
 
 class ReposeMeasure(_Model):

@@ -5,10 +5,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional
+from typing import Annotated, Optional
 
 import numpy as np
 
+from dem import plausible as pl
 from dem.build import template_from_spec
 from dem.contact.models import ContactModel
 from dem.insertion import Insertion
@@ -29,8 +30,8 @@ class SettleSettings(_Model):
 
     ke_per_particle: Real = Field(1e-8, gt=0, description="kinetic energy per particle threshold (J)")
     check_interval: Real = Field(0.05, gt=0, description="time between checks (s)")
-    min_time: Real = Field(0.1, ge=0, description="shortest settling time after the last insertion (s)")
-    max_time: Real = Field(3.0, gt=0, description="longest settling time (s); a warning if reached")
+    min_time: Annotated[Real, pl.TIME_LAB] = Field(0.1, ge=0, description="shortest settling time after the last insertion (s)")
+    max_time: Annotated[Real, pl.TIME_LAB] = Field(3.0, gt=0, description="longest settling time (s); a warning if reached")
 
 
 class OutputSettings(_Model):

@@ -63,12 +63,13 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, Optional
+from typing import Annotated, Literal, Optional
 
 import numpy as np
 from pydantic import Field, model_validator
 
 from dem.errors import ConfigError, MeasurementError
+from dem import plausible as pl
 from dem.insertion import BoxRegion
 from dem.scene import Bool, Int, Real, Vec2, _fail, _Model
 from dem.walls import primitives as P
@@ -93,8 +94,8 @@ from .setup import (
 
 
 class SlidingSample(_Model):
-    mass: Optional[Real] = Field(0.1, gt=0, description="soil mass (kg); or give count")
-    count: Optional[Int] = Field(None, gt=0, description="number of particles instead of a mass")
+    mass: Annotated[Optional[Real], pl.SAMPLE_MASS] = Field(0.1, gt=0, description="soil mass (kg); or give count")
+    count: Annotated[Optional[Int], pl.COUNT] = Field(None, gt=0, description="number of particles instead of a mass")
     random_orientation: Bool = Field(True, description="random initial particle orientations")
 
     @model_validator(mode="after")
@@ -107,22 +108,22 @@ class SlidingSample(_Model):
 
 
 class SlidingPlate(_Model):
-    length: Real = Field(0.25, gt=0, description="plate length along the slope (m)")
-    width: Real = Field(0.2, gt=0, description="plate width across the slope (m)")
+    length: Annotated[Real, pl.LENGTH_LAB] = Field(0.25, gt=0, description="plate length along the slope (m)")
+    width: Annotated[Real, pl.LENGTH_LAB] = Field(0.2, gt=0, description="plate width across the slope (m)")
     material: str = Field(description="plate material")
 
 
 class Deposit(_Model):
-    size: Vec2 = Field((0.06, 0.06), description="factory box footprint along x and y (m)")
+    size: Annotated[Vec2, pl.LENGTH_LAB] = Field((0.06, 0.06), description="factory box footprint along x and y (m)")
     bottom_height: Real = Field(0.01, ge=0, description="factory box bottom above the plate (m)")
-    height: Real = Field(0.05, gt=0, description="factory box height (m)")
-    rate: Optional[Real] = Field(0.5, gt=0, description="factory rate (kg/s); null = all at once")
+    height: Annotated[Real, pl.LENGTH_LAB] = Field(0.05, gt=0, description="factory box height (m)")
+    rate: Annotated[Optional[Real], pl.FLOW_RATE] = Field(0.5, gt=0, description="factory rate (kg/s); null = all at once")
     interval: Real = Field(0.01, gt=0, description="time between factory batches (s)")
-    speed: Real = Field(0.5, ge=0, description="initial downward speed of new particles (m/s)")
+    speed: Annotated[Real, pl.SPEED] = Field(0.5, ge=0, description="initial downward speed of new particles (m/s)")
 
 
 class Tilt(_Model):
-    speed_deg_s: Real = Field(2.0, gt=0, description="tilt rate where the angle is read (deg/s): the slow tilt")
+    speed_deg_s: Annotated[Real, pl.TILT_RATE] = Field(2.0, gt=0, description="tilt rate where the angle is read (deg/s): the slow tilt")
     max_angle_deg: Real = Field(45.0, gt=0, lt=90, description="largest plate angle (deg)")
     fast_speed_deg_s: Optional[Real] = Field(
         40.0, gt=0, description="tilt rate below the onset of motion (deg/s), above speed_deg_s; "

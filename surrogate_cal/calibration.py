@@ -80,6 +80,9 @@ class CalibrationConfig(_Model):
     store: str = Field("results.sqlite", description="results store file, relative to the output folder")
     workers: Optional[Int] = Field(None, ge=1, description="worker processes; null = CPU count")
     scheduler: Optional[str] = Field(None, description="Dask scheduler address; null = local workers")
+    max_run_seconds: Optional[Real] = Field(
+        None, gt=0, description="wall-time limit of one DEM run (s): a run past it is stopped and stored as failed "
+                                "(RunTimeLimitError); null = no limit")
     designs: dict[str, DesignSpec] = Field(min_length=1, description="design name -> spec")
     targets: dict[str, dict[str, Target]] = Field(
         default_factory=dict, description="preset -> design name -> target"

@@ -610,7 +610,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from dem.errors import ConfigError, MeasurementError, SimulationError
+    from dem.errors import ConfigError, MeasurementError, SimulationError, StoreError
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -634,6 +634,9 @@ def main(argv: list[str] | None = None) -> int:
     except MeasurementError as exc:
         print(f"surrogate-cal: measurement failed: {exc}", file=sys.stderr)
         return 3
+    except StoreError as exc:
+        print(f"surrogate-cal: results store: {exc}", file=sys.stderr)
+        return 4
     finally:
         if before is None:
             os.environ.pop(REUSE_STALE_ENV, None)

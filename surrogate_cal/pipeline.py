@@ -46,7 +46,7 @@ def sweep_stage(raw: dict, preset: str | None, out: str | os.PathLike, designs=N
         cb = None if progress is None else (lambda s, rem, eta, _n=name: progress(_n, s, rem, eta))
         per[name] = run_sweep(raw, points, store, preset=preset, workers=workers or cal.workers,
                               scheduler=scheduler or cal.scheduler, retry_failed=retry_failed, progress=cb,
-                              reuse_stale_runs=reuse_stale_runs)
+                              reuse_stale_runs=reuse_stale_runs, max_run_seconds=cal.max_run_seconds)
     totals = {k: sum(getattr(s, k) for s in per.values()) for k in ("total", "done", "cached", "failed", "ran", "stale")}
     return {**totals, "store": str(store.path), "designs": {n: s.to_dict() for n, s in per.items()}}
 
@@ -208,6 +208,7 @@ def run_values(raw: dict, preset: str | None, store: ResultsStore, points, worke
     """Run (or read from the store) ``points``; their values in order (None where a run failed)."""
     cal = calibration_config(raw)
     summ = run_sweep(raw, points, store, preset=preset, workers=workers or cal.workers, scheduler=cal.scheduler,
+                     max_run_seconds=cal.max_run_seconds,
                      progress=None if progress is None else (lambda s, rem, eta: progress(label, s, rem, eta)))
     return [(store.get(k) or {}).get("value") for k in summ.keys], summ
 

@@ -18,17 +18,19 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import threading
 import time
 import traceback
+from collections import deque
 from collections.abc import Mapping
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from dem.errors import ConfigError
 
-from .store import ResultsStore, run_key, stale_message
+from .store import BUSY, CLAIMED, HEARTBEAT_SECONDS, LEASE_SECONDS, ResultsStore, new_owner, run_key, stale_message
 
 log = logging.getLogger(__name__)
 
@@ -103,16 +105,20 @@ def plan(raw: Mapping, points, preset: str | None = None, sets=()) -> list[Plann
     return out
 
 
-def _execute(raw: dict, experiment: str, preset: str | None, sets: tuple, seed: int) -> dict[str, Any]:
-    """Worker body: run one experiment; never raises (errors come back as data). The result names
-    the engine version of this worker process."""
+def _execute(raw: dict, experiment: str, preset: str | None, sets: tuple, seed: int,
+             max_run_seconds: float | None = None) -> dict[str, Any]:
+    """Worker body: run one experiment within ``max_run_seconds`` of wall time (None: no limit);
+    never raises (errors come back as data). The result names the engine version of this worker
+    process."""
+    from dem.deadline import run_deadline
     from dem.versions import engine_version
     from experiments.run import run_experiment
 
     version = engine_version()  # before the run, as near as can be to when the engine's code was read
     t0 = time.perf_counter()
     try:
-        res = run_experiment(raw, experiment, preset, sets, seed, None)
+        with run_deadline(max_run_seconds):
+            res = run_experiment(raw, experiment, preset, sets, seed, None)
         out = {"status": "done", "value": res.value, "unit": res.unit, "result": res.to_dict(),
                "wall_seconds": res.wall_seconds}
     except Exception as exc:  # a failed run is data for the store, not a crash of the sweep
@@ -126,12 +132,17 @@ def _execute(raw: dict, experiment: str, preset: str | None, sets: tuple, seed: 
 def run_sweep(raw: Mapping, points, store: ResultsStore, preset: str | None = None, sets=(),
               workers: int | None = None, scheduler: str | None = None, retry_failed: bool = False,
               progress: Callable[[SweepSummary, int, float | None], None] | None = None,
-              reuse_stale_runs: bool | None = None) -> SweepSummary:
+              reuse_stale_runs: bool | None = None, max_run_seconds: float | None = None) -> SweepSummary:
     """Run every point not yet in the store made by this engine version; returns the `SweepSummary`.
 
     ``progress(summary, remaining, eta_seconds)`` is called after each finished run.
     ``reuse_stale_runs``: reuse stored runs another engine version made (default: the store's
-    setting, `ResultsStore.reuse_stale_runs`).
+    setting, `ResultsStore.reuse_stale_runs`). ``max_run_seconds``: the wall-time limit of one run
+    (`dem.deadline`; None: none); a run past it is stored as failed (``RunTimeLimitError``).
+
+    Each run is claimed in the store just before it starts (`ResultsStore.claim`), so another sweep
+    on the same store at the same time runs other points, waits for the ones this sweep holds and
+    takes over those of a sweep that died.
     """
     t_start = time.perf_counter()
     raw = dict(raw)
@@ -152,12 +163,9 @@ def run_sweep(raw: Mapping, points, store: ResultsStore, preset: str | None = No
                 todo.append(p)
                 continue
         if row is not None and row["status"] == "done":
-            summary.done += 1
-            summary.cached += 1
+            _count_stored(summary, p, row)
         elif row is not None and row["status"] == "failed" and not retry_failed:
-            summary.failed += 1
-            summary.errors.append({"key": p.key, "params": p.point.param_dict, "seed": p.point.seed,
-                                   "error_type": row["error_type"], "error": row["error"]})
+            _count_stored(summary, p, row)
         else:
             todo.append(p)
     summary.total = len(seen)
@@ -168,10 +176,12 @@ def run_sweep(raw: Mapping, points, store: ResultsStore, preset: str | None = No
     if progress is not None:
         progress(summary, len(todo), None)
     if todo:
-        if scheduler:
-            _run_dask(raw, todo, store, preset, sets, scheduler, summary, progress, t_start)
-        else:
-            _run_local(raw, todo, store, preset, sets, workers, summary, progress, t_start)
+        job = _Job(raw, preset, tuple(sets), max_run_seconds, store, retry_failed, not reuse, new_owner())
+        with _Heartbeat(store, job.owner):
+            if scheduler:
+                _run_dask(job, todo, scheduler, summary, progress, t_start)
+            else:
+                _run_local(job, todo, workers, summary, progress, t_start)
     if summary.worker_engines:
         made = ", ".join(f"{v}: {n}" for v, n in sorted(summary.worker_engines.items()))
         log.warning(f"results store {store.path}: workers ran another engine version than this process "
@@ -180,6 +190,69 @@ def run_sweep(raw: Mapping, points, store: ResultsStore, preset: str | None = No
                     "(or do not edit dem/ or experiments/ during a sweep)")
     summary.wall_seconds = time.perf_counter() - t_start
     return summary
+
+
+def _count_stored(summary: SweepSummary, p: Planned, row: dict) -> None:
+    """Count a run found in the store (finished or failed before, or by another sweep meanwhile)."""
+    if row["status"] == "done":
+        summary.done += 1
+        summary.cached += 1
+    else:
+        summary.failed += 1
+        summary.errors.append({"key": p.key, "params": p.point.param_dict, "seed": p.point.seed,
+                               "error_type": row["error_type"], "error": row["error"]})
+
+
+@dataclass(frozen=True)
+class _Job:
+    """What every run of one sweep shares."""
+
+    raw: dict
+    preset: str | None
+    sets: tuple
+    max_run_seconds: float | None
+    store: ResultsStore
+    retry_failed: bool
+    rerun_stale: bool
+    owner: str
+
+    def args(self, p: Planned) -> tuple:
+        return (self.raw, p.point.experiment, self.preset, self.sets + p.point.params, p.point.seed,
+                self.max_run_seconds)
+
+    def claim(self, p: Planned) -> tuple[str, dict | None]:
+        return self.store.claim(p.key, p.point.experiment, p.config_hash, p.point.param_dict, p.point.seed,
+                                p.preset, self.owner, self.retry_failed, self.rerun_stale)
+
+
+class _Heartbeat:
+    """A thread that renews the sweep's claims every `HEARTBEAT_SECONDS`; on leaving (normally or
+    not) the claims are released, so the next sweep can take over what did not finish."""
+
+    def __init__(self, store: ResultsStore, owner: str):
+        self.store, self.owner = store, owner
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="sweep-heartbeat", daemon=True)
+
+    def _loop(self) -> None:
+        while not self._stop.wait(HEARTBEAT_SECONDS):
+            try:
+                self.store.beat(self.owner)
+            except Exception as exc:  # a missed beat only shortens the lease; the sweep goes on
+                log.warning(f"sweep heartbeat: {exc}")
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join()
+        try:
+            self.store.release(self.owner)
+        except Exception as err:  # leaving on a store error: the lease expires by itself
+            log.warning(f"sweep: could not release its claims ({err}); another sweep takes them over "
+                        f"{LEASE_SECONDS:g} s after the last heartbeat")
 
 
 def _record(store: ResultsStore, p: Planned, out: dict, summary: SweepSummary) -> None:
@@ -205,42 +278,76 @@ def _eta(t_start: float, ran: int, remaining: int) -> float | None:
     return per * remaining
 
 
-def _run_local(raw, todo, store, preset, sets, workers, summary, progress, t_start) -> None:
+WAIT_POLL_SECONDS = 0.5  # how often a sweep looks at runs another sweep holds
+
+
+def _schedule(job: _Job, todo: list[Planned], slots: int, submit, wait_any, summary: SweepSummary,
+              progress, t_start: float) -> None:
+    """Keep up to ``slots`` runs going: claim the next point just before submitting it
+    (``submit(planned) -> future``), record each result as it comes (``wait_any(futures,
+    timeout) -> finished futures``, whose ``result()`` is the worker's dict or raises
+    BrokenProcessPool), count points another sweep finished, and wait for those it holds."""
+    queue = deque(todo)
+    waiting: list[Planned] = []
+    running: dict[Any, Planned] = {}
+
+    def report():
+        if progress is not None:
+            left = len(queue) + len(waiting) + len(running)
+            progress(summary, left, _eta(t_start, summary.ran, left))
+
+    while queue or waiting or running:
+        while queue and len(running) < slots:
+            p = queue.popleft()
+            outcome, row = job.claim(p)
+            if outcome == CLAIMED:
+                try:
+                    running[submit(p)] = p
+                except BrokenProcessPool as exc:
+                    _record(job.store, p, _died(exc), summary)
+            elif outcome == BUSY:
+                waiting.append(p)
+            else:  # finished or failed by another sweep since this one looked
+                _count_stored(summary, p, row)
+                report()
+        if not running:
+            if waiting:  # only runs another sweep holds are left: look again in a moment
+                time.sleep(WAIT_POLL_SECONDS)
+                queue.extend(waiting)
+                waiting.clear()
+            continue
+        for f in wait_any(list(running), WAIT_POLL_SECONDS if waiting else None):
+            p = running.pop(f)
+            try:
+                out = f.result()
+            except BrokenProcessPool as exc:  # a worker was killed (out of memory, a signal, a crash)
+                out = _died(exc)
+            _record(job.store, p, out, summary)
+            report()
+        if waiting:
+            queue.extend(waiting)
+            waiting.clear()
+
+
+def _run_local(job: _Job, todo, workers, summary, progress, t_start) -> None:
     n = workers or os.cpu_count() or 1
     if n < 1:
         raise ConfigError(f"workers: {workers!r} is not allowed; allowed: an integer >= 1")
     if n == 1:
-        for k, p in enumerate(todo):
-            store.mark_running(p.key, p.point.experiment, p.config_hash, p.point.param_dict, p.point.seed, p.preset)
-            _record(store, p, _execute(raw, p.point.experiment, preset, tuple(sets) + p.point.params, p.point.seed),
-                    summary)
-            if progress is not None:
-                rem = len(todo) - k - 1
-                progress(summary, rem, _eta(t_start, summary.ran, rem))
+        def run_here(p: Planned) -> Future:
+            f: Future = Future()
+            f.set_result(_execute(*job.args(p)))
+            return f
+
+        _schedule(job, todo, 1, run_here, lambda fs, timeout: fs, summary, progress, t_start)
         return
     # spawn, not fork: a process that already ran the engine's OpenMP kernels cannot fork safely
     # (GNU OpenMP terminates the child), and spawned workers start from a clean state
     with ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {}
-        for p in todo:
-            store.mark_running(p.key, p.point.experiment, p.config_hash, p.point.param_dict, p.point.seed, p.preset)
-            try:
-                f = pool.submit(_execute, raw, p.point.experiment, preset, tuple(sets) + p.point.params, p.point.seed)
-            except BrokenProcessPool as exc:
-                _record(store, p, _died(exc), summary)
-                continue
-            futures[f] = p
-        pending = set(futures)
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for f in finished:
-                try:
-                    out = f.result()
-                except BrokenProcessPool as exc:  # a worker was killed (out of memory, a signal, a crash)
-                    out = _died(exc)
-                _record(store, futures[f], out, summary)
-            if progress is not None:
-                progress(summary, len(pending), _eta(t_start, summary.ran, len(pending)))
+        def wait_any(fs, timeout):
+            return wait(fs, timeout=timeout, return_when=FIRST_COMPLETED)[0]
+
+        _schedule(job, todo, n, lambda p: pool.submit(_execute, *job.args(p)), wait_any, summary, progress, t_start)
 
 
 def _died(exc: Exception) -> dict[str, Any]:
@@ -249,24 +356,23 @@ def _died(exc: Exception) -> dict[str, Any]:
             "wall_seconds": 0.0}
 
 
-def _run_dask(raw, todo, store, preset, sets, scheduler, summary, progress, t_start) -> None:
+def _run_dask(job: _Job, todo, scheduler, summary, progress, t_start) -> None:
     try:
-        from dask.distributed import Client, as_completed
+        from dask.distributed import Client
+        from dask.distributed import wait as dask_wait
     except ImportError:
         raise ConfigError(
             f"scheduler: {scheduler!r} needs dask.distributed, which is not installed; "
             "fix: pip install 'dask[distributed]', or run without a scheduler (local worker processes)"
         ) from None
     with Client(scheduler) as client:
-        owner = {}
-        for p in todo:
-            store.mark_running(p.key, p.point.experiment, p.config_hash, p.point.param_dict, p.point.seed, p.preset)
-            f = client.submit(_execute, raw, p.point.experiment, preset, tuple(sets) + p.point.params, p.point.seed,
-                              pure=False)
-            owner[f] = p
-        remaining = len(todo)
-        for f in as_completed(list(owner)):
-            _record(store, owner[f], f.result(), summary)
-            remaining -= 1
-            if progress is not None:
-                progress(summary, remaining, _eta(t_start, summary.ran, remaining))
+        slots = max(1, sum(client.nthreads().values()))
+
+        def wait_any(fs, timeout):
+            try:
+                return dask_wait(fs, timeout=timeout, return_when="FIRST_COMPLETED").done
+            except TimeoutError:
+                return set()
+
+        _schedule(job, todo, slots, lambda p: client.submit(_execute, *job.args(p), pure=False), wait_any,
+                  summary, progress, t_start)

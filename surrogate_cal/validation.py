@@ -51,6 +51,7 @@ def validate(raw: dict, preset: str | None, measurements_path: str | os.PathLike
         pts = [Point.make(m.test, params, s) for s in seeds]
         label = f"validate {m.test} line {m.line}"
         summ = run_sweep(raw, pts, store, preset=preset, workers=workers,
+                         max_run_seconds=(raw.get("calibration") or {}).get("max_run_seconds"),
                          progress=None if progress is None else (lambda sm, rem, eta: progress(label, sm, rem, eta)))
         vals = [(store.get(k) or {}).get("value") for k in summ.keys]
         v = np.array([x for x in vals if x is not None], float)

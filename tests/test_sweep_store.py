@@ -34,8 +34,8 @@ def test_store_round_trip(tmp_path):
     st = ResultsStore(tmp_path / "r.sqlite")
     key = run_key("analytic", "h", {"a": 0.1}, 1)
     assert key == run_key("analytic", "h", {"a": 0.1 + 0.0}, 1) != run_key("analytic", "h", {"a": 0.1}, 2)
-    st.mark_running(key, "analytic", "h", {"a": 0.1}, 1, "fast")
-    assert st.get(key)["status"] == "running"
+    assert st.claim(key, "analytic", "h", {"a": 0.1}, 1, "fast", "me")[0] == "claimed"
+    assert st.get(key)["status"] == "running" and st.get(key)["owner"] == "me"
     st.record_done(key, "analytic", "h", {"a": 0.1}, 1, "fast", 3.5, "deg", {"x": 1}, 0.1)
     row = st.get(key)
     assert row["status"] == "done" and row["value"] == 3.5 and row["params"] == {"a": 0.1} and row["result"] == {"x": 1}
