@@ -240,7 +240,7 @@ Fraction = Annotated[Real, at.Ge(0)]
 
 
 def _unit(v: tuple[float, float, float], what: str) -> tuple[float, float, float]:
-    n = math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
+    n = math.hypot(v[0], v[1], v[2])  # no overflow of the squares for huge components
     if n == 0.0:
         _fail(
             f"{what} must not be the zero vector",
@@ -600,7 +600,7 @@ class RectangleWall(_WallBase):
         if abs(d) <= _UNIT_TOL:
             return u
         w = (u[0] - d * n[0], u[1] - d * n[1], u[2] - d * n[2])
-        if math.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2) < 1e-6:
+        if math.hypot(w[0], w[1], w[2]) < 1e-6:
             _fail(
                 "must not be parallel to normal",
                 got=u,

@@ -60,6 +60,21 @@ from dem.scene import (
 COEFFICIENTS = ("restitution", "rolling_friction", "static_friction", "cohesion", "rolling_damping", "surface_energy")
 
 
+def parameter_unit(name: str) -> str:
+    """The unit of a parameter name as its schema states it (``soil_soil.cohesion`` -> ``J/m3``):
+    the first parenthesised unit of the interaction field's description; "" for a dimensionless
+    coefficient or a setting whose description gives none."""
+    import re
+
+    coef = name.rsplit(".", 1)[-1]
+    field = InteractionSpec.model_fields.get(coef) if coef in COEFFICIENTS else None
+    if field is None or not field.description:
+        return ""
+    units = [u for u in re.findall(r"\(([^()\s]+)\)", field.description)
+             if u == "-" or re.fullmatch(r"[A-Za-z]{1,3}\d?(/[A-Za-z]{1,3}\d?)*", u)]  # not a word like "(sliding)"
+    return "" if not units or units[0] == "-" else units[0]
+
+
 class ParameterRange(_Model):
     """A calibration factor's range (actual units) and an optional label for reports."""
 

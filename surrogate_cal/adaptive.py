@@ -174,10 +174,13 @@ def adaptive_stage(raw: dict, preset: str | None, out, workers: int | None = Non
 
 def write_adaptive_report(out, res: dict, provenance: dict) -> Path:
     """adaptive.html + adaptive.png (checked and verified relative error per round vs DEM runs)."""
-    import html
     import json
 
+    import pandas as pd
+
     from experiments.measure._figures import pyplot, save_png
+
+    from .html_parts import esc, named_values, page_head, provenance_section, table
 
     out = Path(out)
     plt = pyplot()
@@ -194,20 +197,21 @@ def write_adaptive_report(out, res: dict, provenance: dict) -> Path:
     ax.set_yscale("log")
     ax.legend(fontsize=7)
     png = save_png(fig, out / "adaptive.png")
-    rows = "".join(
-        f"<tr><td>{r['round']}</td><td>{r['dem_runs']}</td><td>{html.escape(json.dumps(r['optimum'], default=float))}</td>"
-        f"<td>{html.escape(json.dumps(r['checked_relative_error']))}</td>"
-        f"<td>{html.escape(json.dumps(r.get('verified_relative_error', '')))}</td></tr>" for r in res["rounds"])
-    body = (f"<h1>Adaptive calibration: {html.escape(res['status'])}</h1><p>{html.escape(res['message'])}</p>"
+    pct = lambda d: {k: 100 * v for k, v in (d or {}).items()}  # noqa: E731 - relative errors in %
+    rounds = pd.DataFrame([{"round": r["round"], "DEM runs": r["dem_runs"], "optimum": named_values(r["optimum"]),
+                            "checked error (%)": named_values(pct(r["checked_relative_error"]), "{:+.2f}"),
+                            "verified error (%)": named_values(pct(r.get("verified_relative_error")), "{:+.2f}")}
+                           for r in res["rounds"]]).set_index("round")
+    ident = pd.DataFrame(res["identifiability"]).T
+    ident.index.name = "parameter"
+    body = (f"<h1>Adaptive calibration: {esc(res['status'])}</h1><p>{esc(res['message'])}</p>"
             f"<p>{res['dem_runs']} DEM runs ({res['points']} points x {len(res['designs'])} tests + verification); "
-            f"surrogate {html.escape(res['surrogate'])}</p><img src='{Path(png).name}'>"
-            "<table border=1><tr><th>round</th><th>DEM runs</th><th>optimum</th><th>checked error</th>"
-            f"<th>verified error</th></tr>{rows}</table>"
-            f"<h2>Can the data decide?</h2><pre>{html.escape(json.dumps(res['identifiability'], indent=1))}</pre>"
-            f"<h2>Provenance</h2><pre>{html.escape(json.dumps(provenance, indent=1, default=str))}</pre>")
+            f"surrogate {esc(res['surrogate'])}</p>"
+            f"<img src='{Path(png).name}' alt='relative error at the optimum against the DEM runs used'>"
+            f"<h2>Rounds</h2>{table(rounds)}"
+            f"<h2>Can the data decide?</h2>{table(ident)}" + provenance_section(provenance))
     path = out / "adaptive.html"
-    path.write_text(f"<!doctype html><html><head><meta charset='utf-8'><title>adaptive</title></head><body>{body}"
-                    "</body></html>", encoding="utf-8")
+    path.write_text(page_head("surrogate-cal: adaptive calibration") + body + "</body></html>", encoding="utf-8")
     (out / "adaptive.json").write_text(json.dumps({**res, "provenance": provenance}, indent=1, default=float),
                                        encoding="utf-8")
     return path

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import html
-import json
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .html_parts import page_head, provenance_section
 from .report import _table
 
 
@@ -139,17 +139,15 @@ def write_compare_report(out: Path, result: dict, provenance: dict) -> Path:
     out = Path(out)
     df = metrics_frame(result)
     df.to_csv(out / "compare_metrics.csv", index=False)
-    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>surrogate-cal: surrogate comparison</title>",
-             "<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto}table{border-collapse:collapse;"
-             "margin:1em 0}td,th{border:1px solid #ccc;padding:2px 6px;font-size:85%}</style></head><body>",
+    parts = [page_head("surrogate-cal: surrogate comparison"),
              f"<h1>Surrogate comparison (preset {html.escape(str(result['preset']))})</h1>"]
     parts.append("<h2>Findings</h2><ul>" + "".join(f"<li>{html.escape(v)}</li>" for v in verdicts(result)) + "</ul>")
     parts.append("<h2>Errors per surrogate and response</h2>" + _table(df.set_index("response")))
     parts.append("<p>LOO and k-fold: replicates of a point are left out together. cover95: fraction of DEM "
                  "values inside the 95 % predictive interval (should be near 0.95). Q2 = 1 - PRESS / SS.</p>")
     for png, caption in _plots(result, out):
-        parts.append(f"<figure style='display:inline-block;margin:0 1em 1em 0'><img src='{Path(png).name}' "
-                     f"style='max-width:100%'><figcaption>{html.escape(caption)}</figcaption></figure>")
+        parts.append(f"<figure><img src='{Path(png).name}' alt='{html.escape(caption)}'>"
+                     f"<figcaption>{html.escape(caption)}</figcaption></figure>")
     opt = []
     for r in result["rows"]:
         if "optimum" in r:
@@ -166,7 +164,7 @@ def write_compare_report(out: Path, result: dict, provenance: dict) -> Path:
     for name, d in result["designs"].items():
         for w in d["warnings"]:
             parts.append(f"<p>warning: {html.escape(w)}</p>")
-    parts.append(f"<h2>Provenance</h2><pre>{html.escape(json.dumps(provenance, indent=1, default=str))}</pre>")
+    parts.append(provenance_section(provenance))
     parts.append("</body></html>")
     path = out / "compare.html"
     path.write_text("\n".join(parts), encoding="utf-8")

@@ -9,12 +9,12 @@ rms z) as a plot; provenance.
 from __future__ import annotations
 
 import html
-import json
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .html_parts import page_head, provenance_section
 from .report import _table
 
 
@@ -60,23 +60,13 @@ def _corner(fit: dict, out: Path) -> Path | None:
     return path
 
 
-def _flatten(d, prefix: str = ""):
-    """(dotted key, value as text) for every leaf of a nested mapping (lists of scalars joined)."""
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            yield from _flatten(v, key + ".")
-        elif isinstance(v, (list, tuple)) and all(not isinstance(x, (dict, list, tuple)) for x in v):
-            yield key, ", ".join(str(x) for x in v)
-        else:
-            yield key, v if isinstance(v, str) else json.dumps(v, default=str)
-
-
 def _strength_text(strength: dict) -> str:
     """An effect's screened strength in words: 'switched on', or 'name = value' per parameter."""
     if "switch" in strength:
         return "switched on"
-    return "; ".join(f"{k} = {v:.3g}" for k, v in strength.items())
+    from experiments.config import parameter_unit
+
+    return "; ".join(f"{k} = {v:.3g} {parameter_unit(k)}".rstrip() for k, v in strength.items())
 
 
 def _rows_frame(fit: dict) -> pd.DataFrame:
@@ -145,9 +135,7 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
     out.mkdir(parents=True, exist_ok=True)
     rows = _rows_frame(fit)
     rows.to_csv(out / "model_rows.csv")
-    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>surrogate-cal: model vs measurement</title>",
-             "<style>body{font-family:sans-serif;max-width:1150px;margin:2em auto}table{border-collapse:collapse;"
-             "margin:1em 0}td,th{border:1px solid #ccc;padding:2px 6px;font-size:85%}</style></head><body>",
+    parts = [page_head("surrogate-cal: model vs measurement"),
              "<h1>Model vs measurement</h1>",
              f"<p>Model version: {_esc('+'.join(fit['effects']) or 'friction only')}; "
              f"{fit['n_calibrate']} calibration rows, {fit['n_parameters']} parameters "
@@ -174,10 +162,11 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
                  "standard error with the surrogate's uncertainty; z uses sigma and the band together.</p>")
     effects = diagnosis["effects"] if diagnosis is not None else None
     for png, cap in _plots(fit, versions, effects, out):
-        parts.append(f"<figure style='display:inline-block;margin:0 1em 1em 0'><img src='{Path(png).name}'>"
+        parts.append(f"<figure><img src='{Path(png).name}'>"
                      f"<figcaption>{_esc(cap)}</figcaption></figure>")
     if effects:
-        ef = pd.DataFrame([{"effect": e["name"], "chi2_removed": e["score"], "share_%": 100 * e["fraction"],
+        tidy = lambda x: 0.0 if abs(x) < 1e-9 else x  # noqa: E731 - NNLS round-off, shown as what it is: nothing
+        ef = pd.DataFrame([{"effect": e["name"], "chi2_removed": tidy(e["score"]), "share_%": tidy(100 * e["fraction"]),
                             "z": e["z"], "dAIC": e["delta_aic"], "strength": _strength_text(e["strength"]),
                             "refit chi2/dof": e.get("confirmed_chi2_per_dof", np.nan),
                             "signature": e["signature_text"]} for e in effects]).set_index("effect")
@@ -210,8 +199,7 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
                             **{f"rms z {t}": d.get("rms_z") for t, d in v.get("per_test", {}).items()},
                             "created": v["created"]} for v in versions]).set_index("version")
         parts.append("<h2>Model versions against these measurements</h2>" + _table(vf))
-    prov = pd.DataFrame([{"item": k, "value": v} for k, v in _flatten(provenance)]).set_index("item")
-    parts.append("<h2>Provenance</h2>" + _table(prov) + "</body></html>")
+    parts.append(provenance_section(provenance) + "</body></html>")
     path = out / "model.html"
     path.write_text("\n".join(parts), encoding="utf-8")
     return path

@@ -371,7 +371,6 @@ def linear_intervals(J: np.ndarray, factors, params: dict) -> tuple[int, dict]:
     sd: ``sd`` is None and its interval is its whole range. Intervals are clipped to the range
     (the fit never leaves it); ``clipped`` says where.
     """
-    k = J.shape[1]
     sv, V = seen_directions(J)
     rank = len(sv)
     inside = np.sum(V ** 2, axis=1)  # |projection of e_k on the directions the data see|^2

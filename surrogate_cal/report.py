@@ -3,26 +3,15 @@
 from __future__ import annotations
 
 import html
-import json
-import math
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .html_parts import page_head, provenance_section, table
 
-def _table(df: pd.DataFrame, floatfmt: str = "{:.4g}") -> str:
-    def cell(v):
-        if isinstance(v, float):
-            return "" if not math.isfinite(v) else floatfmt.format(v)
-        return html.escape(str(v))
 
-    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in [df.index.name or ""] + list(df.columns))
-    body = "".join(
-        "<tr>" + f"<td>{html.escape(str(i))}</td>" + "".join(f"<td>{cell(v)}</td>" for v in row) + "</tr>"
-        for i, row in zip(df.index, df.itertuples(index=False))
-    )
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+_table = table  # the shared table of html_parts (other reports import it from here)
 
 
 def _contour(plt, save_png, name, fit, design, i, j, at, target, out: Path) -> str:
@@ -115,10 +104,7 @@ def _search_section(name: str, s: dict | None, vrows: list | None, out: Path, su
 
 def write_report(out: Path, fits: dict, search: dict, verify: dict, provenance: dict) -> Path:
     out = Path(out)
-    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>surrogate-cal calibration</title>",
-             "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse;"
-             "margin:1em 0}td,th{border:1px solid #ccc;padding:2px 6px;font-size:90%}h2{margin-top:2em}</style>"
-             "</head><body><h1>Calibration report</h1>"]
+    parts = [page_head("surrogate-cal calibration"), "<h1>Calibration report</h1>"]
     targets = provenance.get("targets") or {}
     if targets:
         t = pd.DataFrame(targets).T.reindex(columns=["value", "std", "note"])
@@ -144,15 +130,15 @@ def write_report(out: Path, fits: dict, search: dict, verify: dict, provenance: 
         s = search.get(name)
         best = s["solutions"][0]["parameters"] if s and s["solutions"] else None
         for png, caption in _plots(name, fit, design, out, best, s["target"] if s else None):
-            parts.append(f"<figure style='display:inline-block;max-width:48%;margin:0'><img src='{Path(png).name}' "
-                         f"style='max-width:100%'><figcaption>{html.escape(caption)}</figcaption></figure>")
+            parts.append(f"<figure><img src='{Path(png).name}' alt='{html.escape(caption)}'>"
+                         f"<figcaption>{html.escape(caption)}</figcaption></figure>")
         parts.append("<p>Contours: red = target, dashed = ± its uncertainty, star = best solution; "
                      "factors not plotted held at the best solution.</p>")
         parts += _search_section(name, search.get(name), verify.get(name), out, f.get("surrogate"))
     if "joint" in search:
         parts.append("<h2>Joint search: every target at once</h2>")
         parts += _search_section("joint", search["joint"], verify.get("joint"), out, None)
-    parts.append(f"<h2>Provenance</h2><pre>{html.escape(json.dumps(provenance, indent=1, default=str))}</pre>")
+    parts.append(provenance_section(provenance))
     parts.append("</body></html>")
     path = out / "report.html"
     path.write_text("\n".join(parts), encoding="utf-8")

@@ -16,6 +16,7 @@ with a warning. Each run is stored with the engine version of the worker that ma
 from __future__ import annotations
 
 import logging
+import math
 import multiprocessing
 import os
 import threading
@@ -146,6 +147,10 @@ def run_sweep(raw: Mapping, points, store: ResultsStore, preset: str | None = No
     """
     t_start = time.perf_counter()
     raw = dict(raw)
+    if max_run_seconds is not None and not (isinstance(max_run_seconds, (int, float)) and not isinstance(
+            max_run_seconds, bool) and math.isfinite(max_run_seconds) and max_run_seconds > 0):
+        raise ConfigError(f"calibration.max_run_seconds: {max_run_seconds!r} is not allowed; allowed: a number of "
+                          "seconds > 0, or null for no limit; fix: e.g. max_run_seconds: 3600")
     reuse = store.reuse_stale_runs if reuse_stale_runs is None else reuse_stale_runs
     planned = plan(raw, points, preset, sets)
     summary = SweepSummary(total=len(planned), keys=[p.key for p in planned])

@@ -13,6 +13,7 @@ from surrogate_cal.cli import main
 from surrogate_cal.surrogates import make_surrogate
 
 from test_pipeline import toy_config
+from report_checks import assert_report_is_clean
 
 
 def adaptive_toy():
@@ -60,3 +61,4 @@ def test_cli_adaptive_json(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["status"] == "converged" and set(out["parameters"]) >= {"soil_soil.static_friction"}
     assert (tmp_path / "o" / "adaptive.html").exists() and (tmp_path / "o" / "adaptive.png").exists()
+    assert_report_is_clean(tmp_path / "o" / "adaptive.html")

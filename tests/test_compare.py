@@ -10,6 +10,7 @@ from surrogate_cal.cli import main
 from surrogate_cal.compare import cross_validate, error_metrics
 
 from test_pipeline import toy_config
+from report_checks import assert_report_is_clean
 
 ORDER = ["soil_soil.static_friction", "soil_soil.rolling_friction", "soil_soil.restitution"]
 
@@ -51,6 +52,7 @@ def test_compare_command_on_a_small_store(tmp_path, capsys):
     for f in ("compare.html", "compare_metrics.csv", "compare_optima.csv", "compare_parity_toy.png",
               "compare_sobol_toy.png", "compare_errors.png", "compare.json"):
         assert (out / f).exists(), f
+    assert_report_is_clean(out / "compare.html")
     # a bad reference order names the design's factors
     cal["designs"]["toy"]["reference_order"] = ["soil_steel.static_friction"]
     cfg.write_text(yaml.safe_dump(raw))

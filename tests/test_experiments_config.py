@@ -172,3 +172,10 @@ def test_extends_errors_name_the_problem(tmp_path):
     a.write_text("extends: missing.yaml\n")
     with pytest.raises(ConfigError, match="not found"):
         load_config(a)
+
+
+def test_parameter_units_come_from_the_schema():
+    from experiments.config import parameter_unit
+
+    assert parameter_unit("soil_soil.cohesion") == "J/m3" and parameter_unit("soil_steel.surface_energy") == "J/m2"
+    assert parameter_unit("soil_soil.static_friction") == "" and parameter_unit("soil.size_spread") == ""

@@ -14,6 +14,8 @@ from dem.errors import ConfigError
 from experiments.config import load_config
 from surrogate_cal.cli import main
 
+from report_checks import assert_report_is_clean
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.path.join(ROOT, "tests", "data")
 
@@ -27,15 +29,21 @@ def merge(a, b):
     return a
 
 
-@pytest.fixture
-def loop_config(tmp_path):
+def write_loop_config(folder):
+    """configs/paper.yaml with the analytic loop response (tests/data/analytic_loop.yaml), written
+    to ``folder``/loop.yaml."""
     raw = load_config(os.path.join(ROOT, "configs", "paper.yaml"))
     raw.pop("_source")
     with open(os.path.join(DATA, "analytic_loop.yaml")) as fh:
         merge(raw, yaml.safe_load(fh))
-    path = tmp_path / "loop.yaml"
+    path = folder / "loop.yaml"
     path.write_text(yaml.safe_dump(raw))
     return path
+
+
+@pytest.fixture
+def loop_config(tmp_path):
+    return write_loop_config(tmp_path)
 
 
 def run_json(capsys, argv):
@@ -63,6 +71,7 @@ def test_hidden_cohesion_is_found_added_and_its_strength_recovered(tmp_path, cap
     lin = conf["intervals"]["soil_soil.cohesion"]
     assert lin["low95"] <= 1.0e4 <= lin["high95"]  # and in the linearised one
     assert (tmp_path / "d" / "model.html").exists() and (tmp_path / "d" / "model_effects.png").exists()
+    assert_report_is_clean(tmp_path / "d" / "model.html")
     # add it with --add-effect: a second model version, the error falls
     out = run_json(capsys, ["run", str(loop_config), "--measurements", str(meas), "--add-effect", "cohesion",
                             "--out", str(tmp_path / "d"), "--workers", "1", "--json"])

@@ -11,6 +11,8 @@ from experiments.config import load_config, set_value
 from surrogate_cal.cli import main
 from surrogate_cal.pipeline import run_pipeline
 
+from report_checks import assert_report_is_clean
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PAPER = os.path.join(ROOT, "configs", "paper.yaml")
 FACTORS = ["soil_soil.restitution", "soil_soil.rolling_friction", "soil_soil.static_friction"]
@@ -49,6 +51,7 @@ def test_pipeline_on_a_known_truth(tmp_path):
         assert (tmp_path / f).exists(), f
     html = (tmp_path / "report.html").read_text()
     assert "ANOVA" in html and "Lack of Fit" in html and "Can the data decide?" in html
+    assert_report_is_clean(tmp_path / "report.html")
     prov = json.loads((tmp_path / "summary.json").read_text())["provenance"]
     assert len(prov["config_sha256"]) == 64 and prov["designs"]["toy"]["runs_used"] == 20
     assert prov["designs"]["toy"]["seeds"] == [1, 2, 3, 4, 5, 6] and prov["targets"]["toy"]["std"] == 0.2

@@ -16,7 +16,7 @@ from dem.errors import ConfigError
 from dem.versions import engine_files, engine_version
 from surrogate_cal.store import REUSE_STALE_ENV, ResultsStore
 from surrogate_cal.sweep import run_sweep
-from test_sweep_store import ROOT, analytic_raw, points
+from test_sweep_store import ROOT, analytic_raw, points, toy_config
 
 
 @pytest.fixture(autouse=True)
@@ -126,19 +126,6 @@ def test_an_old_store_without_the_column_opens_and_its_runs_are_stale(tmp_path, 
     assert {r["engine_version"] for r in st.rows()} == {engine_version()} and 999.0 not in {r["value"] for r in st.rows()}
 
 
-def _toy_config(tmp_path):
-    import yaml
-
-    raw = analytic_raw(noise_sd=0.3)
-    raw["calibration"] = {"designs": {"toy": {
-        "experiment": "analytic", "factors": ["soil_soil.static_friction", "soil_soil.rolling_friction"],
-        "design": {"kind": "central_composite", "alpha": "rotatable", "center": 3}}}}
-    raw.pop("_source")
-    cfg = tmp_path / "toy.yaml"
-    cfg.write_text(yaml.safe_dump(raw))
-    return cfg
-
-
 def _make_stale(db, n):
     con = sqlite3.connect(db)
     con.execute("UPDATE runs SET engine_version = 'old-engine' WHERE rowid IN (SELECT rowid FROM runs LIMIT ?)", (n,))
@@ -150,7 +137,7 @@ def test_fits_leave_stale_runs_out_unless_told(tmp_path, monkeypatch):
     from experiments.config import load_config
     from surrogate_cal.pipeline import design_data, sweep_stage
 
-    raw = load_config(_toy_config(tmp_path))
+    raw = load_config(toy_config(tmp_path))
     out = tmp_path / "out"
     assert sweep_stage(raw, None, out, workers=1)["done"] == 11
     _make_stale(out / "results.sqlite", 2)
@@ -168,7 +155,7 @@ def test_fits_leave_stale_runs_out_unless_told(tmp_path, monkeypatch):
 def test_cli_sweep_reruns_stale_runs_unless_told(tmp_path, capsys, caplog):
     from surrogate_cal.cli import main
 
-    cfg, out = _toy_config(tmp_path), tmp_path / "out"
+    cfg, out = toy_config(tmp_path), tmp_path / "out"
     args = ["sweep", str(cfg), "--out", str(out), "--workers", "1", "--json"]
     assert main(args) == 0
     _make_stale(out / "results.sqlite", 3)

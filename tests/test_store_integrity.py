@@ -3,7 +3,6 @@ wall-time limit, a damaged file and a full disk. Runs use the `analytic` experim
 except the wall-time limit inside the engine."""
 
 import json
-import os
 import sqlite3
 import subprocess
 import sys
@@ -17,7 +16,7 @@ from dem.errors import RunTimeLimitError, StoreError
 from surrogate_cal import store as store_mod
 from surrogate_cal.store import BUSY, CLAIMED, DONE, ResultsStore
 from surrogate_cal.sweep import plan, run_sweep
-from tests.test_sweep_store import ROOT, analytic_raw, points
+from tests.test_sweep_store import ROOT, analytic_raw, points, toy_config
 
 
 def _claim(st, p, owner, **kw):
@@ -133,6 +132,8 @@ def test_the_wall_time_limit_comes_from_the_calibration_section(tmp_path):
 
     with pytest.raises(ConfigError, match="max_run_seconds"):
         run_values(raw, None, ResultsStore(tmp_path / "r.sqlite"), points(2), workers=1)
+    with pytest.raises(ConfigError, match="max_run_seconds: 'an hour' is not allowed"):  # a raw value, as validate passes
+        run_sweep(raw, points(2), ResultsStore(tmp_path / "r.sqlite"), workers=1, max_run_seconds="an hour")
 
 
 def test_the_engine_stops_between_segments_at_the_limit():
@@ -170,17 +171,9 @@ def test_a_damaged_store_file_gives_a_clear_error(tmp_path):
 
 
 def test_the_cli_says_the_store_is_damaged_in_one_line(tmp_path, capsys):
-    import yaml
-
     from surrogate_cal.cli import main
 
-    raw = analytic_raw()
-    raw["calibration"] = {"designs": {"toy": {
-        "experiment": "analytic", "factors": ["soil_soil.static_friction", "soil_soil.rolling_friction"],
-        "design": {"kind": "central_composite", "alpha": "rotatable", "center": 1}}}}
-    raw.pop("_source")
-    cfg = tmp_path / "toy.yaml"
-    cfg.write_text(yaml.safe_dump(raw))
+    cfg = toy_config(tmp_path, center=1)
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "results.sqlite").write_bytes(b"\x00garbage" * 1000)
     assert main(["sweep", str(cfg), "--out", str(tmp_path / "out"), "--workers", "1"]) == 4

@@ -133,18 +133,25 @@ def test_calibration_designs_replicate_centre_points_with_new_seeds():
         assert (design.actual.min(0) == pytest.approx(lo)) and (design.actual.max(0) == pytest.approx(hi))
 
 
-def test_cli_sweep_json_counts(tmp_path, capsys):
+def toy_config(tmp_path, center: int = 3):
+    """A config file with one 2-factor central composite design of the analytic test (11 runs
+    with 3 centre points)."""
     import yaml
-
-    from surrogate_cal.cli import main
 
     raw = analytic_raw(noise_sd=0.3)
     raw["calibration"] = {"designs": {"toy": {
         "experiment": "analytic", "factors": ["soil_soil.static_friction", "soil_soil.rolling_friction"],
-        "design": {"kind": "central_composite", "alpha": "rotatable", "center": 3}}}}
+        "design": {"kind": "central_composite", "alpha": "rotatable", "center": center}}}}
     raw.pop("_source")
     cfg = tmp_path / "toy.yaml"
     cfg.write_text(yaml.safe_dump(raw))
+    return cfg
+
+
+def test_cli_sweep_json_counts(tmp_path, capsys):
+    from surrogate_cal.cli import main
+
+    cfg = toy_config(tmp_path)
     args = ["sweep", str(cfg), "--out", str(tmp_path / "out"), "--workers", "1", "--json"]
     assert main(args) == 0
     first = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
