@@ -2,75 +2,152 @@
 
 A model fit (`model_fit.fit_model`) reports per calibration row the standardised residual
 
-    z_i = (D_i - y_i) / t_i,   t_i^2 = sigma_i^2 + b_i^2,
+    z_i = (D_i - y_i) / t_i,   t_i^2 = sigma_i^2 + b_i^2,   b_i^2 = e_i^2 + u_i^2,
 
 where y_i is the measurement (uncertainty sigma_i), D_i the mean of fresh DEM runs at the solution
-and b_i their band (standard error and the surrogate's uncertainty there). The parameters were
-fitted on the surrogates S, not on D, so the residual has two parts:
+with standard error e_i, and u_i the surrogate's own uncertainty there (its latent std). The
+parameters were fitted on the surrogates S = f + u (f: the DEM's mean response), not on D = f + e,
+so, to first order around the solution (W = diag(1/sigma), P the projection on the columns of the
+weighted Jacobian W J),
 
-    D - y = (D - S) + (S - y).
+    D - y = e - W^-1 P W u - W^-1 (I - P) W eps        (eps: the measurement errors).
 
-For a correct model, D - S is noise the fit never saw (covariance b_i^2, shared by rows of one
-condition set, which share one DEM mean) and S - y is the least-squares residual of the weighted
-fit, covariance Sigma^1/2 (I - H) Sigma^1/2 with H the projection on the columns of the fit's
-weighted Jacobian (parameters at a bound of their range fit nothing and are left out). Counting
-``rows - parameters`` degrees of freedom, as if D were fitted, expects too small a chi-square
-whenever the DEM bands are not small against the measurement uncertainties: with 4 rows, 3
-parameters and bands as wide as the data's sigma, a correct model gives chi-square about 3, not 1.
+Three parts: the DEM noise e the fit never saw (whole; rows of one condition set share one DEM
+mean), the part of the surrogate's error that the fit absorbed by moving the parameters (P u: the
+rest of u cancels between S and the DEM), and the least-squares residual of the measurements.
+Counting ``rows - parameters`` degrees of freedom, as if D were fitted, expects too small a
+chi-square when the DEM bands are not small against the sigmas (4 rows, 3 parameters, bands as
+wide as sigma: about 3, not 1); counting the whole surrogate band as unabsorbed noise expects too
+large a one (a nominal 5 % test rejected about 2 % in simulation).
 
-So the chi-square of a fit is referred to its own distribution: z has covariance C_z, chi-square
-= sum_k lambda_k chi2_1 over the eigenvalues of C_z; its mean (the effective degrees of freedom,
-what chi-square per dof divides by) is trace(C_z), and the p-value is Satterthwaite's: chi-square
-/ g against chi2 with h degrees of freedom, g and h matching its mean and variance. With zero bands
-this is exactly chi2 with rows - free parameters degrees of freedom.
+Bounds: a parameter at a bound of its range is not free, and whether it sits there is itself
+random. So the reference is a parametric bootstrap of the linearised fit: with the solution as the
+truth, ``draws`` data sets y* = J x + eps, surrogate errors u and DEM noises e are drawn, each is
+refitted by bounded least squares on the linear surrogate J x + u, and its chi-square taken as
+above. The bootstrap's mean is the effective degrees of freedom (what chi-square per dof divides
+by); the p-value is Satterthwaite's on the bootstrap's mean and variance (chi-square / g against
+chi2 with h degrees of freedom), smooth into the far tail. Without bounds in play and without
+surrogate uncertainty this is chi2 with rows - parameters degrees of freedom. Checked by simulation
+in tests/test_goodness.py (p-values uniform, 5 % below 0.05, also with a parameter whose truth is
+at a bound).
 """
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
+from scipy.optimize import lsq_linear
 
 
 @dataclass(frozen=True)
 class Chi2Reference:
     dof: float             # mean of the chi-square for a correct model (effective degrees of freedom)
-    fit_dof: int           # calibration rows minus the parameters the fit could move (rank)
+    fit_dof: int           # calibration rows minus the rank of the parameters (what the data can test)
     scale: float           # Satterthwaite: chi-square ~ scale x chi2(shape)
     shape: float
+    draws: int = 0         # bootstrap draws behind dof, scale and shape (0: exact)
 
     def p_value(self, chi2: float) -> float:
-        if self.dof <= 1e-12:
+        if self.dof <= 1e-12 or self.fit_dof <= 0:
             return float("nan")
         return float(stats.chi2.sf(chi2 / self.scale, self.shape))
 
 
-def chi2_reference(sigma, band, groups, jacobian, tol: float = 1e-3) -> Chi2Reference:
+def _rank(A: np.ndarray, tol: float) -> int:
+    if A.size == 0:
+        return 0
+    s = np.linalg.svd(A, compute_uv=False)
+    return int((s > tol * s.max()).sum()) if s.size and s.max() > 0 else 0
+
+
+def chi2_reference(sigma, dem_band, groups, jacobian, surrogate_band=None, x=None, lower=-1.0, upper=1.0,
+                   draws: int = 4000, seed: int = 0, tol: float = 1e-3) -> Chi2Reference:
     """The chi-square's distribution for a correct model (module docstring).
 
-    sigma (n,): measurement uncertainties of the calibration rows; band (n,): the band of each row's
-    DEM mean; groups (n,): the condition set of each row (rows of one set share a DEM mean);
-    jacobian (n, k): d(surrogate)/d(parameter) of the k parameters the fit could move (k may be 0);
-    tol: singular values below tol x the largest count as no parameter (as the intervals do).
+    sigma (n,): measurement uncertainties of the calibration rows; dem_band (n,): the standard error
+    of each row's DEM mean; groups (n,): the condition set of each row (rows of one set share a DEM
+    mean and a surrogate); jacobian (n, k): d(surrogate)/d(parameter) at the solution x (k may be
+    0); surrogate_band (n,): the surrogate's uncertainty at x (None: 0); x (k,): the solution and
+    ``lower``/``upper`` the bounds (scalars or (k,), coded units); x None: no bounds in play.
+    ``draws``: bootstrap draws (seeded by ``seed``: the same inputs give the same reference).
+    ``tol``: singular values below tol x the largest count as no parameter.
     """
     sigma = np.asarray(sigma, float)
-    band = np.asarray(band, float)
-    groups = np.asarray(groups)
+    e_band = np.asarray(dem_band, float)
     n = sigma.size
+    u_band = np.zeros(n) if surrogate_band is None else np.asarray(surrogate_band, float)
+    groups = np.asarray(groups)
     J = np.asarray(jacobian, float).reshape(n, -1)
-    proj = np.eye(n)
-    rank = 0
-    if J.shape[1] > 0 and n > 0:
-        u, s, _ = np.linalg.svd(J / sigma[:, None], full_matrices=False)
-        if s.size and s.max() > 0:
-            keep = s > tol * s.max()
-            rank = int(keep.sum())
-            proj -= u[:, keep] @ u[:, keep].T
-    cov = (groups[:, None] == groups[None, :]) * np.outer(band, band) + sigma[:, None] * proj * sigma[None, :]
-    t = np.sqrt(sigma ** 2 + band ** 2)
-    lam = np.clip(np.linalg.eigvalsh(cov / np.outer(t, t)), 0.0, None)
-    mean, sq = float(lam.sum()), float((lam ** 2).sum())
-    if mean <= 1e-12:
-        return Chi2Reference(0.0, n - rank, 1.0, 0.0)
-    return Chi2Reference(mean, n - rank, sq / mean, mean ** 2 / sq)
+    k = J.shape[1]
+    fit_dof = n - _rank(J / sigma[:, None], tol) if n else 0
+    t = np.sqrt(sigma ** 2 + e_band ** 2 + u_band ** 2)
+    set_ids, g = np.unique(groups, return_inverse=True)
+    if n == 0:
+        return Chi2Reference(0.0, 0, 1.0, 0.0)
+    rng = np.random.default_rng(seed)
+    W = 1.0 / sigma
+    Jw = J * W[:, None]
+    # the parameters the data see (tiny singular directions are fixed, as the intervals do)
+    if k:
+        U, s, Vt = np.linalg.svd(Jw, full_matrices=False)
+        seen = s > tol * s.max() if s.size and s.max() > 0 else np.zeros(0, bool)
+    if x is None or k == 0 or not np.any(seen):
+        lo = hi = None
+    else:
+        x = np.asarray(x, float)
+        lo = np.broadcast_to(np.asarray(lower, float), x.shape) - x  # bounds on the step from x
+        hi = np.broadcast_to(np.asarray(upper, float), x.shape) - x
+    # all draws at once; rows of one condition set share its draws (one surrogate, one DEM mean)
+    eps = sigma * rng.normal(size=(draws, n))
+    u = u_band * rng.normal(size=(draws, set_ids.size))[:, g]
+    e = e_band * rng.normal(size=(draws, set_ids.size))[:, g]
+    target = (eps - u) * W  # fit J dx + u to y* = J 0 + eps  ->  weighted J dx ~ eps - u
+    dx = np.zeros((draws, k))
+    if k and np.any(seen):
+        dx = (target @ U[:, seen] / s[seen]) @ Vt[seen]  # unconstrained least squares, row by row
+        if lo is not None:
+            out = np.any(dx < lo - 1e-12, axis=1) | np.any(dx > hi + 1e-12, axis=1)
+            if np.any(out):
+                dx[out] = _bounded_steps(Jw, target[out], lo, hi, s, Vt, seen)
+    resid = e + dx @ J.T - eps  # D* - y* = (f(x + dx) + e) - (f(x) + eps)
+    chi2 = np.sum((resid / t) ** 2, axis=1)
+    mean, var = float(chi2.mean()), float(chi2.var(ddof=1))
+    if mean <= 1e-12 or var <= 1e-24:
+        return Chi2Reference(0.0, fit_dof, 1.0, 0.0, draws)
+    return Chi2Reference(mean, fit_dof, var / (2 * mean), 2 * mean ** 2 / var, draws)
+
+
+def _bounded_steps(Jw, targets, lo, hi, s, Vt, seen) -> np.ndarray:
+    """Least-squares steps dx with lo <= dx <= hi, one per row of ``targets``; the directions the
+    data do not see are pinned at 0 by a tiny ridge. Exact, by enumerating which parameters sit
+    at which bound (3^k faces of the box, all rows at once) for k <= 6: the box minimum is the
+    feasible face minimum of least objective; scipy's bounded solver row by row beyond that."""
+    A, B = Jw, targets
+    if np.any(~seen):
+        A = np.vstack([Jw, 1e-6 * s[seen].max() * Vt[~seen]])
+        B = np.hstack([targets, np.zeros((targets.shape[0], int((~seen).sum())))])
+    lo, hi = np.minimum(lo, 0.0), np.maximum(hi, 0.0)
+    k = A.shape[1]
+    if k > 6:
+        return np.array([lsq_linear(A, b, bounds=(lo, hi), method="bvls").x for b in B])
+    best = np.full(B.shape[0], np.inf)
+    out = np.zeros((B.shape[0], k))
+    for face in itertools.product((0, 1, 2), repeat=k):  # 0 free, 1 at lo, 2 at hi
+        face = np.array(face)
+        fixed = np.where(face == 1, lo, np.where(face == 2, hi, 0.0))
+        if np.any(~np.isfinite(fixed[face > 0])):
+            continue
+        free = face == 0
+        X = np.tile(fixed, (B.shape[0], 1))
+        R = B - X @ A.T
+        if free.any():
+            X[:, free] = R @ np.linalg.pinv(A[:, free]).T
+        ok = np.all(X >= lo - 1e-12, axis=1) & np.all(X <= hi + 1e-12, axis=1)
+        obj = np.sum((X @ A.T - B) ** 2, axis=1)
+        take = ok & (obj < best - 1e-15)
+        best[take] = obj[take]
+        out[take] = X[take]
+    return out

@@ -42,9 +42,11 @@ A model version = the base factors + the effects switched on. Its fit (`fit_mode
    (`surrogate_cal.posterior`: MCMC, 95 % credible intervals), which follows degenerate valleys
    that the linearisation hides;
 6. chi-square over the calibration rows of z = (DEM mean - measured) / sqrt(sigma^2 + band^2),
-   referred to its own distribution for a correct model (`goodness`): ``dof`` is its mean (the
-   DEM means carry noise the fit never saw, so it lies between rows - free parameters and rows),
-   ``fit_dof`` the rows minus the parameters the fit could move, ``p_value`` Satterthwaite's.
+   referred to its own distribution for a correct model (`goodness`: a parametric bootstrap of
+   the linearised bounded fit): ``dof`` is its mean (the DEM means carry noise the fit never saw,
+   the fit absorbed part of the surrogates' error, parameters may sit at a bound), ``fit_dof`` the
+   rows minus the rank of the parameters (what the data can test; 0: "the data cannot test this
+   model"), ``p_value`` Satterthwaite's on the bootstrap's moments.
 """
 
 from __future__ import annotations
@@ -286,7 +288,8 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
                         f"model.refine_z = {sec.refine_z:g}; the solution may not be the surrogates' optimum of the "
                         f"DEM (raise model.refine, now {sec.refine}, or add design points)")
     dem_mean = np.nanmean(V, axis=1)
-    band = _bands(surs, x_hat, V)
+    dem_se, latent = _band_parts(surs, x_hat, V)
+    band = np.hypot(dem_se, latent)
     rows = []
     for i, m in enumerate(ms):
         j = row_set[i]
@@ -299,10 +302,12 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     z_cal = np.array([rows[i]["z"] for i in cal_rows])
     chi2 = float(np.sum(z_cal ** 2))
     J_raw = _jacobian(surs, row_set, cal_rows, x_hat)
-    # the chi-square's own reference: the DEM means at the solution carry noise the fit never saw,
-    # and a parameter at a bound of its range fits nothing (surrogate_cal.goodness)
-    ref = chi2_reference([rows[i]["sigma"] for i in cal_rows], [rows[i]["model_band"] for i in cal_rows],
-                         [row_set[i] for i in cal_rows], J_raw[:, np.abs(x_hat) < 1 - 1e-6])
+    # the chi-square's own reference (surrogate_cal.goodness): the DEM means at the solution carry
+    # noise the fit never saw, the fit absorbed part of the surrogates' error, and parameters may
+    # sit at a bound (a parametric bootstrap of the linearised bounded fit)
+    cal_sets = [row_set[i] for i in cal_rows]
+    ref = chi2_reference([rows[i]["sigma"] for i in cal_rows], dem_se[cal_sets], cal_sets, J_raw,
+                         latent[cal_sets], x_hat)
     dof = ref.dof
     # linearised parameter intervals (coded -> actual)
     J = J_raw / np.array([rows[i]["total_sigma"] for i in cal_rows])[:, None]
@@ -440,13 +445,19 @@ def design_blocks(raw: dict, raw_v: dict, sec: ModelSection, effects: list[str],
     return [(with_parameters(raw, base_factors, sec.effects), coded, vb), (raw_v, Xn, vn)]
 
 
-def _bands(surs, x, V) -> np.ndarray:
-    """Per condition set, the band of the DEM mean at x: the mean's standard error (the run-to-run
-    scatter the surrogate learnt from all the set's runs, a pooled estimate: the sd of a few seeds
-    alone is itself very uncertain, over sqrt(runs)) with the surrogate's latent std."""
+def _band_parts(surs, x, V) -> tuple[np.ndarray, np.ndarray]:
+    """Per condition set, the two parts of the band of the DEM mean at x: the mean's standard
+    error (the run-to-run scatter the surrogate learnt from all the set's runs, a pooled estimate:
+    the sd of a few seeds alone is itself very uncertain, over sqrt(runs)) and the surrogate's
+    latent std (its own uncertainty there)."""
     dem_se = np.array([s.noise_std() for s in surs]) / np.sqrt(np.isfinite(V).sum(axis=1))
     latent = np.array([float(s.latent_std(x)[0]) for s in surs])
-    return np.sqrt(dem_se ** 2 + latent ** 2)
+    return dem_se, latent
+
+
+def _bands(surs, x, V) -> np.ndarray:
+    """Per condition set, the band of the DEM mean at x (`_band_parts` together)."""
+    return np.hypot(*_band_parts(surs, x, V))
 
 
 def _agreement(surs, x, V) -> np.ndarray:
