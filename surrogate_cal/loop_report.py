@@ -167,7 +167,7 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
     if effects:
         tidy = lambda x: 0.0 if abs(x) < 1e-9 else x  # noqa: E731 - NNLS round-off, shown as what it is: nothing
         ef = pd.DataFrame([{"effect": e["name"], "chi2_removed": tidy(e["score"]), "share_%": tidy(100 * e["fraction"]),
-                            "z": e["z"], "dAIC": e["delta_aic"], "strength": _strength_text(e["strength"]),
+                            "z": tidy(e["z"]), "dAIC": tidy(e["delta_aic"]), "strength": _strength_text(e["strength"]),
                             "refit chi2/dof": e.get("confirmed_chi2_per_dof", np.nan),
                             "signature": e["signature_text"]} for e in effects]).set_index("effect")
         ef.to_csv(out / "model_effects.csv")

@@ -11,12 +11,20 @@ reference gives uniform p-values: 5 % below 0.05, 10 % below 0.1, within Monte C
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from scipy import stats
 from scipy.optimize import lsq_linear
 
 from surrogate_cal.goodness import chi2_reference
+
+
+@functools.cache
+def _case_world(name: str, n_sets: int = 2000):
+    A, sigma, e_band, u_band, groups, x0 = CASES[name]
+    return _world(A, sigma, e_band, u_band, groups, x0, n_sets)
 
 
 def _world(A, sigma, e_band, u_band, groups, x0, n_sets, seed=0, draws=500):
@@ -75,8 +83,7 @@ CASES = {
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_p_values_are_uniform_for_a_correct_model(name):
-    A, sigma, e_band, u_band, groups, x0 = CASES[name]
-    chi2, p, _ = _world(A, sigma, e_band, u_band, groups, x0, 2000)
+    chi2, p, _ = _case_world(name)
     assert 0.0355 <= np.mean(p < 0.05) <= 0.0645, np.mean(p < 0.05)
     assert 0.080 <= np.mean(p < 0.1) <= 0.120, np.mean(p < 0.1)
 
@@ -84,8 +91,7 @@ def test_p_values_are_uniform_for_a_correct_model(name):
 def test_the_old_reference_rejected_too_rarely():
     """Counting the surrogate's band as unabsorbed noise: a nominal 5 % test rejected about 2 %
     (issue 18, item 2); this pins the finding the new reference fixes."""
-    A, sigma, e_band, u_band, groups, x0 = CASES["4 rows 3 parameters"]
-    _, p, old_p = _world(A, sigma, e_band, u_band, groups, x0, 2000)
+    _, p, old_p = _case_world("4 rows 3 parameters")  # the same simulated fits as the test above
     assert np.mean(old_p < 0.05) < 0.035 < np.mean(p < 0.05)
 
 

@@ -90,8 +90,11 @@ def test_dem_hidden_cohesion_end_to_end(cohesion_out, capsys):
     meas = os.path.join(DATA, "dem_cohesion.csv")
     out = cohesion_out
     d = run_json(capsys, ["diagnose", LOOP, "--measurements", meas, "--out", str(out), "--json"])
-    # friction-only: a poor fit (p < 0.05) that the 1 % test still accepts, friction on its bound
-    assert 0.01 <= d["p_value"] < 0.05
+    # friction-only: a poor fit, friction on its bound. Measured 2026-12-20 with the bootstrap reference
+    # (surrogate_cal.goodness): chi2 11.17 over dof 2.74, p 0.0054; with the reference before it (the
+    # whole surrogate band counted as unabsorbed noise, the bounded friction dropped) dof 3.81, p 0.019,
+    # which the 1 % test accepted
+    assert d["p_value"] < 0.05
     assert any(s.startswith("soil_soil.static_friction = 0.7 sits on the upper bound")
                for s in d["failure_signs"]["at_bound"])
     # cohesion ranked first and confirmed by its refit. Its z sits on the verdict's threshold (2.95 in
