@@ -26,8 +26,7 @@ def run_deadline(seconds: float | None, setting: str = "calibration.max_run_seco
     if seconds is None:
         yield
         return
-    if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
-        raise ConfigError(f"{setting}: {seconds!r} is not allowed; allowed: a number of seconds > 0, or null for no limit")
+    check_limit(seconds, setting)
     now = time.monotonic()
     end = now + float(seconds)
     outer = _DEADLINE.get()
@@ -41,10 +40,15 @@ def run_deadline(seconds: float | None, setting: str = "calibration.max_run_seco
         _DEADLINE.reset(token)
 
 
-def remaining() -> float:
-    """Seconds left before the current limit (inf without one)."""
-    d = _DEADLINE.get()
-    return math.inf if d is None else d[0] - time.monotonic()
+def check_limit(seconds, setting: str = "calibration.max_run_seconds") -> None:
+    """Refuse a limit that is not None or a finite number of seconds > 0 (a ConfigError naming
+    ``setting``, the value and the fix)."""
+    if seconds is None:
+        return
+    if not (isinstance(seconds, (int, float)) and not isinstance(seconds, bool) and math.isfinite(seconds)
+            and seconds > 0):
+        raise ConfigError(f"{setting}: {seconds!r} is not allowed; allowed: a number of seconds > 0, or null for no "
+                          f"limit; fix: e.g. {setting.rsplit('.', 1)[-1]}: 3600")
 
 
 def check(where: str = "") -> None:

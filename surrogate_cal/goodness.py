@@ -56,13 +56,6 @@ class Chi2Reference:
         return float(stats.chi2.sf(chi2 / self.scale, self.shape))
 
 
-def _rank(A: np.ndarray, tol: float) -> int:
-    if A.size == 0:
-        return 0
-    s = np.linalg.svd(A, compute_uv=False)
-    return int((s > tol * s.max()).sum()) if s.size and s.max() > 0 else 0
-
-
 def chi2_reference(sigma, dem_band, groups, jacobian, surrogate_band=None, x=None, lower=-1.0, upper=1.0,
                    draws: int = 4000, seed: int = 0, tol: float = 1e-3) -> Chi2Reference:
     """The chi-square's distribution for a correct model (module docstring).
@@ -82,19 +75,19 @@ def chi2_reference(sigma, dem_band, groups, jacobian, surrogate_band=None, x=Non
     groups = np.asarray(groups)
     J = np.asarray(jacobian, float).reshape(n, -1)
     k = J.shape[1]
-    fit_dof = n - _rank(J / sigma[:, None], tol) if n else 0
     t = np.sqrt(sigma ** 2 + e_band ** 2 + u_band ** 2)
     set_ids, g = np.unique(groups, return_inverse=True)
     if n == 0:
         return Chi2Reference(0.0, 0, 1.0, 0.0)
+    from .model_fit import seen_directions
+
     rng = np.random.default_rng(seed)
     W = 1.0 / sigma
     Jw = J * W[:, None]
-    # the parameters the data see (tiny singular directions are fixed, as the intervals do)
-    if k:
-        U, s, Vt = np.linalg.svd(Jw, full_matrices=False)
-        seen = s > tol * s.max() if s.size and s.max() > 0 else np.zeros(0, bool)
-    if x is None or k == 0 or not np.any(seen):
+    # the parameter directions the data see (tiny singular values count as none, as the intervals do)
+    sv, V = seen_directions(Jw, tol)
+    fit_dof = n - len(sv)
+    if x is None or not len(sv):
         lo = hi = None
     else:
         x = np.asarray(x, float)
@@ -106,12 +99,12 @@ def chi2_reference(sigma, dem_band, groups, jacobian, surrogate_band=None, x=Non
     e = e_band * rng.normal(size=(draws, set_ids.size))[:, g]
     target = (eps - u) * W  # fit J dx + u to y* = J 0 + eps  ->  weighted J dx ~ eps - u
     dx = np.zeros((draws, k))
-    if k and np.any(seen):
-        dx = (target @ U[:, seen] / s[seen]) @ Vt[seen]  # unconstrained least squares, row by row
+    if len(sv):
+        dx = (target @ Jw @ V / sv ** 2) @ V.T  # unconstrained least squares in the seen directions
         if lo is not None:
             out = np.any(dx < lo - 1e-12, axis=1) | np.any(dx > hi + 1e-12, axis=1)
             if np.any(out):
-                dx[out] = _bounded_steps(Jw, target[out], lo, hi, s, Vt, seen)
+                dx[out] = _bounded_steps(Jw, target[out], lo, hi, sv, V)
     resid = e + dx @ J.T - eps  # D* - y* = (f(x + dx) + e) - (f(x) + eps)
     chi2 = np.sum((resid / t) ** 2, axis=1)
     mean, var = float(chi2.mean()), float(chi2.var(ddof=1))
@@ -120,17 +113,18 @@ def chi2_reference(sigma, dem_band, groups, jacobian, surrogate_band=None, x=Non
     return Chi2Reference(mean, fit_dof, var / (2 * mean), 2 * mean ** 2 / var, draws)
 
 
-def _bounded_steps(Jw, targets, lo, hi, s, Vt, seen) -> np.ndarray:
+def _bounded_steps(Jw, targets, lo, hi, sv, V) -> np.ndarray:
     """Least-squares steps dx with lo <= dx <= hi, one per row of ``targets``; the directions the
-    data do not see are pinned at 0 by a tiny ridge. Exact, by enumerating which parameters sit
-    at which bound (3^k faces of the box, all rows at once) for k <= 6: the box minimum is the
-    feasible face minimum of least objective; scipy's bounded solver row by row beyond that."""
+    data do not see (the complement of V's columns) are pinned at 0 by a tiny ridge. Exact, by
+    enumerating which parameters sit at which bound (3^k faces of the box, all rows at once) for
+    k <= 6: the box minimum is the feasible face minimum of least objective; scipy's bounded
+    solver row by row beyond that."""
     A, B = Jw, targets
-    if np.any(~seen):
-        A = np.vstack([Jw, 1e-6 * s[seen].max() * Vt[~seen]])
-        B = np.hstack([targets, np.zeros((targets.shape[0], int((~seen).sum())))])
+    k = Jw.shape[1]
+    if len(sv) < k:
+        A = np.vstack([Jw, 1e-6 * sv.max() * (np.eye(k) - V @ V.T)])
+        B = np.hstack([targets, np.zeros((targets.shape[0], k))])
     lo, hi = np.minimum(lo, 0.0), np.maximum(hi, 0.0)
-    k = A.shape[1]
     if k > 6:
         return np.array([lsq_linear(A, b, bounds=(lo, hi), method="bvls").x for b in B])
     best = np.full(B.shape[0], np.inf)

@@ -296,9 +296,15 @@ class ResultsStore:
         row made by another engine version is claimed (when ``rerun_stale``) without losing its
         value until the new result replaces it."""
         now = time.time()
+
+        def held_elsewhere(row) -> bool:  # another live sweep runs it now (a stale done row: again)
+            if row["status"] == "running":
+                return row.get("owner") != owner and owner_alive(row, now)
+            return (row["status"] == "done" and rerun_stale and self.is_stale(row)
+                    and row.get("owner") not in (None, owner) and owner_alive(row, now))
+
         seen = self.get(key)  # a plain read first: a run another live sweep holds needs no write lock
-        if (seen is not None and seen.get("owner") not in (None, owner) and owner_alive(seen, now)
-                and (seen["status"] == "running" or (seen["status"] == "done" and rerun_stale and self.is_stale(seen)))):
+        if seen is not None and held_elsewhere(seen):
             return BUSY, seen
         with self._connect(f"claiming run {key[:12]}") as con:
             con.execute("BEGIN IMMEDIATE")
@@ -311,10 +317,8 @@ class ResultsStore:
                         outcome = DONE
                     elif row["status"] == "failed" and not retry_failed and not (rerun_stale and self.is_stale(row)):
                         outcome = FAILED
-                    elif row["status"] == "running" and row.get("owner") != owner and owner_alive(row, now):
+                    elif held_elsewhere(row):
                         outcome = BUSY
-                    elif row["status"] == "done" and row.get("owner") not in (None, owner) and owner_alive(row, now):
-                        outcome = BUSY  # a stale run another live sweep is running again now
                     elif row["status"] == "running" and row.get("owner") != owner:
                         log.warning(f"results store {self.path}: run {key[:12]} ({experiment}, seed {seed}) was left "
                                     f"running by {row.get('owner') or row.get('host')} (pid {row.get('pid')}), which is "

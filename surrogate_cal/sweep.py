@@ -16,7 +16,6 @@ with a warning. Each run is stored with the engine version of the worker that ma
 from __future__ import annotations
 
 import logging
-import math
 import multiprocessing
 import os
 import threading
@@ -29,6 +28,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+from dem.deadline import check_limit
 from dem.errors import ConfigError
 
 from .store import BUSY, CLAIMED, HEARTBEAT_SECONDS, LEASE_SECONDS, ResultsStore, new_owner, run_key, stale_message
@@ -147,10 +147,7 @@ def run_sweep(raw: Mapping, points, store: ResultsStore, preset: str | None = No
     """
     t_start = time.perf_counter()
     raw = dict(raw)
-    if max_run_seconds is not None and not (isinstance(max_run_seconds, (int, float)) and not isinstance(
-            max_run_seconds, bool) and math.isfinite(max_run_seconds) and max_run_seconds > 0):
-        raise ConfigError(f"calibration.max_run_seconds: {max_run_seconds!r} is not allowed; allowed: a number of "
-                          "seconds > 0, or null for no limit; fix: e.g. max_run_seconds: 3600")
+    check_limit(max_run_seconds)  # before any run: a bad limit would otherwise fail every run
     reuse = store.reuse_stale_runs if reuse_stale_runs is None else reuse_stale_runs
     planned = plan(raw, points, preset, sets)
     summary = SweepSummary(total=len(planned), keys=[p.key for p in planned])
@@ -167,9 +164,7 @@ def run_sweep(raw: Mapping, points, store: ResultsStore, preset: str | None = No
             if not reuse:
                 todo.append(p)
                 continue
-        if row is not None and row["status"] == "done":
-            _count_stored(summary, p, row)
-        elif row is not None and row["status"] == "failed" and not retry_failed:
+        if row is not None and (row["status"] == "done" or (row["status"] == "failed" and not retry_failed)):
             _count_stored(summary, p, row)
         else:
             todo.append(p)
