@@ -15,8 +15,10 @@ default_preset: fast
 model:
   factors: [soil_soil.static_friction, soil_steel.static_friction]
   effects: []
-  # the two effects the loop compares here (each candidate costs 20 DEM runs; null = all five)
-  candidates: [cohesion, adhesion]
+  # the effects diagnose may propose: null = every registered effect that applies to this config
+  # (cohesion, jkr_cohesion, adhesion, size_spread, rolling_type_c); each costs one run per
+  # condition set and signature seed at each step (20 here, 16 in the demo)
+  candidates: null
   points_per_parameter: 6
   design_seed: 5
   seed: 1

@@ -311,10 +311,14 @@ def cmd_demo(args) -> int:
     for e in pub["effects"]:
         print(f"   {e['name']}: {e['score']:.1f} (z = {e['z']:.2f})")
     print("3. " + " ".join(pub["verdict"]))
-    for c in pub["confirmed"]:
-        iv = "; ".join(f"{k} = {v['value']:.4g} (posterior 95 %: {c['posterior'][k]['low95']:.4g} .. "
-                       f"{c['posterior'][k]['high95']:.4g})" for k, v in c["intervals"].items())
-        print(f"4. with {c['name']} added: chi2/dof {pub['chi2_per_dof']:.2f} -> {c['chi2_per_dof']:.2f}; {iv}")
+    for s in pub["steps"]:
+        for c in s["confirmed"]:
+            iv = "; ".join(f"{k} = {v['value']:.4g} (posterior 95 %: {c['posterior'][k]['low95']:.4g} .. "
+                           f"{c['posterior'][k]['high95']:.4g})" for k, v in c["intervals"].items())
+            on = "+".join(s["model_effects"]) or "friction only"
+            print(f"4. {on} with {c['name']} added: chi2/dof {s['chi2_per_dof']:.2f} -> {c['chi2_per_dof']:.2f}; {iv}")
+    if pub["not_offered"]:
+        print("   not offered: " + "; ".join(f"{k} ({v})" for k, v in pub["not_offered"].items()))
     print(f"report: {pub['report']}")
     return 0
 

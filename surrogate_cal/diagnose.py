@@ -159,26 +159,91 @@ def _row_label(fit, i):
     return f"line {r['line']} ({r['test']}{', ' + cond if cond else ''})"
 
 
+def _aic(fit: dict) -> float:
+    return fit["chi2"] + 2 * fit["n_parameters"]
+
+
+def passes_screen(e: dict) -> bool:
+    """The screen's part of "needed": z >= Z_NEEDED beyond what the parameters absorb and dAIC < -2."""
+    return e["z"] >= Z_NEEDED and e["delta_aic"] < -2
+
+
+def separation(fit: dict, a: dict, b: dict) -> dict:
+    """How far the measurements tell two ranked candidates apart, and which measured condition would
+    tell them apart best. Each one's pattern is its signature at its screened strength beyond what the
+    parameters absorb (in units of each row's total sigma); fitted by the other (at a non-negative
+    strength) it leaves a difference d. |d| is the z by which the present rows tell them apart (the
+    smaller of the two ways round); d at a row is the z expected from one more measurement at that
+    row's condition with that row's uncertainty, and (Z_NEEDED / d)^2 such measurements would reach
+    Z_NEEDED together."""
+    ga, gb = np.asarray(a["signature_perp"], float), np.asarray(b["signature_perp"], float)
+    na, nb = float(np.linalg.norm(ga)), float(np.linalg.norm(gb))
+    cos = float(ga @ gb / (na * nb)) if na * nb > 0 else 0.0
+
+    def left(u, v):  # u's pattern as v fits it best
+        t = max(0.0, float(u @ v / (v @ v))) if v @ v > 0 else 0.0
+        return u - t * v
+
+    da, db = left(ga, gb), left(gb, ga)
+    per_row = np.maximum(np.abs(da), np.abs(db))
+    i = int(np.argmax(per_row)) if per_row.size else 0
+    ez = float(per_row[i]) if per_row.size else 0.0
+    return {"a": a["name"], "b": b["name"], "cosine": cos,
+            "z_now": float(min(np.linalg.norm(da), np.linalg.norm(db))),
+            "row": int(fit["_state"]["cal_rows"][i]) if per_row.size else None, "expected_z": ez,
+            "measurements_for_z": int(np.ceil((Z_NEEDED / ez) ** 2)) if ez > 0 else None}
+
+
+def parallel_pair(fit: dict, ranked: list[dict]) -> dict | None:
+    """The `separation` of the two best candidates when both remove chi-square and their patterns are
+    nearly parallel (cosine > PARALLEL): the data cannot tell them apart; else None."""
+    if len(ranked) < 2 or ranked[0]["score"] <= 0 or ranked[1]["score"] <= 0:
+        return None
+    sep = separation(fit, ranked[0], ranked[1])
+    return sep if sep["cosine"] > PARALLEL else None
+
+
+def _strength_words(conf: dict | None) -> str:
+    """" Its strength ..." from a confirmed refit's posterior: pinned down, or not by these data."""
+    if not conf or not conf.get("posterior"):
+        return ""
+    out = []
+    for p, v in conf["posterior"].items():
+        span = f"95 %: {v['low95']:.3g} .. {v['high95']:.3g}"
+        rng = v.get("range")
+        if v.get("identified"):
+            out.append(f"{p} = {v['median']:.3g} ({span})")
+        else:
+            out.append(f"{p} is not pinned down by these data ({span}" +
+                       (f" of its range {rng[0]:.3g} .. {rng[1]:.3g})" if rng else ")"))
+    return " Its strength in the refit: " + "; ".join(out) + "."
+
+
 def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
     """The verdict in words, the winner, and whether the data can decide or tell the candidates apart.
 
-    Needed: the best candidate's evidence beyond what the parameters absorb is z >= 3, its
-    dAIC < -2, and its confirmed refit has the lower AIC. When the fit is consistent (p >= 0.01) and
-    the candidate lowers the AIC (screen and refit) but its z stays below 3, the data cannot decide:
-    the verdict says so and where more measurements would decide, rather than "no effect needed".
-    With no degrees of freedom left (rows <= parameters the fit can move) the data cannot test the
-    model at all, and the verdict says that.
+    Needed: a candidate whose evidence beyond what the parameters absorb is z >= 3 with dAIC < -2
+    (`passes_screen`) and whose confirmed refit has a lower AIC than the model; of several such
+    refits (the two of a pair the data cannot tell apart), the lowest AIC. When the fit is
+    consistent (p >= 0.01) and the best candidate lowers the AIC (screen and refit) but its z stays
+    below 3, the data cannot decide: the verdict says so and where more measurements would decide,
+    rather than "no effect needed". With no degrees of freedom left (rows <= parameters the fit can
+    move) the data cannot test the model at all, and the verdict says that.
     """
     consistent = fit["fit_dof"] > 0 and fit["p_value"] >= 0.01
     best = ranked[0] if ranked else None
+    by_name = {e["name"]: e for e in ranked}
     lines = []
-    aic = fit["chi2"] + 2 * fit["n_parameters"]
+    aic = _aic(fit)
+    if confirmed:
+        ok = [c for c in confirmed if c["aic"] < aic and passes_screen(by_name[c["name"]])]
+        chosen_conf = min(ok, key=lambda c: c["aic"]) if ok else None
+        chosen = by_name[chosen_conf["name"]] if ok else None
+    else:
+        chosen_conf, chosen = None, (best if best is not None and passes_screen(best) else None)
+    needed = chosen is not None
     conf = next((c for c in confirmed if best is not None and c["name"] == best["name"]), None)
     lower_aic = best is not None and best["delta_aic"] < -2 and (conf is None or conf["aic"] < aic)
-    needed = best is not None and best["z"] >= Z_NEEDED and best["delta_aic"] < -2
-    if confirmed:
-        c = min(confirmed, key=lambda v: v["aic"])
-        needed = needed and c["aic"] < aic
     untestable = fit["fit_dof"] <= 0
     undecided = untestable or (consistent and not needed and lower_aic and best["score"] > 0)
     if untestable:
@@ -209,64 +274,133 @@ def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
                         f"{best['z']:.2f})" if best else "") + ": look at the failure signs for the pattern.")
         winner = None
     else:
-        winner = best["name"]
-        carried = "; ".join(_row_label(fit, i) for i in best["carried_by"])
-        lines.append(f"Missing effect: {best['name']} ({best['description']}). Beyond what the current parameters "
-                     f"absorb, it removes {best['score']:.1f} of the chi-square ({100 * best['fraction']:.0f} % of the "
-                     f"misfit; z = {best['z']:.2f}, dAIC = {best['delta_aic']:.1f}). The pattern is carried by "
-                     f"{carried}. Its signature: {best['signature_text']}.")
-    apart = []
-    if len(ranked) >= 2 and ranked[0]["score"] > 0 and ranked[1]["score"] > 0:
-        a, b = np.array(ranked[0]["signature_perp"]), np.array(ranked[1]["signature_perp"])
-        cos = float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b))) if np.linalg.norm(a) * np.linalg.norm(b) else 0
-        if cos > PARALLEL:
-            cal = fit["_state"]["cal_rows"]
-            sep = int(np.argmax(np.abs(a / np.linalg.norm(a) - b / np.linalg.norm(b))))
-            apart.append(f"The data cannot tell {ranked[0]['name']} from {ranked[1]['name']}: their signatures on these "
-                         f"measurements are nearly parallel (cosine {cos:.2f}). They differ most at "
-                         f"{_row_label(fit, cal[sep])}: measure more conditions like it. "
-                         f"{ranked[0]['name']}: {ranked[0]['signature_text']}. "
-                         f"{ranked[1]['name']}: {ranked[1]['signature_text']}.")
+        winner = chosen["name"]
+        carried = "; ".join(_row_label(fit, i) for i in chosen["carried_by"])
+        over = (f" It is chosen over {best['name']} (z = {best['z']:.2f}) by its refit's lower AIC "
+                f"({chosen_conf['aic']:.1f} against {conf['aic']:.1f})." if chosen is not best and conf else "")
+        refit = (f" Refitted with it: chi-square per dof {fit['chi2_per_dof']:.2f} -> {chosen_conf['chi2_per_dof']:.2f} "
+                 f"(p = {chosen_conf['p_value']:.2g})." if chosen_conf and chosen_conf.get("p_value") is not None
+                 else "")
+        lines.append(f"Missing effect: {chosen['name']} ({chosen['description']}). Beyond what the current parameters "
+                     f"absorb, it removes {chosen['score']:.1f} of the chi-square ({100 * chosen['fraction']:.0f} % of "
+                     f"the misfit; z = {chosen['z']:.2f}, dAIC = {chosen['delta_aic']:.1f}). The pattern is carried by "
+                     f"{carried}. Its signature: {chosen['signature_text']}.{over}{refit}{_strength_words(chosen_conf)}")
+    apart, pair = [], parallel_pair(fit, ranked)
+    if pair is not None:
+        a, b = ranked[0], ranked[1]
+        where = _row_label(fit, pair["row"])
+        more = (f"one more measurement there (with that row's uncertainty) is expected to tell them apart by "
+                f"z = {pair['expected_z']:.2f}, about {pair['measurements_for_z']} such measurements by z = "
+                f"{Z_NEEDED:.0f}" if pair["measurements_for_z"] is not None else "no measured condition separates them")
+        apart.append(f"The data cannot tell {a['name']} from {b['name']}: their signatures on these measurements are "
+                     f"nearly parallel (cosine {pair['cosine']:.2f}; the rows tell them apart by z = {pair['z_now']:.2f}). "
+                     f"Among the measured conditions they differ most at {where}: {more}; conditions outside those "
+                     f"measured may separate them better. {a['name']}: {a['signature_text']}. "
+                     f"{b['name']}: {b['signature_text']}.")
     return {"winner": winner, "needed": bool(winner), "undecided": bool(undecided), "text": lines + apart,
-            "indistinguishable": bool(apart)}
+            "indistinguishable": bool(apart), "separation": pair}
+
+
+def applicable_candidates(raw: dict, sec, on: list[str], requested: list[str] | None = None) -> tuple[list, dict]:
+    """(candidates, {effect: why it is not offered}). The candidates are ``requested`` (the command
+    line), else ``model.candidates``, else every registered effect, less those that do not apply to
+    this config: already on, no parameter here (e.g. no particle-wall pair for adhesion), a
+    parameter that is already a calibrated factor, or a switch that is already set."""
+    from dem.effects import effect_names, get_effect
+
+    names = list(requested or sec.candidates or effect_names())
+    keep, skipped = [], {}
+    for name in names:
+        eff = get_effect(name, "model.candidates")
+        if name in on:
+            skipped[name] = "already in the model"
+            continue
+        try:
+            params = eff.parameters(raw)
+        except (KeyError, TypeError, AttributeError) as exc:  # the config lacks what it acts on
+            skipped[name] = f"does not apply to this config ({exc})"
+            continue
+        if eff.switch_on is not None and not params:
+            trial = copy.deepcopy(raw)
+            eff.switch_on(trial)
+            if trial == raw:
+                skipped[name] = "its switch is already set in the config"
+                continue
+        elif not params:
+            skipped[name] = "no parameter of it in this config"
+            continue
+        calibrated = sorted(set(params) & set(sec.factors))
+        if calibrated:
+            skipped[name] = f"its parameters {', '.join(calibrated)} are calibrated factors"
+            continue
+        keep.append(name)
+    return keep, skipped
+
+
+def _confirmed(refit: dict, e: dict) -> dict:
+    return {"name": e["name"], "chi2": refit["chi2"], "chi2_per_dof": refit["chi2_per_dof"],
+            "p_value": refit["p_value"], "aic": refit["chi2"] + 2 * refit["n_parameters"],
+            "intervals": {p: refit["intervals"][p] for p in e["parameters"]},
+            "posterior": {p: refit["posterior"]["parameters"][p] for p in e["parameters"]}, "fit": refit}
 
 
 def diagnose(raw: dict, preset: str | None, measurements, out, workers=None, progress=None,
              candidates: list[str] | None = None, fit: dict | None = None) -> dict:
-    from dem.effects import effect_names
-
+    """Fit (or take) the model, then build it up by forward selection (surrogate_cal.forward): each
+    step ranks the candidates at the current solution, refits the best and keeps one that is
+    needed, until the model fits or nothing helps."""
     from .discrepancy import failure_signs
+    from .forward import select_effects, verdict_text
     from .model_fit import model_section
 
     sec = model_section(raw)
     fit = fit or fit_model(raw, preset, measurements, out, workers=workers, progress=progress)
-    on = set(fit["effects"])
-    cands = [c for c in (candidates or sec.candidates or effect_names()) if c not in on]
+    pool, skipped = applicable_candidates(raw, sec, fit["effects"], candidates)
     signs = failure_signs(fit)
-    sigs = signatures(fit, cands, workers, progress)
-    ranked = rank(fit, sigs)
-    confirmed = []
-    for e in ranked[: sec.confirm_top]:
-        if e["score"] <= 0 or e["delta_aic"] >= -2:  # a refit cannot make it needed nor undecided (explain)
-            continue
-        refit = fit_model(raw, preset, measurements, out, effects=fit["effects"] + [e["name"]], workers=workers,
-                          progress=progress)
-        confirmed.append({"name": e["name"], "chi2": refit["chi2"], "chi2_per_dof": refit["chi2_per_dof"],
-                          "p_value": refit["p_value"], "aic": refit["chi2"] + 2 * refit["n_parameters"],
-                          "intervals": {p: refit["intervals"][p] for p in e["parameters"]},
-                          "posterior": {p: refit["posterior"]["parameters"][p] for p in e["parameters"]},
-                          "fit": refit})
-        e["confirmed_chi2_per_dof"] = refit["chi2_per_dof"]
-    words = explain(fit, ranked, confirmed)
+
+    def screen(current, names):
+        return rank(current, signatures(current, names, workers, progress))
+
+    def refit(current, e):
+        new = fit_model(raw, preset, measurements, out, effects=current["effects"] + [e["name"]], workers=workers,
+                        progress=progress)
+        e["confirmed_chi2_per_dof"] = new["chi2_per_dof"]
+        return _confirmed(new, e)
+
+    steps = select_effects(fit, pool, screen, refit, sec.confirm_top, sec.max_added) if pool else []
+    first = steps[0] if steps else {"ranked": [], "confirmed": [], "verdict": explain(fit, [], [])}
+    words = dict(first["verdict"])
+    words["text"] = verdict_text(steps, fit["effects"], sec.max_added) if steps else words["text"]
+    words["added"] = [s["added"] for s in steps if s["added"]]
     return {"chi2_per_dof": fit["chi2_per_dof"], "p_value": fit["p_value"], "failure_signs": signs,
-            "effects": [{k: v for k, v in e.items() if k != "signature_perp"} for e in ranked],
-            "verdict": words, "fit": fit, "confirmed": confirmed}
+            "effects": [{k: v for k, v in e.items() if k != "signature_perp"} for e in first["ranked"]],
+            "verdict": words, "fit": fit, "confirmed": first["confirmed"], "steps": steps, "not_offered": skipped}
+
+
+def _public_step(s: dict) -> dict:
+    m = s["model"]
+    return {"model_effects": list(m["effects"]), "chi2_per_dof": m["chi2_per_dof"], "p_value": m["p_value"],
+            "candidates": s["candidates"], "added": s["added"], "stop": s["stop"],
+            "effects": [{k: v for k, v in e.items() if k != "signature_perp"} for e in s["ranked"]],
+            "confirmed": [{k: v for k, v in c.items() if k != "fit"} for c in s["confirmed"]],
+            "verdict": s["verdict"]["text"], "separation": s["verdict"].get("separation")}
 
 
 def diagnose_public(res: dict) -> dict:
-    """JSON view: chi2_per_dof, effects (best first), the verdict, failure signs, confirmed refits."""
+    """JSON view: chi2_per_dof, effects (best first), the verdict, failure signs, confirmed refits
+    (all of the first step); ``added`` (the effects kept, in order), ``steps`` (each step of the
+    model building), ``final_model`` (the model with every added effect), ``not_offered``."""
+    added = res["verdict"].get("added", [])
+    last = res["steps"][-1] if res.get("steps") else None
+    final = None
+    if added and last is not None:
+        final = next((c["fit"] for c in last["confirmed"] if c["name"] == last["added"]), None) or last["model"]
     return {"chi2_per_dof": res["chi2_per_dof"], "p_value": res["p_value"], "effects": res["effects"],
             "winner": res["verdict"]["winner"], "needed": res["verdict"]["needed"],
             "undecided": res["verdict"]["undecided"], "verdict": res["verdict"]["text"],
+            "added": added, "separation": res["verdict"].get("separation"),
             "failure_signs": res["failure_signs"], "model": public(res["fit"]),
-            "confirmed": [{k: v for k, v in c.items() if k != "fit"} for c in res["confirmed"]]}
+            "confirmed": [{k: v for k, v in c.items() if k != "fit"} for c in res["confirmed"]],
+            "steps": [_public_step(s) for s in res.get("steps", [])],
+            "final_model": public(final) if final is not None else None,
+            "not_offered": res.get("not_offered", {})}

@@ -130,6 +130,20 @@ def _plots(fit: dict, versions: list[dict], effects: list[dict] | None, out: Pat
     return files
 
 
+def _steps_frame(steps) -> pd.DataFrame:
+    rows = []
+    for k, s in enumerate(steps, 1):
+        best = s["ranked"][0] if s["ranked"] else None
+        conf = {c["name"]: c for c in s["confirmed"]}
+        rows.append({"step": k, "model": "+".join(s["model"]["effects"]) or "friction only",
+                     "chi2/dof": s["model"]["chi2_per_dof"], "p": s["model"]["p_value"],
+                     "best candidate": best["name"] if best else "", "z": best["z"] if best else np.nan,
+                     "dAIC": best["delta_aic"] if best else np.nan,
+                     "refits (chi2/dof)": "; ".join(f"{n} {c['chi2_per_dof']:.2f}" for n, c in conf.items()),
+                     "added": s["added"] or "", "then": s["stop"] or "next step"})
+    return pd.DataFrame(rows).set_index("step")
+
+
 def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, diagnosis: dict | None = None) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -186,8 +200,13 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
                         "solution.</figcaption></figure>" if corner else ""))
     else:
         parts.append("<h2>Parameters (95 % intervals, linearised)</h2>" + _table(iv))
+    if diagnosis is not None and any(s["added"] for s in diagnosis.get("steps", [])):
+        parts.append("<h2>Model building (forward selection)</h2>" + _table(_steps_frame(diagnosis["steps"]))
+                     + "<p>Each step ranks the candidates not yet in the model at its solution and refits the "
+                       "best; an effect is kept when its evidence is z >= 3 and its refit lowers the AIC, and the "
+                       "next step starts from that refit until the model fits.</p>")
     if diagnosis is not None:
-        for c in diagnosis["confirmed"]:
+        for c in [c for s in diagnosis.get("steps", [])[1:] for c in s["confirmed"]] + list(diagnosis["confirmed"]):
             ci = pd.DataFrame(c["intervals"]).T[["value", "low95", "high95"]]
             ci.columns = ["value", "linearised low95", "linearised high95"]
             if c.get("posterior"):

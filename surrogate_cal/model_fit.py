@@ -93,6 +93,8 @@ class ModelSection(_Model):
     probe_fraction: Real = Field(0.5, gt=0, le=1, description="diagnose: an effect's probe strength, as a "
                                                                 "fraction of its range above its off value")
     confirm_top: Int = Field(1, ge=0, description="diagnose: refit the model with the best candidates, this many")
+    max_added: Int = Field(3, ge=1, description="diagnose: at most this many effects added one after another "
+                                                "(forward selection) while the model still does not fit")
     starts: Int = Field(30, ge=1, description="SLSQP starts of the calibration")
     refine: Int = Field(3, ge=0, description="at most this many rounds that add the DEM runs at the solution to "
                                              "the surrogates and search again, until the DEM there agrees with "

@@ -39,3 +39,34 @@ def test_a_misspelt_effect_range_is_refused_with_the_close_name():
     raw["model"]["effect_ranges"] = {"soil_soil.cohesion": {"low": 5.0, "high": 1.0}}
     with pytest.raises(ConfigError, match=r"low 5 >= high 1"):
         model_section(raw)
+
+
+def test_default_candidates_are_every_effect_that_applies():
+    import copy
+    import os
+
+    from dem.effects import effect_names
+    from experiments.config import load_config
+    from surrogate_cal.diagnose import applicable_candidates
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    raw = load_config(os.path.join(root, "configs", "loop.yaml"))
+    sec = model_section(raw)
+    assert sec.candidates is None
+    keep, skipped = applicable_candidates(raw, sec, [])
+    assert keep == effect_names() and skipped == {}  # all five apply to the paper's tests
+    keep, skipped = applicable_candidates(raw, sec, ["cohesion"])
+    assert "cohesion" not in keep and skipped == {"cohesion": "already in the model"}
+    # a switch already set, a parameter already calibrated, an effect with nothing to act on
+    typec = copy.deepcopy(raw)
+    typec.setdefault("contact", {})["rolling"] = "type_c"
+    assert "rolling_type_c" in applicable_candidates(typec, sec, [])[1]
+    cal = copy.deepcopy(raw)
+    cal["model"]["factors"] = list(cal["model"]["factors"]) + ["soil_soil.cohesion"]
+    cal["parameters"]["soil_soil.cohesion"] = {"low": 0.0, "high": 3.0e4}
+    keep, skipped = applicable_candidates(cal, model_section(cal), [])
+    assert "cohesion" not in keep and "calibrated factors" in skipped["cohesion"]
+    walls = copy.deepcopy(raw)
+    soil = walls["soil"]["material"]
+    walls["interactions"] = {k: v for k, v in walls["interactions"].items() if list(v["materials"]).count(soil) == 2}
+    assert applicable_candidates(walls, sec, [])[1]["adhesion"] == "no parameter of it in this config"
