@@ -17,7 +17,9 @@ the DEM in checks of the model-vs-measurement loop, each effect with its own kno
 across conditions.
 
 ``delay_s`` sleeps that long (wall clock) per run; ``fail_above`` makes runs whose noiseless value
-exceeds it fail with a SimulationError, as an unstable DEM run would.
+exceeds it fail with a SimulationError, as an unstable DEM run would; ``censor_above`` makes a run
+whose value exceeds it return NaN and ``censored_above`` (the value lies above it), as a sliding
+sample that does not slide by the plate's largest angle.
 """
 
 from __future__ import annotations
@@ -58,6 +60,9 @@ class AnalyticSettings(_Model):
     noise_sd: Real = Field(0.0, ge=0, description="standard deviation of the seeded noise")
     delay_s: Real = Field(0.0, ge=0, description="wall-clock seconds each run sleeps")
     fail_above: Optional[Real] = Field(None, description="runs with a noiseless value above this fail")
+    censor_above: Optional[Real] = Field(None, description="a run whose value is above this gives no value, only "
+                                                          "that it lies above (censored, as a sample that does not "
+                                                          "slide by the plate's largest angle)")
     unit: str = Field("deg", description="unit of the response")
 
 
@@ -124,4 +129,6 @@ class Analytic:
         digest = hashlib.sha256(repr(key).encode()).digest()
         rng = np.random.default_rng([int(seed), int.from_bytes(digest[:8], "little")])
         value = truth + (float(rng.normal(0.0, s.noise_sd)) if s.noise_sd else 0.0)
-        return finish(self, cfg, seed, t_start, value, None, {"noiseless": truth}, list(cfg.warnings), {}, out, s.unit)
+        censored = s.censor_above if s.censor_above is not None and value > s.censor_above else None
+        return finish(self, cfg, seed, t_start, float("nan") if censored is not None else value, None,
+                      {"noiseless": truth}, list(cfg.warnings), {}, out, s.unit, censored_above=censored)

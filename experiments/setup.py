@@ -225,9 +225,11 @@ def write_state_vtk(sim: Simulation, out: Path, stem: str) -> dict[str, str]:
 
 
 def finish(exp, cfg: ResolvedConfig, seed: int, t_start: float, value: float, sim: Simulation | None,
-           details: dict, warnings: list[str], files: dict[str, str], out: Path | None, unit: str | None = None):
+           details: dict, warnings: list[str], files: dict[str, str], out: Path | None, unit: str | None = None,
+           censored_above: float | None = None):
     """The `ExperimentResult` of a run (with versions, config hash and simulation summary), written
-    to ``out/result.json`` when ``out`` is given; ``unit`` overrides the experiment's own."""
+    to ``out/result.json`` when ``out`` is given; ``unit`` overrides the experiment's own;
+    ``censored_above``: the read-out was not reached and the quantity lies above it (value NaN)."""
     import time
 
     from dem.versions import software_versions
@@ -240,6 +242,7 @@ def finish(exp, cfg: ResolvedConfig, seed: int, t_start: float, value: float, si
         config_hash=cfg.config_hash, parameters=cfg.parameters(), details=details, warnings=list(warnings),
         files=dict(files), config_source=cfg.source, overrides=dict(cfg.overrides),
         versions=software_versions(), simulation={} if sim is None else simulation_summary(sim),
+        censored_above=None if censored_above is None else float(censored_above),
     )
     if out is not None:
         result.files["result_json"] = str(Path(out) / "result.json")

@@ -48,7 +48,8 @@ Procedure
    displacement first exceeds ``measure.threshold`` (default 2 mm in configs/paper.yaml: a fraction
    of a grain, far above the elastic creep before sliding, and reached within a fraction of a degree
    after the onset at these tilt rates; null = one median particle diameter). The tilt stops
-   ``measure.stop_after_deg`` past the crossing (or at ``max_angle_deg``: then NaN and a warning); a
+   ``measure.stop_after_deg`` past the crossing (or at ``max_angle_deg``: then NaN, a warning and
+   ``censored_above``, the largest angle reached: the sliding angle lies above it); a
    crossing before the slow rate was reached, or a read-out already past the precursor where the slow
    tilt began, is a warning to raise ``tilt.margin_deg``.
 6. Outputs: ``sliding_slip.png`` (displacement vs plate angle with the threshold and the angle),
@@ -259,7 +260,10 @@ class Sliding:
             "ke_per_particle_J": settle.ke_per_particle,
             "measurement": meas.to_dict(),
         }
-        return finish(self, cfg, seed, t_start, meas.angle_deg, sim, details, warnings, files, out)
+        # no crossing up to the largest angle: the sliding angle lies above the angle reached (censored)
+        censored = float(angles_a[-1]) if not np.isfinite(meas.angle_deg) else None
+        return finish(self, cfg, seed, t_start, meas.angle_deg, sim, details, warnings, files, out,
+                      censored_above=censored)
 
     @staticmethod
     def _local(sim) -> np.ndarray:

@@ -68,8 +68,9 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
     the simulated layout of tests/test_failure_signs.py, and P(z >= 2) was twice its nominal rate)."""
     from dem.effects import get_effect
 
+    from .censored import fill_censored
     from .model_fit import signature_seeds
-    from .pipeline import run_grid
+    from .pipeline import run_grid_censored
 
     st = fit["_state"]
     sec, sets, ms = st["section"], st["sets"], st["measurements"]
@@ -78,9 +79,16 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
     row_set = st["row_set"]
     sig = [fit["rows"][i]["total_sigma"] for i in range(len(ms))]
 
+    scatter = [s.noise_std() for s in st["surrogates"]]
+    notes = []
+
     def runs(raw, values, label):
         pts = [_points(cs, values, s) for cs in sets for s in seeds]
-        return run_grid(raw, st["preset"], st["store"], pts, shape, workers, progress, label)
+        V, VB = run_grid_censored(raw, st["preset"], st["store"], pts, shape, workers, progress, label)
+        V, only = fill_censored(V, VB, scatter)  # censored runs enter, not as NaN (surrogate_cal.censored)
+        notes.extend(f"{label}: every run of {sets[j][0]} {dict(sets[j][1])} is censored; its bound is used, "
+                     "which understates the signature there" for j in only)
+        return V
 
     base = runs(st["raw"], fit["parameters"], "signature baseline")
 
@@ -105,12 +113,14 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
             highs[pname] = hi
             cols.append((pname, column(st["raw"], {**fit["parameters"], pname: probes[pname]}, name)))
         out[name] = {"effect": eff, "probes": probes, "highs": highs, "columns": cols}
+    for name in out:
+        out[name]["notes"] = [n for n in notes if n.startswith(f"signature {name}") or n.startswith("signature baseline")]
     return out
 
 
 def effect_warnings(effects: list[dict]) -> list[str]:
     """The ranked effects' warnings (a screened strength beyond its range), each named."""
-    return [f"{e['name']}: {t}" for e in effects for t in e.get("beyond_range", [])]
+    return [f"{e['name']}: {t}" for e in effects for t in e.get("beyond_range", []) + e.get("notes", [])]
 
 
 def rank(fit: dict, sigs: dict) -> list[dict]:
@@ -143,7 +153,7 @@ def rank(fit: dict, sigs: dict) -> list[dict]:
         ranked.append({
             "name": name, "score": dchi2, "fraction": dchi2 / float(r @ r) if r @ r > 0 else 0.0,
             "z": z, "delta_aic": -dchi2 + 2 * q,
-            "strength": strength, "beyond_range": beyond,
+            "strength": strength, "beyond_range": beyond, "notes": list(s.get("notes", [])),
             "parameters": [] if s.get("switch") else [c[0] for c in s["columns"]], "signature_perp": g.tolist(),
             "carried_by": [int(cal[i]) for i in top if contrib[i] > 0],
             "description": s["effect"].description, "signature_text": s["effect"].signature,

@@ -77,7 +77,7 @@ def select_effects(base: dict, pool: list[str], screen: Callable, refit: Callabl
 
 
 def _label(effects) -> str:
-    return "friction only" if not effects else "with " + " + ".join(effects)
+    return "the friction-only model" if not effects else "the model with " + " + ".join(effects)
 
 
 def verdict_text(steps: list[dict], base_effects, max_added: int) -> list[str]:
@@ -114,7 +114,7 @@ def verdict_text(steps: list[dict], base_effects, max_added: int) -> list[str]:
     else:
         tried = ", ".join(f"{e['name']} (z = {e['z']:.2f})" for e in last["ranked"])
         why = f"tried on top of it, none is needed: {tried}"
-    text.append(f"The model {name} still does not fit ({stat}): {why}. It misses most {misses}. Next: measure "
+    text.append(f"{name[0].upper() + name[1:]} still does not fit ({stat}): {why}. It misses most {misses}. Next: measure "
                 f"more conditions near those rows, or look for an effect outside the library; an effect whose "
                 f"evidence reaches z = {Z_NEEDED:.0f} there would be found.")
     return text

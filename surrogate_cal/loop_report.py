@@ -77,6 +77,8 @@ def _rows_frame(fit: dict) -> pd.DataFrame:
         recs.append({"line": r["line"], "test": r["test"], "conditions": cond, "role": r["role"],
                      "measured": r["measured"], "sigma": r["sigma"], "model": r["model"], "model_band": r["model_band"],
                      "residual": r["residual"], "z": r["z"]})
+        if any(x.get("censored_runs") for x in fit["rows"]):  # runs at the solution that gave only a bound
+            recs[-1]["censored runs"] = r.get("censored_runs", 0)
     return pd.DataFrame(recs).set_index("line")
 
 

@@ -224,7 +224,8 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     from .doe import to_actual
     from .goodness import chi2_reference
     from .measurements import condition_sets
-    from .pipeline import run_grid
+    from .censored import fit_censored
+    from .pipeline import run_grid_censored
     from .search import slsqp_multistart
     from .store import ResultsStore
     from .surrogates import make_surrogate
@@ -242,45 +243,51 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         raise ConfigError("measurements: no row has role 'calibrate'; fix: mark the rows to fit as calibrate")
     store = ResultsStore(store_path(raw, out))
     blocks = design_blocks(raw, raw_v, sec, effects, factors, off)
-    Xb, Yb, n_design_runs = [], [], 0
+    Xb, Yb, Bb, n_design_runs = [], [], [], 0
     for b_raw, b_coded, b_points in blocks:
         pts = [_points(cs, p, sec.seed) for cs in sets for p in b_points]
-        Yb.append(run_grid(b_raw, preset, store, pts, (len(sets), len(b_points)), workers, progress,
-                           "model design"))
+        y_b, bound_b = run_grid_censored(b_raw, preset, store, pts, (len(sets), len(b_points)), workers, progress,
+                                         "model design")
+        Yb.append(y_b)
+        Bb.append(bound_b)
         Xb.append(b_coded)
         n_design_runs += len(pts)
-    X, Y = np.vstack(Xb), np.hstack(Yb)
+    X, Y, B = np.vstack(Xb), np.hstack(Yb), np.hstack(Bb)
     sname, sspec = surrogate_spec(calibration_config(raw), sec.surrogate) if raw.get("calibration") else \
         (sec.surrogate, {"kind": sec.surrogate})
     set_of = {cs: j for j, cs in enumerate(sets)}
     row_set = [set_of[m.key] for m in ms]
     targets = {str(i): (ms[i].value, ms[i].sigma) for i in cal_rows}
-    Xs, Ys = [X.copy() for _ in sets], [Y[j].copy() for j in range(len(sets))]
-    verify_runs = 0
+    Xs, Ys, Bs = [X.copy() for _ in sets], [Y[j].copy() for j in range(len(sets))], [B[j].copy() for j in range(len(sets))]
+    verify_runs, n_censored = 0, int(np.isfinite(B).sum())
     rounds = []
     for round_ in range(1 + sec.refine):
         surs = []
         for j, cs in enumerate(sets):
-            ok = np.isfinite(Ys[j])
+            ok = np.isfinite(Ys[j]) | np.isfinite(Bs[j])  # a censored run counts (surrogate_cal.censored)
             if ok.sum() < d + 2:
                 raise ConfigError(f"model: only {int(ok.sum())} of {len(X)} design runs of {cs[0]} {dict(cs[1])} "
                                   "succeeded; fix: check the failed runs in the store")
-            surs.append(make_surrogate(sspec, "model.surrogate").fit(Xs[j][ok], Ys[j][ok], names))
+            surs.append(fit_censored(lambda: make_surrogate(sspec, "model.surrogate"), Xs[j], Ys[j], Bs[j],
+                                     names)[0])
         preds = {str(i): (lambda Xc, _s=surs[row_set[i]]: _s.predict(Xc)) for i in cal_rows}
         cands = slsqp_multistart(preds, targets, d, sec.starts, sec.design_seed + round_)
         x_hat = min(cands, key=lambda c: c.misfit).coded
         params = dict(zip(names, map(float, to_actual(x_hat[None, :], factors)[0])))
         # full DEM at the solution; all but the last round feed it back into the surrogates
         vpts = [_points(cs, params, s) for cs in sets for s in sec.verify_seeds]
-        V = run_grid(raw_v, preset, store, vpts, (len(sets), len(sec.verify_seeds)), workers, progress,
-                     "model verify")
+        V, VB = run_grid_censored(raw_v, preset, store, vpts, (len(sets), len(sec.verify_seeds)), workers, progress,
+                                  "model verify")
         verify_runs += len(vpts)
-        agree = _agreement(surs, x_hat, V)
+        n_censored += int(np.isfinite(VB).sum())
+        dem = _dem_means(surs, x_hat, V, VB)
+        agree = _agreement(surs, x_hat, dem)
         rounds.append({"round": round_, "parameters": params, "max_z": float(np.max(np.abs(agree)))})
         if round_ < sec.refine and np.max(np.abs(agree)) > sec.refine_z:
             for j in range(len(sets)):
                 Xs[j] = np.vstack([Xs[j], np.repeat(x_hat[None, :], V.shape[1], 0)])
                 Ys[j] = np.concatenate([Ys[j], V[j]])
+                Bs[j] = np.concatenate([Bs[j], VB[j]])
         else:
             break
     warnings = []
@@ -289,9 +296,17 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
                         f"refinement round(s): max |DEM mean - prediction| = {rounds[-1]['max_z']:.2f} bands, above "
                         f"model.refine_z = {sec.refine_z:g}; the solution may not be the surrogates' optimum of the "
                         f"DEM (raise model.refine, now {sec.refine}, or add design points)")
-    dem_mean = np.nanmean(V, axis=1)
-    dem_se, latent = _band_parts(surs, x_hat, V)
+    dem_mean = np.array([m["mean"] for m in dem])
+    dem_se, latent = _band_parts(surs, x_hat, dem)
     band = np.hypot(dem_se, latent)
+    for j, (cs, m) in enumerate(zip(sets, dem)):
+        if m["censored"]:
+            bound = float(np.nanmin(VB[j]))
+            warnings.append(
+                f"{cs[0]} {_set_text(cs)}: {m['censored']} of {m['n']} runs at the solution gave no value, only that "
+                f"it lies above {bound:.3g} (censored); the model value {m['mean']:.3g} is the censored-normal "
+                "estimate" + (" from the surrogate's prediction there, as every run is censored: the DEM only says "
+                              "'above'" if m["all_censored"] else ""))
     rows = []
     for i, m in enumerate(ms):
         j = row_set[i]
@@ -300,6 +315,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         rows.append({"line": m.line, "test": m.test, "quantity": m.quantity, "conditions": dict(m.conditions),
                      "role": m.role, "measured": m.value, "sigma": m.sigma, "model": float(dem_mean[j]),
                      "model_band": float(band[j]), "surrogate": float(surs[j].predict(x_hat)[0]),
+                     "censored_runs": dem[j]["censored"],
                      "residual": res, "z": res / total, "total_sigma": total, "set": j})
     z_cal = np.array([rows[i]["z"] for i in cal_rows])
     chi2 = float(np.sum(z_cal ** 2))
@@ -334,7 +350,8 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         "p_value": ref.p_value(chi2),
         "n_calibrate": len(cal_rows), "n_parameters": d, "effective_parameters": rank, "points": int(len(X)),
         "sets": [{"test": t, "conditions": dict(c)} for t, c in sets],
-        "dem_runs": int(n_design_runs + verify_runs), "surrogate": sname, "refine_rounds": rounds,
+        "dem_runs": int(n_design_runs + verify_runs), "censored_runs": n_censored, "surrogate": sname,
+        "refine_rounds": rounds,
         "warnings": warnings,
         "_state": {"raw": raw_v, "factors": factors, "off": off, "surrogates": surs, "x_hat": x_hat, "sets": sets,
                    "row_set": row_set, "cal_rows": cal_rows, "measurements": ms, "V": V, "store": store,
@@ -447,25 +464,37 @@ def design_blocks(raw: dict, raw_v: dict, sec: ModelSection, effects: list[str],
     return [(with_parameters(raw, base_factors, sec.effects), coded, vb), (raw_v, Xn, vn)]
 
 
-def _band_parts(surs, x, V) -> tuple[np.ndarray, np.ndarray]:
+def _set_text(cs) -> str:
+    return ", ".join(f"{k.split('.')[-1]} {v:g}" if isinstance(v, float) else f"{k.split('.')[-1]} {v}"
+                     for k, v in cs[1]) or "(one condition set)"
+
+
+def _dem_means(surs, x, V, VB) -> list[dict]:
+    """Per condition set, the mean of the DEM runs at x and its standard error, censored runs
+    included (`censored.mean_and_se`, the run scatter the surrogate learnt from all the set's runs:
+    the sd of a few seeds alone is itself very uncertain); a set whose runs are all censored takes
+    the surrogate's prediction there as its prior."""
+    from .censored import mean_and_se
+
+    out = []
+    for j, s in enumerate(surs):
+        prior = (float(s.predict(x)[0]), max(float(s.latent_std(x)[0]), s.noise_std() * 1e-3))
+        out.append(mean_and_se(V[j], VB[j], s.noise_std(), prior))
+    return out
+
+
+def _band_parts(surs, x, dem) -> tuple[np.ndarray, np.ndarray]:
     """Per condition set, the two parts of the band of the DEM mean at x: the mean's standard
-    error (the run-to-run scatter the surrogate learnt from all the set's runs, a pooled estimate:
-    the sd of a few seeds alone is itself very uncertain, over sqrt(runs)) and the surrogate's
-    latent std (its own uncertainty there)."""
-    dem_se = np.array([s.noise_std() for s in surs]) / np.sqrt(np.isfinite(V).sum(axis=1))
+    error (`_dem_means`) and the surrogate's latent std (its own uncertainty there)."""
+    dem_se = np.array([m["se"] for m in dem])
     latent = np.array([float(s.latent_std(x)[0]) for s in surs])
     return dem_se, latent
 
 
-def _bands(surs, x, V) -> np.ndarray:
-    """Per condition set, the band of the DEM mean at x (`_band_parts` together)."""
-    return np.hypot(*_band_parts(surs, x, V))
-
-
-def _agreement(surs, x, V) -> np.ndarray:
-    """Per condition set: (DEM mean at x - surrogate prediction) / its band (`_bands`)."""
+def _agreement(surs, x, dem) -> np.ndarray:
+    """Per condition set: (DEM mean at x - surrogate prediction) / its band (`_band_parts`)."""
     pred = np.array([float(s.predict(x)[0]) for s in surs])
-    return (np.nanmean(V, axis=1) - pred) / np.maximum(_bands(surs, x, V), 1e-12)
+    return (np.array([m["mean"] for m in dem]) - pred) / np.maximum(np.hypot(*_band_parts(surs, x, dem)), 1e-12)
 
 
 def measurements_sha(ms) -> str:

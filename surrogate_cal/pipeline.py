@@ -203,14 +203,21 @@ def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int | N
     return results
 
 
-def run_values(raw: dict, preset: str | None, store: ResultsStore, points, workers=None, progress=None,
-               label: str = "runs") -> tuple[list, SweepSummary]:
-    """Run (or read from the store) ``points``; their values in order (None where a run failed)."""
+def _run_records(raw: dict, preset: str | None, store: ResultsStore, points, workers, progress,
+                 label: str) -> tuple[list[dict], SweepSummary]:
+    """Run (or read from the store) ``points``; their stored rows in order ({} where none)."""
     cal = calibration_config(raw)
     summ = run_sweep(raw, points, store, preset=preset, workers=workers or cal.workers, scheduler=cal.scheduler,
                      max_run_seconds=cal.max_run_seconds,
                      progress=None if progress is None else (lambda s, rem, eta: progress(label, s, rem, eta)))
-    return [(store.get(k) or {}).get("value") for k in summ.keys], summ
+    return [store.get(k) or {} for k in summ.keys], summ
+
+
+def run_values(raw: dict, preset: str | None, store: ResultsStore, points, workers=None, progress=None,
+               label: str = "runs") -> tuple[list, SweepSummary]:
+    """Run (or read from the store) ``points``; their values in order (None where a run failed)."""
+    got, summ = _run_records(raw, preset, store, points, workers, progress, label)
+    return [g.get("value") for g in got], summ
 
 
 def run_grid(raw: dict, preset: str | None, store: ResultsStore, points, shape, workers=None, progress=None,
@@ -218,6 +225,17 @@ def run_grid(raw: dict, preset: str | None, store: ResultsStore, points, shape, 
     """`run_values` as a float array of ``shape`` (points in row-major order), NaN where a run failed."""
     vals, _ = run_values(raw, preset, store, points, workers, progress, label)
     return np.array([np.nan if v is None else v for v in vals], float).reshape(shape)
+
+
+def run_grid_censored(raw: dict, preset: str | None, store: ResultsStore, points, shape, workers=None,
+                      progress=None, label: str = "runs") -> tuple[np.ndarray, np.ndarray]:
+    """(`run_grid`'s values, the censoring bounds): a run whose read-out was not reached has value
+    NaN and its bound (``censored_above``: the quantity lies above it); NaN where not censored
+    (surrogate_cal.censored)."""
+    got, _ = _run_records(raw, preset, store, points, workers, progress, label)
+    vals = np.array([np.nan if g.get("value") is None else g["value"] for g in got], float).reshape(shape)
+    bounds = [((g.get("result") or {}).get("censored_above") if g.get("status") == "done" else None) for g in got]
+    return vals, np.array([np.nan if b is None else b for b in bounds], float).reshape(shape)
 
 
 def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=None, top: int = 1,

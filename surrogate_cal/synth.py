@@ -81,6 +81,13 @@ def synthesize(raw: dict, truth_path, out_csv, workers=None, progress=None) -> d
     vals, summ = run_values(raw, preset, store, pts, workers, progress, "synth")
     if summ.failed:
         raise ConfigError(f"synth: {summ.failed} DEM runs failed; see {store.path}")
+    missing = [k for k, (start, n) in enumerate(spans) if any(v is None for v in vals[start:start + n])]
+    if missing:
+        r = truth.rows[missing[0]]
+        raise ConfigError(f"synth: {truth_path}: rows {[k + 1 for k in missing]} (first: {r}) have runs that gave no "
+                          "value, only a bound (censored: e.g. a sample that did not slide by "
+                          "experiments.sliding.tilt.max_angle_deg); a measurements CSV holds values only; fix: raise "
+                          "the test's limit (e.g. experiments.sliding.tilt.max_angle_deg) in the config given to synth")
     rng = np.random.default_rng(truth.seed)
     out_rows = []
     for (start, n), m in zip(spans, parsed):

@@ -120,7 +120,7 @@ def test_a_second_effect_is_added_when_the_first_leaves_the_model_inconsistent()
     text = verdict_text(steps, [], 3)
     assert text[0].startswith("Missing effect:")
     assert any(t.startswith(f"On top of {steps[0]['added']}: Missing effect:") for t in text)
-    assert text[-1].startswith("Model built: with ") and "fits the measurements" in text[-1]
+    assert text[-1].startswith("Model built: the model with ") and "fits the measurements" in text[-1]
 
 
 def test_one_effect_that_fits_stops_the_building():

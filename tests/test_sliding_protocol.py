@@ -124,6 +124,7 @@ def test_a_margin_too_small_goes_back_further_until_the_motion_starts_in_the_slo
     # the attempt kept is one where the soil moved the precursor distance only in the slow tilt
     assert d["slow_precursor_deg"] > d["slow_from_deg"] and d["bracket_deg"][0] >= d["slow_from_deg"]
     assert math.isfinite(res.value) and not any("margin" in w or "precursor" in w for w in res.warnings)
+    assert res.censored_above is None
     dt = res.simulation["time_step_s"]
     assert res.simulation["steps"] == round(res.simulation["simulated_s"] / dt) + d["discarded_steps"]
 
@@ -135,6 +136,8 @@ def test_a_fast_tilt_that_never_reaches_the_precursor_still_reads_slowly():
     assert d["precursor_deg"] is None and d["restored"] is True
     assert d["slow_from_deg"] <= 6.0 - 2.5 + 1e-9  # tilt.margin_deg
     assert np.asarray(d["plate_angle_deg"])[-1] == pytest.approx(6.0, abs=1e-3)  # to within half a step
+    # censored: the sliding angle lies above the largest angle reached (surrogate_cal.censored)
+    assert res.censored_above == pytest.approx(6.0, abs=1e-3) and res.to_dict()["censored_above"] == res.censored_above
 
 
 @pytest.mark.parametrize("start_deg", [2.0, 12.0, 30.0])
