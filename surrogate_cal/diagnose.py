@@ -31,6 +31,7 @@ Starting from a calibrated model version (`model_fit.fit_model`):
 from __future__ import annotations
 
 import copy
+import warnings
 
 import numpy as np
 from scipy.optimize import nnls
@@ -53,7 +54,9 @@ def signature_column(P: np.ndarray, B: np.ndarray, row_set, total_sigma) -> np.n
     """One standardised signature from runs at the probe ``P`` and at the solution ``B`` (condition
     sets x seeds, the same seeds in both: common random numbers): per row, the mean difference of
     its set over the row's total sigma."""
-    diff = np.nanmean(P - B, axis=1)
+    with warnings.catch_warnings():  # a set whose every probe run failed: NaN, reported by `signatures`
+        warnings.simplefilter("ignore", RuntimeWarning)
+        diff = np.nanmean(P - B, axis=1)
     return np.array([diff[j] / s for j, s in zip(row_set, total_sigma)])
 
 
@@ -113,6 +116,14 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
             highs[pname] = hi
             cols.append((pname, column(st["raw"], {**fit["parameters"], pname: probes[pname]}, name)))
         out[name] = {"effect": eff, "probes": probes, "highs": highs, "columns": cols}
+    for name, s in out.items():
+        bad = sorted({row_set[i] for _, c in s["columns"] for i in range(len(ms)) if not np.isfinite(c[i])})
+        if bad:  # no run of the probe could be read at these sets: no signature there
+            where = "; ".join(f"{sets[j][0]} {dict(sets[j][1])}" for j in bad)
+            at = ", ".join(f"{p} = {v:.3g}" for p, v in s["probes"].items()) or "switched on"
+            s["failed"] = (f"{name} cannot be screened: every run of its probe ({at}) failed at {where} (see the "
+                           "failed runs in the store for why, e.g. a heap that cannot be read); fix: a range in "
+                           "which the tests still run (model.effect_ranges) or a smaller model.probe_fraction")
     for name in out:
         out[name]["notes"] = [n for n in notes if n.startswith(f"signature {name}") or n.startswith("signature baseline")]
     return out
@@ -124,6 +135,7 @@ def effect_warnings(effects: list[dict]) -> list[str]:
 
 
 def rank(fit: dict, sigs: dict) -> list[dict]:
+    """The candidates of ``sigs`` that could be screened (no ``failed``), best (lowest dAIC) first."""
     st = fit["_state"]
     cal = st["cal_rows"]
     r = -np.array([fit["rows"][i]["z"] for i in cal])  # (measured - model) / sigma
@@ -131,6 +143,8 @@ def rank(fit: dict, sigs: dict) -> list[dict]:
     r_perp = _orth_complement(J, r)
     ranked = []
     for name, s in sigs.items():
+        if s.get("failed"):
+            continue
         G = np.column_stack([c[1][cal] for c in s["columns"]])
         G_perp = np.column_stack([_orth_complement(J, G[:, k]) for k in range(G.shape[1])])
         if s.get("switch"):  # on or off: strength 1, no parameter added
@@ -368,8 +382,12 @@ def diagnose(raw: dict, preset: str | None, measurements, out, workers=None, pro
     pool, skipped = applicable_candidates(raw, sec, fit["effects"], candidates)
     signs = failure_signs(fit)
 
+    unscreened = {}
+
     def screen(current, names):
-        return rank(current, signatures(current, names, workers, progress))
+        sigs = signatures(current, names, workers, progress)
+        unscreened.update({n: s["failed"] for n, s in sigs.items() if s.get("failed")})
+        return rank(current, sigs)
 
     def refit(current, e):
         new = fit_model(raw, preset, measurements, out, effects=current["effects"] + [e["name"]], workers=workers,
@@ -380,11 +398,13 @@ def diagnose(raw: dict, preset: str | None, measurements, out, workers=None, pro
     steps = select_effects(fit, pool, screen, refit, sec.confirm_top, sec.max_added) if pool else []
     first = steps[0] if steps else {"ranked": [], "confirmed": [], "verdict": explain(fit, [], [])}
     words = dict(first["verdict"])
-    words["text"] = verdict_text(steps, fit["effects"], sec.max_added) if steps else words["text"]
+    words["text"] = (verdict_text(steps, fit["effects"], sec.max_added) if steps else words["text"]) \
+        + list(unscreened.values())
     words["added"] = [s["added"] for s in steps if s["added"]]
     return {"chi2_per_dof": fit["chi2_per_dof"], "p_value": fit["p_value"], "failure_signs": signs,
             "effects": [{k: v for k, v in e.items() if k != "signature_perp"} for e in first["ranked"]],
-            "verdict": words, "fit": fit, "confirmed": first["confirmed"], "steps": steps, "not_offered": skipped}
+            "verdict": words, "fit": fit, "confirmed": first["confirmed"], "steps": steps, "not_offered": skipped,
+            "not_screened": unscreened}
 
 
 def _public_step(s: dict) -> dict:
@@ -413,4 +433,4 @@ def diagnose_public(res: dict) -> dict:
             "confirmed": [{k: v for k, v in c.items() if k != "fit"} for c in res["confirmed"]],
             "steps": [_public_step(s) for s in res.get("steps", [])],
             "final_model": public(final) if final is not None else None,
-            "not_offered": res.get("not_offered", {})}
+            "not_offered": res.get("not_offered", {}), "not_screened": res.get("not_screened", {})}

@@ -277,3 +277,11 @@ def test_unreachable_names_the_side():
     assert len(out) == 2
     assert out[0].startswith("line 4 (A): measured 30 lies above everything the model reaches")
     assert out[1].startswith("line 5 (B): measured -30 lies below")
+
+
+def test_rank_leaves_out_a_candidate_whose_probe_could_not_be_run():
+    J = np.ones((4, 1))
+    g = np.array([1.0, -1.0, 1.0, -1.0])
+    sigs = {**_sig(g, "a"), **_sig(g, "b")}
+    sigs["b"]["failed"] = "b cannot be screened: every run of its probe failed"
+    assert [e["name"] for e in rank(_screen_fit(J, 2 * g), sigs)] == ["a"]
