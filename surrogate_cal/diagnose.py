@@ -218,13 +218,21 @@ def separation(fit: dict, a: dict, b: dict) -> dict:
             "measurements_for_z": int(np.ceil((Z_NEEDED / ez) ** 2)) if ez > 0 else None}
 
 
+def parallel_group(fit: dict, ranked: list[dict]) -> list[dict]:
+    """The `separation` from the best candidate of every other one that removes chi-square with a
+    nearly parallel pattern (cosine > PARALLEL): the candidates the data cannot tell from the best,
+    in rank order (empty when none)."""
+    if not ranked or ranked[0]["score"] <= 0:
+        return []
+    seps = [separation(fit, ranked[0], e) for e in ranked[1:] if e["score"] > 0]
+    return [s for s in seps if s["cosine"] > PARALLEL]
+
+
 def parallel_pair(fit: dict, ranked: list[dict]) -> dict | None:
-    """The `separation` of the two best candidates when both remove chi-square and their patterns are
-    nearly parallel (cosine > PARALLEL): the data cannot tell them apart; else None."""
-    if len(ranked) < 2 or ranked[0]["score"] <= 0 or ranked[1]["score"] <= 0:
-        return None
-    sep = separation(fit, ranked[0], ranked[1])
-    return sep if sep["cosine"] > PARALLEL else None
+    """The `separation` of the two best candidates when the data cannot tell them apart, else None
+    (the first of `parallel_group` when it is the second-ranked)."""
+    group = parallel_group(fit, ranked)
+    return group[0] if group and len(ranked) > 1 and group[0]["b"] == ranked[1]["name"] else None
 
 
 def _strength_words(conf: dict | None) -> str:
@@ -305,24 +313,30 @@ def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
         refit = (f" Refitted with it: chi-square per dof {fit['chi2_per_dof']:.2f} -> {chosen_conf['chi2_per_dof']:.2f} "
                  f"(p = {chosen_conf['p_value']:.2g})." if chosen_conf and chosen_conf.get("p_value") is not None
                  else "")
-        lines.append(f"Missing effect: {chosen['name']} ({chosen['description']}). Beyond what the current parameters "
+        group = parallel_group(fit, ranked)
+        alike = [n for n in [ranked[0]["name"]] + [g["b"] for g in group] if n != chosen["name"]] if group else []
+        also = (f", or an effect the data cannot tell from it ({', '.join(alike)}: see below)" if alike else "")
+        lines.append(f"Missing effect: {chosen['name']}{also} ({chosen['description']}). Beyond what the current parameters "
                      f"absorb, it removes {chosen['score']:.1f} of the chi-square ({100 * chosen['fraction']:.0f} % of "
                      f"the misfit; z = {chosen['z']:.2f}, dAIC = {chosen['delta_aic']:.1f}). The pattern is carried by "
                      f"{carried}. Its signature: {chosen['signature_text']}.{over}{refit}{_strength_words(chosen_conf)}")
-    apart, pair = [], parallel_pair(fit, ranked)
-    if pair is not None:
-        a, b = ranked[0], ranked[1]
-        where = _row_label(fit, pair["row"])
+    apart, group = [], parallel_group(fit, ranked)
+    if group:
+        a, by_name = ranked[0], {e["name"]: e for e in ranked}
+        first = group[0]
+        where = _row_label(fit, first["row"])
         more = (f"one more measurement there (with that row's uncertainty) is expected to tell them apart by "
-                f"z = {pair['expected_z']:.2f}, about {pair['measurements_for_z']} such measurements by z = "
-                f"{Z_NEEDED:.0f}" if pair["measurements_for_z"] is not None else "no measured condition separates them")
-        apart.append(f"The data cannot tell {a['name']} from {b['name']}: their signatures on these measurements are "
-                     f"nearly parallel (cosine {pair['cosine']:.2f}; the rows tell them apart by z = {pair['z_now']:.2f}). "
-                     f"Among the measured conditions they differ most at {where}: {more}; conditions outside those "
-                     f"measured may separate them better. {a['name']}: {a['signature_text']}. "
-                     f"{b['name']}: {b['signature_text']}.")
+                f"z = {first['expected_z']:.2f}, about {first['measurements_for_z']} such measurements by z = "
+                f"{Z_NEEDED:.0f}" if first["measurements_for_z"] is not None else "no measured condition separates them")
+        others = " or ".join(f"{g['b']} (cosine {g['cosine']:.2f}; the rows tell them apart by z = {g['z_now']:.2f})"
+                             for g in group)
+        apart.append(f"The data cannot tell {a['name']} from {others}: their signatures on these measurements are "
+                     f"nearly parallel. Among the measured conditions {a['name']} and {first['b']} differ most at "
+                     f"{where}: {more}; conditions outside those measured may separate them better. "
+                     + " ".join(f"{n}: {by_name[n]['signature_text']}." for n in [a["name"]] + [g["b"] for g in group]))
     return {"winner": winner, "needed": bool(winner), "undecided": bool(undecided), "text": lines + apart,
-            "indistinguishable": bool(apart), "separation": pair}
+            "indistinguishable": bool(apart), "separation": group[0] if group else None,
+            "cannot_tell_apart": [ranked[0]["name"]] + [g["b"] for g in group] if group else []}
 
 
 def applicable_candidates(raw: dict, sec, on: list[str], requested: list[str] | None = None) -> tuple[list, dict]:
@@ -429,6 +443,7 @@ def diagnose_public(res: dict) -> dict:
             "winner": res["verdict"]["winner"], "needed": res["verdict"]["needed"],
             "undecided": res["verdict"]["undecided"], "verdict": res["verdict"]["text"],
             "added": added, "separation": res["verdict"].get("separation"),
+            "cannot_tell_apart": res["verdict"].get("cannot_tell_apart", []),
             "failure_signs": res["failure_signs"], "model": public(res["fit"]),
             "confirmed": [{k: v for k, v in c.items() if k != "fit"} for c in res["confirmed"]],
             "steps": [_public_step(s) for s in res.get("steps", [])],

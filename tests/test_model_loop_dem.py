@@ -123,6 +123,20 @@ def test_dem_hidden_cohesion_end_to_end(cohesion_out, capsys):
     assert (out / "model.html").exists() and (out / "model_versions.png").exists()
 
 
+def assert_cohesion_or_one_the_data_cannot_tell_from_it(d):
+    """Since 2026-12-20 every applicable effect is a candidate: on two heaps and two plates
+    jkr_cohesion and size_spread can have patterns nearly parallel to cohesion's (cosine 0.98-0.99
+    beyond the friction parameters). The effect added is then cohesion or one the verdict says the
+    data cannot tell from it, with cohesion among those; the refit of the one added fits."""
+    group = d["cannot_tell_apart"] or [d["effects"][0]["name"]]
+    assert d["winner"] in group and "cohesion" in group and not d["undecided"]
+    if d["winner"] != "cohesion":
+        assert any(t.startswith("The data cannot tell") and "cohesion" in t for t in d["verdict"])
+    conf = next(c for c in d["confirmed"] if c["name"] == d["winner"])
+    assert conf["chi2_per_dof"] <= 2 and conf["p_value"] >= 0.05
+    return next((c for c in d["confirmed"] if c["name"] == "cohesion"), None)
+
+
 def test_dem_hidden_cohesion_ten_readings_decide(cohesion_out, tmp_path, capsys):
     meas = os.path.join(DATA, "dem_cohesion_10.csv")
     out = tmp_path / "d10"
@@ -131,15 +145,19 @@ def test_dem_hidden_cohesion_ten_readings_decide(cohesion_out, tmp_path, capsys)
         shutil.copy(cohesion_out / "results.sqlite", out / "results.sqlite")
     d = run_json(capsys, ["diagnose", LOOP, "--measurements", meas, "--out", str(out), "--json"])
     assert d["p_value"] < 0.01  # the friction-only model fails
-    assert d["effects"][0]["name"] == "cohesion" and d["winner"] == "cohesion" and not d["undecided"]
-    conf = d["confirmed"][0]
-    assert conf["name"] == "cohesion" and conf["chi2_per_dof"] <= 2 and conf["p_value"] >= 0.05
-    # the truth in the posterior's 95 % interval (measured 2026-12-20: 9.2e3 .. 4.27e4, median 3.49e4),
-    # not in the linearised one (3.44e4 .. 4.41e4): the refit's solution (soil-soil friction 0.39,
-    # k 3.93e4) lies on a valley where friction trades against cohesion, which passes through the
-    # truth (0.65, 3e4); the linearisation at the solution sees only its width
-    k = conf["posterior"]["soil_soil.cohesion"]
-    assert k["low95"] <= 3.0e4 <= k["high95"]  # the truth
+    # measured 2026-12-20, evening, with all five candidates: jkr_cohesion, size_spread and cohesion
+    # all at z 4.78 (two rows of freedom beyond the parameters: three patterns on one line); the top
+    # two refitted, jkr_cohesion 0.21 (p 0.92) against size_spread 7.57, so jkr_cohesion was added
+    # and the verdict names the three as ones the data cannot tell apart. With cohesion and adhesion
+    # only (2026-12-20, afternoon): cohesion z 4.78, refit 0.67 (p 0.60)
+    conf = assert_cohesion_or_one_the_data_cannot_tell_from_it(d)
+    # the truth in the posterior's 95 % interval when cohesion is refitted (measured 2026-12-20:
+    # 9.2e3 .. 4.27e4, median 3.49e4), not in the linearised one (3.44e4 .. 4.41e4): the refit's
+    # solution (soil-soil friction 0.39, k 3.93e4) lies on a valley where friction trades against
+    # cohesion, which passes through the truth (0.65, 3e4); the linearisation sees only its width
+    if conf is not None:
+        k = conf["posterior"]["soil_soil.cohesion"]
+        assert k["low95"] <= 3.0e4 <= k["high95"]  # the truth
 
 
 def test_dem_hidden_adhesion_demo(tmp_path, capsys):
