@@ -36,7 +36,7 @@ import warnings
 import numpy as np
 from scipy.optimize import nnls
 
-from .model_fit import _points, fit_model, public
+from .model_fit import _points, conditions_text, fit_model, public
 
 Z_NEEDED = 3.0
 PARALLEL = 0.9
@@ -178,8 +178,7 @@ def rank(fit: dict, sigs: dict) -> list[dict]:
 
 def _row_label(fit, i):
     r = fit["rows"][i]
-    cond = ", ".join(f"{k.split('.')[-1]} {v:g}" if isinstance(v, float) else f"{k.split('.')[-1]} {v}"
-                     for k, v in r["conditions"].items())
+    cond = conditions_text(r["conditions"].items())
     return f"line {r['line']} ({r['test']}{', ' + cond if cond else ''})"
 
 
@@ -266,6 +265,7 @@ def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
     best = ranked[0] if ranked else None
     by_name = {e["name"]: e for e in ranked}
     lines = []
+    group = parallel_group(fit, ranked)
     aic = _aic(fit)
     if confirmed:
         ok = [c for c in confirmed if c["aic"] < aic and passes_screen(by_name[c["name"]])]
@@ -313,16 +313,15 @@ def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
         refit = (f" Refitted with it: chi-square per dof {fit['chi2_per_dof']:.2f} -> {chosen_conf['chi2_per_dof']:.2f} "
                  f"(p = {chosen_conf['p_value']:.2g})." if chosen_conf and chosen_conf.get("p_value") is not None
                  else "")
-        group = parallel_group(fit, ranked)
         alike = [n for n in [ranked[0]["name"]] + [g["b"] for g in group] if n != chosen["name"]] if group else []
         also = (f", or an effect the data cannot tell from it ({', '.join(alike)}: see below)" if alike else "")
         lines.append(f"Missing effect: {chosen['name']}{also} ({chosen['description']}). Beyond what the current parameters "
                      f"absorb, it removes {chosen['score']:.1f} of the chi-square ({100 * chosen['fraction']:.0f} % of "
                      f"the misfit; z = {chosen['z']:.2f}, dAIC = {chosen['delta_aic']:.1f}). The pattern is carried by "
                      f"{carried}. Its signature: {chosen['signature_text']}.{over}{refit}{_strength_words(chosen_conf)}")
-    apart, group = [], parallel_group(fit, ranked)
+    apart = []
     if group:
-        a, by_name = ranked[0], {e["name"]: e for e in ranked}
+        a = ranked[0]
         first = group[0]
         where = _row_label(fit, first["row"])
         more = (f"one more measurement there (with that row's uncertainty) is expected to tell them apart by "
@@ -377,7 +376,7 @@ def applicable_candidates(raw: dict, sec, on: list[str], requested: list[str] | 
 
 def _confirmed(refit: dict, e: dict) -> dict:
     return {"name": e["name"], "chi2": refit["chi2"], "chi2_per_dof": refit["chi2_per_dof"],
-            "p_value": refit["p_value"], "aic": refit["chi2"] + 2 * refit["n_parameters"],
+            "p_value": refit["p_value"], "aic": _aic(refit),
             "intervals": {p: refit["intervals"][p] for p in e["parameters"]},
             "posterior": {p: refit["posterior"]["parameters"][p] for p in e["parameters"]}, "fit": refit}
 
@@ -434,11 +433,10 @@ def diagnose_public(res: dict) -> dict:
     """JSON view: chi2_per_dof, effects (best first), the verdict, failure signs, confirmed refits
     (all of the first step); ``added`` (the effects kept, in order), ``steps`` (each step of the
     model building), ``final_model`` (the model with every added effect), ``not_offered``."""
+    from .forward import final_fit
+
     added = res["verdict"].get("added", [])
-    last = res["steps"][-1] if res.get("steps") else None
-    final = None
-    if added and last is not None:
-        final = next((c["fit"] for c in last["confirmed"] if c["name"] == last["added"]), None) or last["model"]
+    final = final_fit(res.get("steps", []))
     return {"chi2_per_dof": res["chi2_per_dof"], "p_value": res["p_value"], "effects": res["effects"],
             "winner": res["verdict"]["winner"], "needed": res["verdict"]["needed"],
             "undecided": res["verdict"]["undecided"], "verdict": res["verdict"]["text"],

@@ -76,6 +76,17 @@ def select_effects(base: dict, pool: list[str], screen: Callable, refit: Callabl
     return steps
 
 
+def final_fit(steps: list[dict]) -> dict | None:
+    """The model the building ended with when it added an effect (the refit of the last effect
+    added, or the model of the last step when that step added none); None when nothing was added."""
+    if not any(s["added"] for s in steps):
+        return None
+    last = steps[-1]
+    if not last["added"]:
+        return last["model"]
+    return next((c["fit"] for c in last["confirmed"] if c["name"] == last["added"]), None)
+
+
 def _label(effects) -> str:
     return "the friction-only model" if not effects else "the model with " + " + ".join(effects)
 
@@ -91,13 +102,10 @@ def verdict_text(steps: list[dict], base_effects, max_added: int) -> list[str]:
         on = " + ".join(e for e in s["model"]["effects"] if e not in base_effects)
         text += [f"On top of {on}: {t}" for t in s["verdict"]["text"]]
     added = [s["added"] for s in steps if s["added"]]
-    if not added:
-        return text
-    last = steps[-1]
-    final = next((c["fit"] for c in last["confirmed"] if c["name"] == last["added"]), None) \
-        if last["added"] else last["model"]
+    final = final_fit(steps)
     if final is None:
         return text
+    last = steps[-1]
     name = _label([e for e in final["effects"]])
     stat = f"chi-square per dof {final['chi2_per_dof']:.2f}, p = {final['p_value']:.2g}"
     if fits(final):

@@ -303,7 +303,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         if m["censored"]:
             bound = float(np.nanmin(VB[j]))
             warnings.append(
-                f"{cs[0]} {_set_text(cs)}: {m['censored']} of {m['n']} runs at the solution gave no value, only that "
+                f"{cs[0]} {conditions_text(cs[1]) or '(one condition set)'}: {m['censored']} of {m['n']} runs at the solution gave no value, only that "
                 f"it lies above {bound:.3g} (censored); the model value {m['mean']:.3g} is the censored-normal "
                 "estimate" + (" from the surrogate's prediction there, as every run is censored: the DEM only says "
                               "'above'" if m["all_censored"] else ""))
@@ -464,9 +464,10 @@ def design_blocks(raw: dict, raw_v: dict, sec: ModelSection, effects: list[str],
     return [(with_parameters(raw, base_factors, sec.effects), coded, vb), (raw_v, Xn, vn)]
 
 
-def _set_text(cs) -> str:
+def conditions_text(conditions) -> str:
+    """Conditions (key, value) as 'mass 0.2, ...' (the last part of each key); '' when none."""
     return ", ".join(f"{k.split('.')[-1]} {v:g}" if isinstance(v, float) else f"{k.split('.')[-1]} {v}"
-                     for k, v in cs[1]) or "(one condition set)"
+                     for k, v in conditions)
 
 
 def _dem_means(surs, x, V, VB) -> list[dict]:
