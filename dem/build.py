@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .coefficients import NAMES
 from .contact.models import ContactModel
 from .insertion import BoxRegion, CylinderRegion, Insertion
 from .materials import Interaction, Material
@@ -13,6 +14,12 @@ from .templates import ClumpTemplate, builtin_template
 from .walls import primitives as P
 from .walls.motion import MotionSegment
 from .walls.stl import read_stl
+
+
+def engine_interactions(specs) -> list[Interaction]:
+    """The engine's `Interaction` records of schema interactions (`dem.scene.InteractionSpec`):
+    every declared coefficient (dem.coefficients) carried over by name."""
+    return [Interaction(tuple(i.materials), **{name: getattr(i, name) for name in NAMES}) for i in specs]
 
 
 def template_from_spec(name: str, spec) -> ClumpTemplate:
@@ -62,11 +69,7 @@ def region_from_spec(r):
 def build_simulation(scene: Scene, threads: int | None = None) -> Simulation:
     """The simulation a scene describes (walls, templates and insertions added, not yet run)."""
     materials = [Material(n, m.density, m.shear_modulus, m.poisson_ratio) for n, m in scene.materials.items()]
-    interactions = [
-        Interaction(tuple(i.materials), i.restitution, i.static_friction, i.rolling_friction, i.cohesion,
-                    i.rolling_damping, i.surface_energy)
-        for i in scene.interactions
-    ]
+    interactions = engine_interactions(scene.interactions)
     sim = Simulation(
         domain=(scene.domain.lower, scene.domain.upper),
         materials=materials,

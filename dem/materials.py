@@ -13,10 +13,11 @@ Per-contact values (R*, m*) are formed in the kernels.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, make_dataclass
 
 import numpy as np
 
+from .coefficients import COEFFICIENTS, COLUMNS, damping_beta  # noqa: F401 (damping_beta: re-exported)
 from .errors import ConfigError
 
 
@@ -56,58 +57,31 @@ class Material:
         return 2.0 * self.shear_modulus * (1.0 + self.poisson_ratio)
 
 
-@dataclass(frozen=True)
-class Interaction:
-    """Contact coefficients of one unordered material pair.
-
-    Parameters
-    ----------
-    materials : tuple of two material names
-    restitution : float
-        Coefficient of restitution, in (0, 1].
-    static_friction : float
-        Coulomb coefficient, >= 0.
-    rolling_friction : float
-        Rolling friction coefficient (dimensionless, EDEM convention), >= 0.
-    cohesion : float
-        Linear cohesion energy density k (J/m3), >= 0: attractive F = k A over the contact area
-        (dem.contact.cohesion); 0 = none. Between a particle and a wall material it is adhesion.
-    rolling_damping : float
-        Viscous damping ratio eta_r of the type C rolling model (LIGGGHTS
-        coefficientRollingViscousDamping), >= 0; unused by the other rolling models.
-    surface_energy : float
-        JKR surface energy gamma (J/m2), >= 0: the JKR attraction (dem.contact.jkr) while the
-        surfaces overlap; 0 = none. Independent of ``cohesion`` (both may be on).
-    """
-
-    materials: tuple[str, str]
-    restitution: float
-    static_friction: float
-    rolling_friction: float
-    cohesion: float = 0.0
-    rolling_damping: float = 0.3
-    surface_energy: float = 0.0
-
-    def __post_init__(self):
-        key = f"interactions[{self.materials[0]}-{self.materials[1]}]"
-        e = self.restitution
-        if not (math.isfinite(e) and 0.0 < e <= 1.0):
-            raise ConfigError(f"{key}.restitution: {e!r} is not allowed; allowed: 0 < e <= 1")
-        for name in ("static_friction", "rolling_friction", "cohesion", "rolling_damping", "surface_energy"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0.0):
-                raise ConfigError(f"{key}.{name}: {v!r} is not allowed; allowed: a finite value >= 0")
-
-    @property
-    def beta(self) -> float:
-        """Damping ratio term ln(e)/sqrt(ln^2 e + pi^2) (<= 0; 0 for e = 1)."""
-        return damping_beta(self.restitution)
+def _check_interaction(self) -> None:
+    key = f"interactions[{self.materials[0]}-{self.materials[1]}]"
+    for c in COEFFICIENTS:
+        v = getattr(self, c.name)
+        if not (isinstance(v, (int, float)) and c.allows(v)):
+            raise ConfigError(f"{key}.{c.name}: {v!r} is not allowed; allowed: {c.allowed_text()}")
 
 
-def damping_beta(restitution: float) -> float:
-    """beta = ln(e) / sqrt(ln(e)^2 + pi^2); e = 0.48 gives -0.22750."""
-    le = math.log(restitution)
-    return le / math.sqrt(le * le + math.pi * math.pi)
+def _beta(self) -> float:
+    """Damping ratio term ln(e)/sqrt(ln^2 e + pi^2) (<= 0; 0 for e = 1)."""
+    return damping_beta(self.restitution)
+
+
+# The contact coefficients of one unordered material pair: ``materials`` (two names), then one field
+# per coefficient of `dem.coefficients.COEFFICIENTS`, in that order (positional use follows it:
+# Interaction(("soil", "steel"), restitution, static_friction, rolling_friction, cohesion, ...)),
+# with its default and its allowed range checked on creation.
+Interaction = make_dataclass(
+    "Interaction",
+    [("materials", tuple)]
+    + [(c.name, float) if c.default is None else (c.name, float, field(default=c.default)) for c in COEFFICIENTS],
+    frozen=True,
+    namespace={"__post_init__": _check_interaction, "beta": property(_beta), "__module__": __name__,
+               "__doc__": "Contact coefficients of one unordered material pair (dem.coefficients)."},
+)
 
 
 def effective_youngs(a: Material, b: Material) -> float:
@@ -121,20 +95,21 @@ def effective_shear(a: Material, b: Material) -> float:
 
 
 # kernel constants: compiled code reads the values below (see dem/jit.py, cache key)
-# Columns of the interaction table used by the kernels.
-P_ESTAR = 0  # effective Young's modulus E*, Pa
-P_GSTAR = 1  # effective shear modulus G*, Pa
-P_BETA = 2  # damping beta (<= 0)
-P_MU_S = 3  # static friction
-P_MU_R = 4  # rolling friction
-P_COH = 5  # linear cohesion energy density k, J/m3
-P_ETA_R = 6  # type C rolling damping ratio
-P_GAMMA = 7  # JKR surface energy gamma, J/m2
-N_PAIR_PARAMS = 8  # spare columns for effects (cohesion, adhesion, ...)
+# Columns of the interaction table used by the kernels: positions in dem.coefficients.COLUMNS.
+P_ESTAR = COLUMNS.index("ESTAR")  # effective Young's modulus E*, Pa
+P_GSTAR = COLUMNS.index("GSTAR")  # effective shear modulus G*, Pa
+P_BETA = COLUMNS.index("BETA")  # damping beta (<= 0), from the restitution
+P_MU_S = COLUMNS.index("MU_S")  # static friction
+P_MU_R = COLUMNS.index("MU_R")  # rolling friction
+P_COH = COLUMNS.index("COH")  # linear cohesion energy density k, J/m3
+P_ETA_R = COLUMNS.index("ETA_R")  # type C rolling damping ratio
+P_GAMMA = COLUMNS.index("GAMMA")  # JKR surface energy gamma, J/m2
+N_PAIR_PARAMS = len(COLUMNS)
 
 
 def interaction_table(materials: list[Material], interactions: list[Interaction]) -> np.ndarray:
-    """Build the symmetric (n_mat, n_mat, N_PAIR_PARAMS) float64 table the kernels index.
+    """Build the symmetric (n_mat, n_mat, N_PAIR_PARAMS) float64 table the kernels index: per
+    pair, its effective moduli, then each coefficient's column value (dem.coefficients).
 
     Pairs without an interaction are filled with NaN; the simulation refuses to start if a
     pair that can touch has none.
@@ -153,12 +128,8 @@ def interaction_table(materials: list[Material], interactions: list[Interaction]
         row = np.zeros(N_PAIR_PARAMS)
         row[P_ESTAR] = effective_youngs(a, b)
         row[P_GSTAR] = effective_shear(a, b)
-        row[P_BETA] = inter.beta
-        row[P_MU_S] = inter.static_friction
-        row[P_MU_R] = inter.rolling_friction
-        row[P_COH] = inter.cohesion
-        row[P_ETA_R] = inter.rolling_damping
-        row[P_GAMMA] = inter.surface_energy
+        for c in COEFFICIENTS:
+            row[COLUMNS.index(c.column)] = c.to_column(getattr(inter, c.name))
         table[i, j] = row
         table[j, i] = row
     return table

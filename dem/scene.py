@@ -53,12 +53,14 @@ from pydantic import (
     Strict,
     ValidationError,
     ValidationInfo,
+    create_model,
     field_validator,
     model_validator,
 )
 from pydantic_core import PydanticCustomError
 
 from .errors import ConfigError
+from . import coefficients as _coefficients
 from . import plausible as pl
 
 __all__ = [
@@ -368,21 +370,33 @@ class MaterialSpec(_Model):
     poisson_ratio: Real = Field(gt=-1, lt=0.5, description="Poisson's ratio (-)")
 
 
-class InteractionSpec(_Model):
+class _InteractionBase(_Model):
     """Contact coefficients of one unordered material pair."""
 
     materials: NamePair = Field(description="the two material names (order does not matter)")
-    restitution: Real = Field(gt=0, le=1, description="coefficient of restitution (-)")
-    static_friction: Annotated[Real, pl.FRICTION] = Field(ge=0, description="coefficient of static (sliding) friction (-)")
-    rolling_friction: Annotated[Real, pl.FRICTION] = Field(ge=0, description="coefficient of rolling friction (-)")
-    cohesion: Annotated[Real, pl.COHESION_ENERGY] = Field(0.0, ge=0, description="linear cohesion energy density k (J/m3): attractive "
-                                                  "F = k A while in contact; 0 = none (particle-wall: adhesion)")
-    rolling_damping: Real = Field(0.3, ge=0, description="viscous damping ratio of the type C rolling model (-)")
-    surface_energy: Annotated[Real, pl.SURFACE_ENERGY] = Field(0.0, ge=0, description="JKR surface energy gamma (J/m2): the JKR attraction while "
-                                                        "in contact (dem.contact.jkr); 0 = none")
 
     def key(self) -> frozenset[str]:
         return frozenset(self.materials)
+
+
+def _coefficient_field(c: _coefficients.Coefficient):
+    """The schema field of a declared coefficient: its type with plausible range, bounds, default
+    and description with the unit."""
+    typ = Real if c.plausible is None else Annotated[Real, getattr(pl, c.plausible)]
+    bounds = {("gt" if c.low_open else "ge"): c.low}
+    if math.isfinite(c.high):
+        bounds["le"] = c.high
+    text = f"{c.description} ({c.unit})"
+    if c.default is None:
+        return typ, Field(description=text, **bounds)
+    return typ, Field(c.default, description=text, **bounds)
+
+
+# one field per coefficient of dem.coefficients.COEFFICIENTS, after ``materials``
+InteractionSpec = create_model(
+    "InteractionSpec", __base__=_InteractionBase, __module__=__name__,
+    **{c.name: _coefficient_field(c) for c in _coefficients.COEFFICIENTS},
+)
 
 
 class TemplateSpec(_Model):

@@ -35,6 +35,7 @@ from typing import Any, Optional
 import yaml
 from pydantic import Field, field_validator, model_validator
 
+from dem import coefficients as _coefficients
 from dem import plausible
 from dem.errors import ConfigError
 from dem.scene import (
@@ -57,22 +58,15 @@ from dem.scene import (
     validate_model,
 )
 
-COEFFICIENTS = ("restitution", "rolling_friction", "static_friction", "cohesion", "rolling_damping", "surface_energy")
+# the interaction coefficients a parameter <pair>.<coefficient> may name (dem.coefficients)
+COEFFICIENTS = _coefficients.NAMES
 
 
 def parameter_unit(name: str) -> str:
-    """The unit of a parameter name as its schema states it (``soil_soil.cohesion`` -> ``J/m3``):
-    the first parenthesised unit of the interaction field's description; "" for a dimensionless
-    coefficient or a setting whose description gives none."""
-    import re
-
-    coef = name.rsplit(".", 1)[-1]
-    field = InteractionSpec.model_fields.get(coef) if coef in COEFFICIENTS else None
-    if field is None or not field.description:
-        return ""
-    units = [u for u in re.findall(r"\(([^()\s]+)\)", field.description)
-             if u == "-" or re.fullmatch(r"[A-Za-z]{1,3}\d?(/[A-Za-z]{1,3}\d?)*", u)]  # not a word like "(sliding)"
-    return "" if not units or units[0] == "-" else units[0]
+    """The unit of a parameter name as its declaration states it (``soil_soil.cohesion`` -> ``J/m3``,
+    dem.coefficients); "" for a dimensionless coefficient or a setting that is no coefficient."""
+    c = _coefficients.BY_NAME.get(name.rsplit(".", 1)[-1])
+    return "" if c is None or c.unit == "-" else c.unit
 
 
 class ParameterRange(_Model):

@@ -10,10 +10,10 @@ from typing import Annotated, Optional
 import numpy as np
 
 from dem import plausible as pl
-from dem.build import template_from_spec
+from dem.build import engine_interactions, template_from_spec
 from dem.contact.models import ContactModel
 from dem.insertion import Insertion
-from dem.materials import Interaction, Material
+from dem.materials import Material
 from dem.output import vtk
 from dem.output.writer import write_vtk_frame
 from dem.scene import Bool, Real, _Model
@@ -50,11 +50,7 @@ def build_simulation(cfg: ResolvedConfig, domain, seed: int, threads: int | None
     bin; walls and insertions are added by the experiment)."""
     c = cfg.common
     mats = [Material(n, m.density, m.shear_modulus, m.poisson_ratio) for n, m in c.materials.items()]
-    inters = [
-        Interaction(tuple(i.materials), i.restitution, i.static_friction, i.rolling_friction, i.cohesion,
-                    i.rolling_damping, i.surface_energy)
-        for i in c.interactions.values()
-    ]
+    inters = engine_interactions(c.interactions.values())
     ts = c.time_step
     sim = Simulation(
         domain=domain,
