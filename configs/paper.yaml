@@ -3,7 +3,7 @@
 # sliding test (100 g). SI units throughout (m, s, kg, Pa); angles in degrees where a key ends in _deg.
 #
 # Facts from the paper are marked "paper". Everything the paper does not give is marked
-# "ASSUMPTION" with the reason (see shared DESIGN.md section 1). Our copy of the paper has no tables:
+# "ASSUMPTION" with the reason (docs/paper.md lists what the paper gives). Our copy of the paper has no tables:
 # no measured angles, no material table (Table 1), no apparatus dimensions.
 #
 # Run one test:   surrogate-cal experiment repose --config configs/paper.yaml [--preset fast]
