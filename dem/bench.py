@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from .contact.models import ContactModel
-from .errors import ConfigError
+from core.errors import ConfigError
 from .insertion import BoxRegion, Insertion
 from .materials import Interaction, Material
 from .placement import morton_order

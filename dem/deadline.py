@@ -14,7 +14,7 @@ import math
 import time
 from contextlib import contextmanager
 
-from .errors import ConfigError, RunTimeLimitError
+from core.errors import ConfigError, RunTimeLimitError
 
 _DEADLINE: contextvars.ContextVar[tuple[float, float, str] | None] = contextvars.ContextVar("run_deadline", default=None)
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConfigError
+from core.errors import ConfigError
 from .integrate_math import quat_matrix
 from .placement import REGION_BOX, REGION_CYLINDER, morton_order, padded_spheres, place_batch
 

@@ -94,7 +94,7 @@ def set_threads(threads: int | None) -> int:
     """Set numba's thread count (None = all available) and return the count in use."""
     n = numba.config.NUMBA_NUM_THREADS if threads is None else int(threads)
     if n < 1 or n > numba.config.NUMBA_NUM_THREADS:
-        from .errors import ConfigError
+        from core.errors import ConfigError
 
         raise ConfigError(
             f"threads: {threads!r} is not allowed; use an integer from 1 to "

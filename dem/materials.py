@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, make_dataclass
 import numpy as np
 
 from .coefficients import COEFFICIENTS, COLUMNS, damping_beta  # noqa: F401 (damping_beta: re-exported)
-from .errors import ConfigError
+from core.errors import ConfigError
 
 
 @dataclass(frozen=True)

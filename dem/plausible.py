@@ -21,7 +21,7 @@ from typing import Any, Iterable, Iterator
 
 from pydantic import BaseModel
 
-from .errors import ConfigError
+from core.errors import ConfigError
 
 
 @dataclass(frozen=True)

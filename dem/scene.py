@@ -17,7 +17,7 @@ parse_scene(data, base_dir=None) -> Scene
 Scene.to_dict()
     A plain, YAML-safe dict that :func:`parse_scene` turns back into an equal scene.
 
-Every problem found is reported at once in a single :class:`~dem.errors.ConfigError`, one line per
+Every problem found is reported at once in a single :class:`~core.errors.ConfigError`, one line per
 problem in the form ``dotted.key.path: problem (got VALUE); allowed: ...; fix: ...``.
 
 Stored forms the engine can rely on
@@ -32,25 +32,17 @@ Stored forms the engine can rely on
 
 from __future__ import annotations
 
-import difflib
 import itertools
 import math
 import os
-import types
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal, Optional, Union, get_args, get_origin
+from typing import Annotated, Any, Literal, Optional, Union
 
-import annotated_types as at
 import numpy as np
-import yaml
 from pydantic import (
-    BaseModel,
-    BeforeValidator,
-    ConfigDict,
     Field,
-    Strict,
     ValidationError,
     ValidationInfo,
     create_model,
@@ -59,7 +51,30 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-from .errors import ConfigError
+from core.errors import ConfigError
+from core.validation import (  # noqa: F401 (Fraction, RealOrInf, Vec2: field types the schemas below and the layers above use)
+    CONSISTENCY,
+    Bool,
+    Fraction,
+    Int,
+    Model,
+    NamePair,
+    Real,
+    RealOrInf,
+    Sphere4,
+    Vec2,
+    Vec3,
+    check_fractions,
+    convert_error,
+    did_you_mean,
+    fail,
+    fmt_num,
+    problem_line,
+    raise_problems,
+    read_yaml,
+    register_union_word,
+    show,
+)
 from . import coefficients as _coefficients
 from . import plausible as pl
 
@@ -115,136 +130,10 @@ _FRACTION_SUM_TOL = 1e-6
 _UNIT_TOL = 1e-14
 
 
-# --------------------------------------------------------------------------------------------------
-# Error helpers
-# --------------------------------------------------------------------------------------------------
-
-
-def _fail(problem: str, *, got: Any = "", allowed: str = "", fix: str = "", sub: str = "") -> None:
-    """Raise the one custom pydantic error type this module uses; `sub` extends the key path."""
-    raise PydanticCustomError(
-        "scene_value",
-        "{problem}",
-        {"problem": problem, "got": got, "allowed": allowed, "fix": fix, "sub": sub},
-    )
-
-
-def _show(value: Any, limit: int = 80) -> str:
-    if isinstance(value, tuple):
-        value = list(value)
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def _fmt_num(x: float) -> str:
-    return f"{x:g}" if isinstance(x, float) else str(x)
-
-
-# --------------------------------------------------------------------------------------------------
-# Numbers and vectors
-# --------------------------------------------------------------------------------------------------
-
-
-def _to_float(value: Any, *, allow_inf: bool = False) -> float:
-    """Coerce a YAML scalar to float. PyYAML reads ``1e8`` (no dot) as a string, so numeric strings
-    are accepted; booleans and other strings are not."""
-    if isinstance(value, bool):
-        _fail("expected a number, not a boolean", got=value, allowed="a number", fix="write a number")
-    if isinstance(value, (int, float)):
-        x = float(value)
-    elif isinstance(value, str):
-        try:
-            x = float(value.strip())
-        except ValueError:
-            _fail(
-                "expected a number, got text",
-                got=value,
-                allowed="a number such as 0.25, 1.0e8 or 1e8",
-                fix="write a plain number (no units or words)",
-            )
-    else:
-        _fail("expected a number", got=value, allowed="a number", fix="write a single number")
-    if math.isnan(x) or (math.isinf(x) and not (allow_inf and x > 0)):
-        _fail(
-            "must be a finite number",
-            got=value,
-            allowed="a finite number" + (" or .inf" if allow_inf else ""),
-            fix="write a finite number",
-        )
-    return x
-
-
-def _real(value: Any) -> Any:
-    return _to_float(value)
-
-
-def _real_or_inf(value: Any) -> Any:
-    return _to_float(value, allow_inf=True)
-
-
-def _integer(value: Any) -> Any:
-    x = _to_float(value)
-    if x != int(x):
-        _fail("must be a whole number", got=value, allowed="an integer", fix="drop the fractional part")
-    return int(x)
-
-
-def _fixed_numbers(n: int, what: str):
-    def check(value: Any) -> tuple[float, ...]:
-        if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__") or len(value) != n:
-            _fail(
-                f"must be a list of exactly {n} finite numbers {what}",
-                got=value,
-                allowed=f"{what}, e.g. [{', '.join(['0'] * n)}]",
-                fix=f"give {n} numbers in square brackets",
-            )
-        out = []
-        for i, item in enumerate(value):
-            try:
-                out.append(_to_float(item))
-            except PydanticCustomError as err:
-                _fail(
-                    f"must be a list of exactly {n} finite numbers {what}; item {i}: {err.message()}",
-                    got=value,
-                    allowed=what,
-                    fix=f"give {n} numbers in square brackets",
-                )
-        return tuple(out)
-
-    return check
-
-
-def _name_pair(value: Any) -> tuple[str, str]:
-    if (
-        isinstance(value, (str, bytes, Mapping))
-        or not hasattr(value, "__len__")
-        or len(value) != 2
-        or not all(isinstance(v, str) for v in value)
-    ):
-        _fail(
-            "must be a list of exactly 2 material names",
-            got=value,
-            allowed="[name_a, name_b] (the same name twice for a material with itself)",
-            fix="write e.g. [soil, steel]",
-        )
-    return (value[0], value[1])
-
-
-Real = Annotated[float, BeforeValidator(_real)]
-RealOrInf = Annotated[float, BeforeValidator(_real_or_inf)]
-Int = Annotated[int, BeforeValidator(_integer)]
-Bool = Annotated[bool, Strict()]
-Vec3 = Annotated[tuple[float, float, float], BeforeValidator(_fixed_numbers(3, "[x, y, z]"))]
-Vec2 = Annotated[tuple[float, float], BeforeValidator(_fixed_numbers(2, "[a, b]"))]
-Sphere4 = Annotated[tuple[float, float, float, float], BeforeValidator(_fixed_numbers(4, "[x, y, z, radius]"))]
-NamePair = Annotated[tuple[str, str], BeforeValidator(_name_pair)]
-Fraction = Annotated[Real, at.Ge(0)]
-
-
 def _unit(v: tuple[float, float, float], what: str) -> tuple[float, float, float]:
     n = math.hypot(v[0], v[1], v[2])  # no overflow of the squares for huge components
     if n == 0.0:
-        _fail(
+        fail(
             f"{what} must not be the zero vector",
             got=v,
             allowed="any non-zero [x, y, z] (normalised on load)",
@@ -255,29 +144,13 @@ def _unit(v: tuple[float, float, float], what: str) -> tuple[float, float, float
     return (v[0] / n, v[1] / n, v[2] / n)
 
 
-def check_fractions(mixture: dict) -> dict:
-    """A mixture's mass fractions must sum to 1 (validator shared by every schema with a mixture)."""
-    total = sum(mixture.values())
-    if abs(total - 1.0) > _FRACTION_SUM_TOL:
-        _fail(
-            f"mass fractions must sum to 1 (they sum to {total:.9g})",
-            got=mixture,
-            allowed=f"fractions >= 0 with sum 1 (within {_FRACTION_SUM_TOL:g})",
-            fix="rescale the fractions so that they add up to 1",
-        )
-    return mixture
-
-
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
 
 # --------------------------------------------------------------------------------------------------
 # Global settings
 # --------------------------------------------------------------------------------------------------
 
 
-class Domain(_Model):
+class Domain(Model):
     """Axis-aligned simulation box; particles whose centre leaves it are removed."""
 
     lower: Vec3 = Field(description="lower corner (m)")
@@ -287,7 +160,7 @@ class Domain(_Model):
     def _check_order(self) -> Domain:
         bad = [ax for ax, lo, hi in zip("xyz", self.lower, self.upper) if hi <= lo]
         if bad:
-            _fail(
+            fail(
                 f"upper must be > lower on every axis; not so on {', '.join(bad)}",
                 got={"lower": list(self.lower), "upper": list(self.upper)},
                 allowed="upper[i] > lower[i] for x, y and z",
@@ -300,7 +173,7 @@ class Domain(_Model):
         return all(self.lower[i] <= lower[i] and upper[i] <= self.upper[i] for i in range(3))
 
 
-class ContactModel(_Model):
+class ContactModel(Model):
     """Contact sub-models chosen by name; the engine combines them into one pair function."""
 
     normal: Literal[NORMAL_MODELS] = Field("hertz", description="normal force law")
@@ -310,7 +183,7 @@ class ContactModel(_Model):
     )
 
 
-class TimeStepSettings(_Model):
+class TimeStepSettings(Model):
     """Time step: an explicit `value` or a fraction of the Rayleigh step."""
 
     rayleigh_fraction: Real = Field(
@@ -324,22 +197,22 @@ class TimeStepSettings(_Model):
     @model_validator(mode="after")
     def _check_fraction(self) -> TimeStepSettings:
         if self.value is None and self.rayleigh_fraction > self.max_rayleigh_fraction:
-            _fail(
+            fail(
                 "must not exceed max_rayleigh_fraction "
-                f"({_fmt_num(self.max_rayleigh_fraction)}): the engine would refuse that step",
+                f"({fmt_num(self.max_rayleigh_fraction)}): the engine would refuse that step",
                 got=self.rayleigh_fraction,
-                allowed=f"0 < rayleigh_fraction <= {_fmt_num(self.max_rayleigh_fraction)}",
+                allowed=f"0 < rayleigh_fraction <= {fmt_num(self.max_rayleigh_fraction)}",
                 fix="lower rayleigh_fraction (0.2-0.3 is usual) or raise max_rayleigh_fraction",
                 sub="rayleigh_fraction",
             )
         return self
 
 
-class NeighborSettings(_Model):
+class NeighborSettings(Model):
     skin: Optional[Real] = Field(None, gt=0, description="neighbour-list skin distance (m); null = engine default")
 
 
-class SafetySettings(_Model):
+class SafetySettings(Model):
     """Limits beyond which a run is stopped as unstable."""
 
     max_overlap_fraction: Real = Field(
@@ -348,7 +221,7 @@ class SafetySettings(_Model):
     max_speed: Annotated[Real, pl.Plausible(1e-3, 1e3, "m/s", "a speed limit")] = Field(50.0, gt=0, description="largest particle speed (m/s)")
 
 
-class OutputSettings(_Model):
+class OutputSettings(Model):
     interval: Optional[Real] = Field(
         None, gt=0, description="time between particle-state snapshots (s); null = final state only"
     )
@@ -364,13 +237,13 @@ class OutputSettings(_Model):
 # --------------------------------------------------------------------------------------------------
 
 
-class MaterialSpec(_Model):
+class MaterialSpec(Model):
     density: Annotated[Real, pl.DENSITY] = Field(gt=0, description="density (kg/m3)")
     shear_modulus: Annotated[Real, pl.SHEAR_MODULUS] = Field(gt=0, description="shear modulus G (Pa)")
     poisson_ratio: Real = Field(gt=-1, lt=0.5, description="Poisson's ratio (-)")
 
 
-class _InteractionBase(_Model):
+class _InteractionBase(Model):
     """Contact coefficients of one unordered material pair."""
 
     materials: NamePair = Field(description="the two material names (order does not matter)")
@@ -399,7 +272,7 @@ InteractionSpec = create_model(
 )
 
 
-class TemplateSpec(_Model):
+class TemplateSpec(Model):
     """A rigid multi-sphere particle shape: explicit spheres or a builtin, times `scale`.
 
     Positions and radii are both multiplied by `scale`.
@@ -416,7 +289,7 @@ class TemplateSpec(_Model):
     def _radii_positive(cls, spheres):
         for i, s in enumerate(spheres or ()):
             if s[3] <= 0:
-                _fail(
+                fail(
                     "radius (4th number) must be > 0",
                     got=list(s),
                     allowed="[x, y, z, radius] with radius > 0 (m)",
@@ -433,7 +306,7 @@ class TemplateSpec(_Model):
     @model_validator(mode="after")
     def _one_source(self) -> TemplateSpec:
         if (self.spheres is None) == (self.builtin is None):
-            _fail(
+            fail(
                 "give exactly one of spheres and builtin",
                 got={"spheres": self.spheres, "builtin": self.builtin},
                 allowed=f"spheres: [[x, y, z, r], ...] or builtin: one of {', '.join(BUILTIN_TEMPLATES)}",
@@ -447,7 +320,7 @@ class TemplateSpec(_Model):
 # --------------------------------------------------------------------------------------------------
 
 
-class BoxRegion(_Model):
+class BoxRegion(Model):
     kind: Literal["box"]
     lower: Vec3 = Field(description="lower corner (m)")
     upper: Vec3 = Field(description="upper corner (m)")
@@ -456,7 +329,7 @@ class BoxRegion(_Model):
     def _check_order(self) -> BoxRegion:
         bad = [ax for ax, lo, hi in zip("xyz", self.lower, self.upper) if hi <= lo]
         if bad:
-            _fail(
+            fail(
                 f"upper must be > lower on every axis; not so on {', '.join(bad)}",
                 got={"lower": list(self.lower), "upper": list(self.upper)},
                 allowed="upper[i] > lower[i] for x, y and z",
@@ -469,7 +342,7 @@ class BoxRegion(_Model):
         return self.lower, self.upper
 
 
-class CylinderRegion(_Model):
+class CylinderRegion(Model):
     """Vertical cylinder (axis along z) from center[2] up to center[2] + height."""
 
     kind: Literal["cylinder"]
@@ -485,7 +358,7 @@ class CylinderRegion(_Model):
 Region = Annotated[Union[BoxRegion, CylinderRegion], Field(discriminator="kind")]
 
 
-class InsertionSpec(_Model):
+class InsertionSpec(Model):
     """Particles placed at random, non-overlapping, inside a region (particle centres in it)."""
 
     name: str = Field(description="unique insertion name")
@@ -508,7 +381,7 @@ class InsertionSpec(_Model):
     @model_validator(mode="after")
     def _count_or_mass(self) -> InsertionSpec:
         if (self.count is None) == (self.mass is None):
-            _fail(
+            fail(
                 "give exactly one of count and mass",
                 got={"count": self.count, "mass": self.mass},
                 allowed="count: number of particles (> 0), or mass: total mass in kg (> 0)",
@@ -522,7 +395,7 @@ class InsertionSpec(_Model):
 # --------------------------------------------------------------------------------------------------
 
 
-class MotionSegment(_Model):
+class MotionSegment(Model):
     """Rigid motion during [start, end): translation plus rotation about an axis through `center`.
 
     The axis point is `center` at time `start` and moves with `velocity`; the wall turns at
@@ -538,8 +411,8 @@ class MotionSegment(_Model):
     @model_validator(mode="after")
     def _end_after_start(self) -> MotionSegment:
         if not self.end > self.start:
-            _fail(
-                f"must be > start ({_fmt_num(self.start)} s)",
+            fail(
+                f"must be > start ({fmt_num(self.start)} s)",
                 got=self.end,
                 allowed="end > start (s), or .inf",
                 fix="correct start or end",
@@ -548,7 +421,7 @@ class MotionSegment(_Model):
         return self
 
 
-class _WallBase(_Model):
+class _WallBase(Model):
     name: str = Field(description="unique wall name")
     material: str = Field(description="material name")
     reference_point: Vec3 = Field(
@@ -564,13 +437,13 @@ class _WallBase(_Model):
         for i in range(1, len(motion)):
             prev, seg = motion[i - 1], motion[i]
             if seg.start < prev.end:
-                _fail(
-                    f"motion[{i}] ({_fmt_num(seg.start)}-{_fmt_num(seg.end)} s) overlaps or precedes "
-                    f"motion[{i - 1}] ({_fmt_num(prev.start)}-{_fmt_num(prev.end)} s)",
+                fail(
+                    f"motion[{i}] ({fmt_num(seg.start)}-{fmt_num(seg.end)} s) overlaps or precedes "
+                    f"motion[{i - 1}] ({fmt_num(prev.start)}-{fmt_num(prev.end)} s)",
                     got=seg.start,
-                    allowed=f"motion[{i}].start >= motion[{i - 1}].end = {_fmt_num(prev.end)} s "
+                    allowed=f"motion[{i}].start >= motion[{i - 1}].end = {fmt_num(prev.end)} s "
                     "(segments in time order, not overlapping)",
-                    fix=f"start motion[{i}] at or after {_fmt_num(prev.end)} s, or reorder the segments",
+                    fix=f"start motion[{i}] at or after {fmt_num(prev.end)} s, or reorder the segments",
                     sub=f"[{i}].start",
                 )
         return motion
@@ -615,7 +488,7 @@ class RectangleWall(_WallBase):
             return u
         w = (u[0] - d * n[0], u[1] - d * n[1], u[2] - d * n[2])
         if math.hypot(w[0], w[1], w[2]) < 1e-6:
-            _fail(
+            fail(
                 "must not be parallel to normal",
                 got=u,
                 allowed="a direction in the plane of the rectangle",
@@ -627,7 +500,7 @@ class RectangleWall(_WallBase):
     @classmethod
     def _positive_size(cls, size):
         if min(size) <= 0:
-            _fail("both sides must be > 0", got=size, allowed="[a, b] with a, b > 0 (m)", fix="give positive lengths")
+            fail("both sides must be > 0", got=size, allowed="[a, b] with a, b > 0 (m)", fix="give positive lengths")
         return size
 
     @property
@@ -663,7 +536,7 @@ class BoxWall(_WallBase):
     def _unique_faces(cls, faces):
         dup = sorted({f for f in faces if faces.count(f) > 1})
         if dup:
-            _fail(
+            fail(
                 f"faces listed more than once: {', '.join(dup)}",
                 got=faces,
                 allowed=f"each of {', '.join(BOX_FACES)} at most once",
@@ -675,7 +548,7 @@ class BoxWall(_WallBase):
     def _check_order(self) -> BoxWall:
         bad = [ax for ax, lo, hi in zip("xyz", self.lower, self.upper) if hi <= lo]
         if bad:
-            _fail(
+            fail(
                 f"upper must be > lower on every axis; not so on {', '.join(bad)}",
                 got={"lower": list(self.lower), "upper": list(self.upper)},
                 allowed="upper[i] > lower[i] for x, y and z",
@@ -719,7 +592,7 @@ class ConeWall(_WallBase):
     @model_validator(mode="after")
     def _not_degenerate(self) -> ConeWall:
         if self.radius_bottom == 0 and self.radius_top == 0:
-            _fail(
+            fail(
                 "radius_bottom and radius_top must not both be 0",
                 got={"radius_bottom": self.radius_bottom, "radius_top": self.radius_top},
                 allowed="radii >= 0 (m), at least one > 0",
@@ -748,7 +621,7 @@ class MeshWall(_WallBase):
             p = Path(base if base is not None else os.getcwd()) / p
         p = Path(os.path.normpath(p.absolute()))
         if not p.is_file():
-            _fail(
+            fail(
                 f"STL file not found: {p}",
                 got=file,
                 allowed="a path to an existing STL file, absolute or relative to the scene file's folder",
@@ -773,6 +646,8 @@ Wall = Annotated[
     Union[PlaneWall, RectangleWall, DiscWall, BoxWall, CylinderWall, ConeWall, MeshWall],
     Field(discriminator="kind"),
 ]
+register_union_word(Wall, "wall")
+register_union_word(Region, "region")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -780,7 +655,7 @@ Wall = Annotated[
 # --------------------------------------------------------------------------------------------------
 
 
-class Scene(_Model):
+class Scene(Model):
     """A whole DEM simulation. See the module docstring and ``scenes/demo_pile.yaml``."""
 
     name: str = Field("scene", description="scene name, used for output folders")
@@ -810,7 +685,7 @@ class Scene(_Model):
         problems = _cross_check(_View.from_scene(self)) + _placement_check(self)
         if problems:
             raise PydanticCustomError(
-                "scene_consistency",
+                CONSISTENCY,
                 "{summary}",
                 {"summary": "; ".join(problems), "problems": problems},
             )
@@ -923,19 +798,6 @@ class _View:
         )
 
 
-def _problem(path: str, problem: str, got: Any, allowed: str, fix: str) -> str:
-    got_text = "nothing" if got is _MISSING else _show(got)
-    return f"{path}: {problem} (got {got_text}); allowed: {allowed}; fix: {fix}"
-
-
-_MISSING = object()
-
-
-def _did_you_mean(name: str, options) -> str:
-    close = difflib.get_close_matches(name, list(options), n=1, cutoff=0.6)
-    return f"did you mean {close[0]!r}? " if close else ""
-
-
 def _required_pairs(particle: tuple[str, ...], wall: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
     pairs: dict[frozenset, tuple[str, str]] = {}
     p_sorted = sorted(set(particle))
@@ -957,7 +819,7 @@ def _cross_check(v: _View) -> list[str]:
                 continue
             if name in seen:
                 out.append(
-                    _problem(
+                    problem_line(
                         f"{section}[{i}].name",
                         f"duplicate name, already used by {section}[{seen[name]}]",
                         name,
@@ -974,7 +836,7 @@ def _cross_check(v: _View) -> list[str]:
     for name in v.templates:
         if name in BUILTIN_TEMPLATES:
             out.append(
-                _problem(
+                problem_line(
                     f"templates.{name}",
                     "this name is a builtin template",
                     name,
@@ -988,12 +850,12 @@ def _cross_check(v: _View) -> list[str]:
         for t in mixture:
             if t not in known_templates:
                 out.append(
-                    _problem(
+                    problem_line(
                         f"insertions[{i}].mixture.{t}",
                         "unknown template",
                         t,
                         ", ".join(known_templates),
-                        _did_you_mean(t, known_templates) + "define it under templates or use a builtin",
+                        did_you_mean(t, known_templates) + "define it under templates or use a builtin",
                     )
                 )
 
@@ -1008,12 +870,12 @@ def _cross_check(v: _View) -> list[str]:
         if name in mats:
             return True
         out.append(
-            _problem(
+            problem_line(
                 path,
                 f"unknown material {name!r}",
                 name,
                 f"a material defined under materials: {allowed_mats}",
-                _did_you_mean(name, mats) + "define it under materials or correct the name",
+                did_you_mean(name, mats) + "define it under materials or correct the name",
             )
         )
         return False
@@ -1029,7 +891,7 @@ def _cross_check(v: _View) -> list[str]:
         key = frozenset(pair)
         if key in given:
             out.append(
-                _problem(
+                problem_line(
                     f"interactions[{i}].materials",
                     f"duplicate pair ({pair[0]}, {pair[1]}), already given by interactions[{given[key]}] "
                     "(pairs are unordered)",
@@ -1044,7 +906,7 @@ def _cross_check(v: _View) -> list[str]:
     for a, b in _required_pairs(particle, wall):
         if frozenset((a, b)) not in given:
             out.append(
-                _problem(
+                problem_line(
                     "interactions",
                     f"missing interaction for the material pair ({a}, {b}), which can touch",
                     [sorted(k) if len(k) == 2 else sorted(k) * 2 for k in given],
@@ -1062,7 +924,7 @@ def _placement_check(s: Scene) -> list[str]:
         lo, hi = ins.region.bounds()
         if not s.domain.contains_box(lo, hi):
             out.append(
-                _problem(
+                problem_line(
                     f"insertions[{i}].region",
                     "reaches outside the domain, so particles placed there would be removed at once",
                     {"lower": list(lo), "upper": list(hi)},
@@ -1072,280 +934,15 @@ def _placement_check(s: Scene) -> list[str]:
             )
         if ins.start >= s.duration:
             out.append(
-                _problem(
+                problem_line(
                     f"insertions[{i}].start",
-                    f"is not before the end of the run (duration = {_fmt_num(s.duration)} s)",
+                    f"is not before the end of the run (duration = {fmt_num(s.duration)} s)",
                     ins.start,
-                    f"0 <= start < {_fmt_num(s.duration)} s",
+                    f"0 <= start < {fmt_num(s.duration)} s",
                     "start earlier or raise duration",
                 )
             )
     return out
-
-
-# --------------------------------------------------------------------------------------------------
-# Converting pydantic errors
-# --------------------------------------------------------------------------------------------------
-
-
-def _strip(ann: Any) -> Any:
-    """Remove Annotated and Optional wrappers."""
-    while True:
-        origin = get_origin(ann)
-        if origin is Annotated:
-            ann = get_args(ann)[0]
-            continue
-        if origin in (Union, types.UnionType):
-            args = [a for a in get_args(ann) if a is not type(None)]
-            if len(args) == 1:
-                ann = args[0]
-                continue
-        return ann
-
-
-def _is_model(ann: Any) -> bool:
-    return isinstance(ann, type) and issubclass(ann, BaseModel)
-
-
-def _variants(ann: Any) -> dict[str, type]:
-    """Tag -> model for a discriminated union of models with a Literal `kind`."""
-    if get_origin(ann) not in (Union, types.UnionType):
-        return {}
-    out = {}
-    for m in get_args(ann):
-        if _is_model(m) and "kind" in m.model_fields:
-            for tag in get_args(_strip(m.model_fields["kind"].annotation)):
-                out[tag] = m
-    return out
-
-
-@dataclass
-class _Where:
-    path: str
-    node: Any  # the annotation at the end of loc (None if unknown)
-    parent: Any  # the annotation one step above
-    field: Any  # FieldInfo when loc ends at a model field
-
-
-def _walk(loc: tuple, root: Any = None) -> _Where:
-    path = ""
-    node: Any = Scene if root is None else root
-    parent: Any = None
-    field = None
-    for part in loc:
-        parent, field = node, None
-        if _is_model(node) and isinstance(part, str):
-            path += f".{part}" if path else part
-            if part in node.model_fields:
-                field = node.model_fields[part]
-                node = _strip(field.annotation)
-            else:
-                node = None
-            continue
-        variants = _variants(node)
-        if variants and isinstance(part, str) and part in variants:
-            node = variants[part]  # the tag pydantic puts in loc is not a key of the file
-            continue
-        origin = get_origin(node)
-        if isinstance(part, int):
-            path += f"[{part}]"
-            args = get_args(node)
-            if origin is list and args:
-                node = _strip(args[0])
-            elif origin is tuple and args:
-                node = _strip(args[min(part, len(args) - 1)])
-            else:
-                node = None
-        else:
-            part = str(part)
-            path += (f".{part}" if path else part) if part.isidentifier() else f"[{part!r}]"
-            node = _strip(get_args(node)[1]) if origin is dict else None
-    return _Where(path or ("scene" if root is None else "config"), node, parent, field)
-
-
-def _bounds_text(field, name: str) -> str:
-    """'0 < restitution <= 1' from a field's Gt/Ge/Lt/Le metadata, or ''."""
-    lo = hi = ""
-    for m in getattr(field, "metadata", ()):
-        if isinstance(m, at.Gt):
-            lo = f"{_fmt_num(m.gt)} < "
-        elif isinstance(m, at.Ge):
-            lo = f"{_fmt_num(m.ge)} <= "
-        elif isinstance(m, at.Lt):
-            hi = f" < {_fmt_num(m.lt)}"
-        elif isinstance(m, at.Le):
-            hi = f" <= {_fmt_num(m.le)}"
-    return f"{lo}{name}{hi}" if (lo or hi) else ""
-
-
-def _describe(field, name: str) -> str:
-    if field is None:
-        return ""
-    parts = [p for p in (_bounds_text(field, name), field.description or "") if p]
-    return ", ".join(parts)
-
-
-_BOUND_WORDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
-
-
-def _convert(err: dict, root: Any = None) -> list[str]:
-    etype = err["type"]
-    ctx = err.get("ctx") or {}
-    if etype == "scene_consistency":
-        return list(ctx["problems"])
-    loc = tuple(err["loc"])
-    where = _walk(loc, root)
-    path = where.path
-    leaf = path.rsplit(".", 1)[-1]
-    value = err.get("input", _MISSING)
-    field_text = _describe(where.field, leaf)
-
-    if etype == "scene_value":
-        if ctx.get("sub"):
-            sub = ctx["sub"]
-            path = f"{path}{sub}" if sub.startswith("[") else f"{path}.{sub}"
-        return [_problem(path, ctx["problem"], ctx.get("got", value), ctx["allowed"], ctx["fix"])]
-
-    if etype == "extra_forbidden":
-        name = str(loc[-1])
-        fields = list(where.parent.model_fields) if _is_model(where.parent) else []
-        hint = _did_you_mean(name, fields)
-        return [
-            _problem(
-                path,
-                "unknown key",
-                value,
-                "keys " + ", ".join(fields),
-                (hint + "correct the spelling") if hint else "remove it or correct the spelling",
-            )
-        ]
-
-    if etype == "missing":
-        return [
-            _problem(
-                path,
-                "required key is missing",
-                _MISSING,
-                field_text or "see the scene schema in dem/scene.py",
-                f"add {leaf}: <value>",
-            )
-        ]
-
-    if etype in ("union_tag_invalid", "union_tag_not_found"):
-        tags = list(_variants(where.node))
-        disc = ctx.get("discriminator", "'kind'").strip("'")
-        section = "wall" if tags == list(WALL_KINDS) else "region"
-        if etype == "union_tag_not_found":
-            return [
-                _problem(
-                    f"{path}.{disc}",
-                    f"missing {section} kind",
-                    _MISSING,
-                    ", ".join(tags),
-                    f"add {disc}: <one of {', '.join(tags)}>",
-                )
-            ]
-        tag = ctx.get("tag", value)
-        return [
-            _problem(
-                f"{path}.{disc}",
-                f"unknown {section} kind",
-                tag,
-                ", ".join(tags),
-                _did_you_mean(str(tag), tags) + "use one of the allowed kinds",
-            )
-        ]
-
-    if etype == "literal_error":
-        options = [str(o) for o in get_args(where.node)] if get_origin(where.node) is Literal else []
-        allowed = ", ".join(options) if options else str(ctx.get("expected", ""))
-        return [
-            _problem(
-                path,
-                "not an allowed name",
-                value,
-                allowed,
-                (_did_you_mean(str(value), options) if options else "") + "use one of the allowed names",
-            )
-        ]
-
-    if etype in _BOUND_WORDS:
-        bound = next(iter(ctx.values()))
-        return [
-            _problem(
-                path,
-                f"must be {_BOUND_WORDS[etype]} {_fmt_num(bound)}",
-                value,
-                field_text or f"{leaf} {_BOUND_WORDS[etype]} {_fmt_num(bound)}",
-                f"set {leaf} to a value in that range",
-            )
-        ]
-
-    if etype in ("model_type", "model_attributes_type", "dict_type") and _is_model(where.node):
-        return [
-            _problem(
-                path,
-                "must be a mapping",
-                value,
-                "a mapping with keys " + ", ".join(where.node.model_fields),
-                "write it as key: value lines (or {key: value, ...})",
-            )
-        ]
-
-    if (loc and loc[-1] == "[key]") or etype == "invalid_key":
-        key_path = _walk(loc[:-1], root).path
-        return [
-            _problem(
-                key_path,
-                "every key must be text",
-                value,
-                "names and keys written as text",
-                "quote the key (YAML reads yes/no/on/off/true/false as booleans and 1 as a number)",
-            )
-        ]
-
-    simple = {
-        "list_type": ("must be a list", "write it as '- item' lines or [a, b, ...]"),
-        "string_type": ("must be text (a name)", "write a name"),
-        "dict_type": ("must be a mapping", "write it as name: value lines (or {name: value, ...})"),
-    }
-    if etype in simple:
-        problem, fix = simple[etype]
-        return [_problem(path, problem, value, field_text or "see the scene schema in dem/scene.py", fix)]
-
-    if etype == "too_short":
-        n = ctx.get("min_length", 1)
-        return [
-            _problem(
-                path,
-                f"must have at least {n} entr{'y' if n == 1 else 'ies'}",
-                value,
-                field_text or "see the scene schema in dem/scene.py",
-                "add the missing entries",
-            )
-        ]
-
-    if etype in ("bool_type", "bool_parsing"):
-        return [
-            _problem(path, "must be true or false", value, field_text or "true or false", "write true or false")
-        ]
-
-    return [
-        _problem(
-            path,
-            err["msg"],
-            value,
-            field_text or "see the scene schema in dem/scene.py",
-            "correct the value",
-        )
-    ]
-
-
-def _raise(problems: list[str], source: str) -> None:
-    unique = list(dict.fromkeys(problems))
-    n = len(unique)
-    lines = "\n".join(f"  - {p}" for p in unique)
-    raise ConfigError(f"{source}: {n} problem{'s' if n != 1 else ''}:\n{lines}")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -1373,7 +970,7 @@ def parse_scene(
     """
     if not isinstance(data, Mapping):
         raise ConfigError(
-            f"{_source}: the scene must be a mapping of keys to values (got {_show(data)}); "
+            f"{_source}: the scene must be a mapping of keys to values (got {show(data)}); "
             "fix: start from scenes/demo_pile.yaml"
         )
     base = None if base_dir is None else str(Path(base_dir).expanduser().absolute())
@@ -1383,84 +980,12 @@ def parse_scene(
     except ValidationError as exc:
         converted = []
         for err in exc.errors(include_url=False):
-            converted.extend(_convert(err))
-        _raise(converted + problems, _source)
+            converted.extend(convert_error(err, Scene, "scene"))
+        raise_problems(converted + problems, _source)
     if problems:  # cannot happen when the model validated, but never hand back an unchecked scene
-        _raise(problems, _source)
+        raise_problems(problems, _source)
     pl.check([(scene, "")], scene.allow_implausible, _source)
     return scene
-
-
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """safe_load, except that a key given twice in one mapping is an error, not silently dropped."""
-
-    def construct_mapping(self, node, deep=False):
-        if isinstance(node, yaml.MappingNode):
-            seen = set()
-            for key_node, _ in node.value:
-                if key_node.tag == "tag:yaml.org,2002:merge":
-                    continue
-                key = self.construct_object(key_node, deep=True)
-                try:
-                    dup = key in seen
-                except TypeError:
-                    continue
-                if dup:
-                    raise yaml.constructor.ConstructorError(
-                        "while constructing a mapping",
-                        node.start_mark,
-                        f"key {key!r} is given twice",
-                        key_node.start_mark,
-                    )
-                seen.add(key)
-        return super().construct_mapping(node, deep=deep)
-
-
-def read_yaml(path: str | os.PathLike, what: str = "scene") -> tuple[Any, Path]:
-    """Read a YAML file strictly (a key given twice is an error); returns (data, absolute path).
-
-    Raises ConfigError for a missing or unreadable file, a syntax error (with file and line) or
-    an empty file.
-    """
-    p = Path(path).expanduser().absolute()
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{what} file not found: {p}; fix: check the path") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{what} file {p} cannot be read: {exc}") from None
-    try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        where = f"{p}:{mark.line + 1}:{mark.column + 1}" if mark is not None else str(p)
-        problem = ": ".join(s for s in (exc.context, exc.problem) if s)
-        if "given twice" in (exc.problem or ""):
-            raise ConfigError(f"{where}: {exc.problem}; fix: keep only one of the two entries") from None
-        raise ConfigError(
-            f"{where}: YAML syntax error: {problem}; fix: correct the YAML at that line "
-            "(indentation, a missing ':' or an unclosed bracket are the usual causes)"
-        ) from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: YAML error: {exc}") from None
-    if data is None:
-        raise ConfigError(f"{p}: the {what} file is empty; fix: start from an example in scenes/ or configs/")
-    return data, p
-
-
-def validate_model(model: type, data: Mapping[str, Any], source: str, context: dict | None = None):
-    """Validate ``data`` against the pydantic ``model`` (built from this module's field types);
-    every problem becomes one line of a single ConfigError naming the key path, the value, what
-    is allowed and the fix, as for scenes."""
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"{source}: expected a mapping of keys to values, got {_show(data)}")
-    try:
-        return model.model_validate(dict(data), context=context or {})
-    except ValidationError as exc:
-        converted = []
-        for err in exc.errors(include_url=False):
-            converted.extend(_convert(err, model))
-        _raise(converted, source)
 
 
 def load_scene(path: str | os.PathLike) -> Scene:

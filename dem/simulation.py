@@ -22,7 +22,7 @@ import numpy as np
 
 from . import deadline, jit
 from .contact.models import ContactModel
-from .errors import ConfigError, SimulationError
+from core.errors import ConfigError, SimulationError
 from .forces import ERR_NAN, ERR_OVERLAP, ERR_SPEED
 from .insertion import Inserter, Insertion, quat_to_matrix
 from .placement import padded_spheres

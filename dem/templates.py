@@ -66,7 +66,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 
 logger = logging.getLogger(__name__)
 

@@ -15,12 +15,12 @@ _ROOT = Path(__file__).resolve().parents[1]
 # Source trees whose code decides a run's numbers, and the files in them that cannot (paths
 # relative to the repository root). Everything else in the trees counts, new files included: a
 # file counted by mistake only costs a rerun, a file missed would let stale runs be reused.
-ENGINE_TREES = ("dem", "experiments")
+ENGINE_TREES = ("core", "dem", "experiments")  # core: the validation kit parses every number
 NOT_ENGINE = (
     "dem/output/",                   # CSV/Parquet/VTK writers: they write files, nothing reads them back into a result
     "dem/bench.py",                  # the benchmark case, not on any experiment's path
     "dem/runner.py",                 # `surrogate-cal simulate` (scene files); experiments do not use it
-    "dem/errors.py",                 # exception classes only
+    "core/errors.py",                # exception classes only
     "dem/deadline.py",               # a run's wall-time limit: it stops runs, a stored result never depends on it
     "dem/versions.py",               # this file: it states versions, computes nothing
     "experiments/measure/_figures.py",  # matplotlib plumbing for the PNG figures

@@ -33,21 +33,21 @@ import numpy as np
 from pydantic import Field
 
 from dem import deadline
-from dem.errors import ConfigError, SimulationError
-from dem.scene import Real, _Model
+from core.errors import ConfigError, SimulationError
+from core.validation import Model, Real
 
 from .config import ResolvedConfig, validated_value
 from .registry import ExperimentResult, register
 from .setup import finish
 
 
-class ActualTerm(_Model):
+class ActualTerm(Model):
     coef: Real = Field(0.0, description="coefficient of the parameter's actual value")
     per_condition: Real = Field(0.0, description="coefficient of value x condition")
     per_condition2: Real = Field(0.0, description="coefficient of value x condition^2")
 
 
-class AnalyticSettings(_Model):
+class AnalyticSettings(Model):
     intercept: Real = Field(0.0, description="constant term")
     linear: dict[str, Real] = Field(default_factory=dict, description="parameter name -> coefficient of x")
     quadratic: dict[str, Real] = Field(default_factory=dict, description="parameter name -> coefficient of x^2")

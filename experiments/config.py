@@ -37,25 +37,17 @@ from pydantic import Field, field_validator, model_validator
 
 from dem import coefficients as _coefficients
 from dem import plausible
-from dem.errors import ConfigError
+from core.errors import ConfigError
+from core.validation import Fraction, Int, Model, Real, Vec3, check_fractions, fail, read_yaml, validate_model
 from dem.scene import (
     BUILTIN_TEMPLATES,
     ContactModel,
-    Fraction,
     InteractionSpec,
     MaterialSpec,
     NeighborSettings,
-    Real,
     SafetySettings,
     TemplateSpec,
     TimeStepSettings,
-    check_fractions,
-    Int,
-    Vec3,
-    _fail,
-    _Model,
-    read_yaml,
-    validate_model,
 )
 
 # the interaction coefficients a parameter <pair>.<coefficient> may name (dem.coefficients)
@@ -69,7 +61,7 @@ def parameter_unit(name: str) -> str:
     return "" if c is None or c.unit == "-" else c.unit
 
 
-class ParameterRange(_Model):
+class ParameterRange(Model):
     """A calibration factor's range (actual units) and an optional label for reports."""
 
     low: Real = Field(description="lower end of the range")
@@ -79,7 +71,7 @@ class ParameterRange(_Model):
     @model_validator(mode="after")
     def _ordered(self) -> ParameterRange:
         if not self.high > self.low:
-            _fail(
+            fail(
                 "high must be > low",
                 got={"low": self.low, "high": self.high},
                 allowed="low < high",
@@ -92,7 +84,7 @@ class ParameterRange(_Model):
 SIZE_CLASSES = 5  # classes of the size-spread effect (SoilSpec.size_spread)
 
 
-class SoilSpec(_Model):
+class SoilSpec(Model):
     """The granular material under test: its material and particle mix (mass fractions)."""
 
     material: str = Field(description="material name of the particles")
@@ -108,7 +100,7 @@ class SoilSpec(_Model):
     _sums_to_one = field_validator("mixture")(classmethod(lambda cls, m: check_fractions(m)))
 
 
-class CommonConfig(_Model):
+class CommonConfig(Model):
     """The shared part of an experiment config file (everything except the experiment sections,
     which their experiments validate)."""
 

@@ -69,9 +69,9 @@ import numpy as np
 from pydantic import Field
 
 from dem import plausible as pl
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from dem.insertion import BoxRegion
-from dem.scene import Real, Vec3, _Model
+from core.validation import Model, Real, Vec3
 from dem.walls import primitives as P
 from dem.walls.motion import MotionSegment
 from dem.walls.stl import read_stl
@@ -96,14 +96,14 @@ from .setup import (
 BED_FORMAT = 1  # bump when the bed file or the way a bed is made changes
 
 
-class DraftBin(_Model):
+class DraftBin(Model):
     length: Annotated[Real, pl.LENGTH_LAB] = Field(0.6, gt=0, description="inside length along the travel direction x (m)")
     width: Annotated[Real, pl.LENGTH_LAB] = Field(0.25, gt=0, description="inside width across the travel y (m)")
     soil_depth: Annotated[Real, pl.LENGTH_LAB] = Field(0.1, gt=0, description="depth of the levelled soil bed (m)")
     material: str = Field(description="material of the bin's floor and walls")
 
 
-class DraftFill(_Model):
+class DraftFill(Model):
     packing: Real = Field(0.55, gt=0.1, lt=0.8, description="solid volume fraction assumed to size the poured mass")
     surplus: Real = Field(0.15, ge=0, le=1, description="extra fraction poured, scraped off when levelling")
     rate: Optional[Real] = Field(None, gt=0, description="pouring rate (kg/s); null = what the slab takes (10 % solid per pass of its height)")
@@ -116,11 +116,11 @@ class DraftFill(_Model):
     resettle_time: Real = Field(0.05, ge=0, description="settling after levelling and after reloading a bed (s)")
 
 
-class DraftScale(_Model):
+class DraftScale(Model):
     particles: Real = Field(1.0, gt=0, le=10, description="factor on every soil template's size (coarse particles)")
 
 
-class DraftTool(_Model):
+class DraftTool(Model):
     shape: Literal["opener", "stl"] = Field("opener", description="parametric opener, or an STL file")
     shank_width: Real = 0.02
     shank_length: Real = 0.06

@@ -42,7 +42,7 @@ import math
 
 import numpy as np
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 
 __all__ = ["rankine_kp", "coulomb_kp", "passive_force", "horizontal_draft", "ANALYTIC_KEY"]
 

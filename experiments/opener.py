@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 
 __all__ = ["OpenerGeometry", "opener_mesh", "place", "frontal_area", "TOOL_KEY"]
 

@@ -16,7 +16,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 
 _REGISTRY: dict[str, type] = {}
 

@@ -34,9 +34,9 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from dem import plausible as pl
-from dem.errors import ConfigError, MeasurementError
+from core.errors import ConfigError, MeasurementError
 from dem.insertion import CylinderRegion
-from dem.scene import Int, Real, Vec2, _fail, _Model
+from core.validation import Int, Model, Real, Vec2, fail
 from dem.walls import primitives as P
 
 from .config import ResolvedConfig
@@ -56,11 +56,11 @@ from .setup import (
 )
 
 
-class ReposeSample(_Model):
+class ReposeSample(Model):
     mass: Annotated[Real, pl.SAMPLE_MASS] = Field(0.2, gt=0, description="soil mass poured (kg)")
 
 
-class Funnel(_Model):
+class Funnel(Model):
     """A conical funnel on the vertical axis through the plate centre."""
 
     top_diameter: Annotated[Real, pl.LENGTH_LAB] = Field(0.1, gt=0, description="inner diameter at the top rim (m)")
@@ -72,7 +72,7 @@ class Funnel(_Model):
     @model_validator(mode="after")
     def _narrowing(self) -> Funnel:
         if not self.outlet_diameter < self.top_diameter:
-            _fail(
+            fail(
                 "outlet_diameter must be smaller than top_diameter",
                 got={"top_diameter": self.top_diameter, "outlet_diameter": self.outlet_diameter},
                 allowed="0 < outlet_diameter < top_diameter",
@@ -82,12 +82,12 @@ class Funnel(_Model):
         return self
 
 
-class Plate(_Model):
+class Plate(Model):
     size: Annotated[Vec2, pl.LENGTH_LAB] = Field((0.3, 0.3), description="plate side lengths along x and y (m)")
     material: str = Field(description="plate material")
 
 
-class Base(_Model):
+class Base(Model):
     """The fixed-base method: the pile forms on a disc smaller than the heap would be; the excess
     falls off its edge (and leaves the domain), so the heap's toe is the disc's rim."""
 
@@ -95,7 +95,7 @@ class Base(_Model):
     material: Optional[str] = Field(None, description="disc material; null = the plate's")
 
 
-class Fill(_Model):
+class Fill(Model):
     rate: Annotated[Real, pl.FLOW_RATE] = Field(0.5, gt=0, description="factory rate (kg/s)")
     interval: Real = Field(0.01, gt=0, description="time between factory batches (s)")
     region_height: Real = Field(0.04, gt=0, description="height of the factory cylinder (m)")
@@ -108,7 +108,7 @@ class Fill(_Model):
     speed: Annotated[Real, pl.SPEED] = Field(0.5, ge=0, description="initial downward speed of new particles (m/s)")
 
 
-class ReposeMeasure(_Model):
+class ReposeMeasure(Model):
     n_directions: Int = Field(4, ge=4, description="vertical half-planes read (>= 4, 360/n deg apart)")
     first_direction_deg: Real = Field(0.0, description="azimuth of the first half-plane (deg, 0 = +x)")
     fit_lo: Real = Field(0.2, ge=0, lt=1, description="lower end of the flank fit, fraction of pile height")
@@ -119,7 +119,7 @@ class ReposeMeasure(_Model):
     @model_validator(mode="after")
     def _window(self) -> ReposeMeasure:
         if not self.fit_lo < self.fit_hi:
-            _fail("fit_lo must be below fit_hi", got={"fit_lo": self.fit_lo, "fit_hi": self.fit_hi},
+            fail("fit_lo must be below fit_hi", got={"fit_lo": self.fit_lo, "fit_hi": self.fit_hi},
                   allowed="0 <= fit_lo < fit_hi <= 1", fix="e.g. fit_lo: 0.2, fit_hi: 0.8", sub="fit_lo")
         return self
 

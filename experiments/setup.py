@@ -16,7 +16,7 @@ from dem.insertion import Insertion
 from dem.materials import Material
 from dem.output import vtk
 from dem.output.writer import write_vtk_frame
-from dem.scene import Bool, Real, _Model
+from core.validation import Bool, Model, Real
 from dem.simulation import Safety, Simulation, TimeStep
 from dem.templates import mass_properties
 from pydantic import Field
@@ -24,7 +24,7 @@ from pydantic import Field
 from .config import ResolvedConfig
 
 
-class SettleSettings(_Model):
+class SettleSettings(Model):
     """When a granular assembly counts as settled: the kinetic energy per particle (translational +
     rotational, J) is below ``ke_per_particle`` at a check, or ``max_time`` has passed."""
 
@@ -34,7 +34,7 @@ class SettleSettings(_Model):
     max_time: Annotated[Real, pl.TIME_LAB] = Field(3.0, gt=0, description="longest settling time (s); a warning if reached")
 
 
-class OutputSettings(_Model):
+class OutputSettings(Model):
     """Output settings every virtual test has (its Settings schema derives from this)."""
 
     movie: Optional[Real] = Field(

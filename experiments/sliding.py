@@ -69,10 +69,10 @@ from typing import Annotated, Literal, Optional
 import numpy as np
 from pydantic import Field, model_validator
 
-from dem.errors import ConfigError, MeasurementError
+from core.errors import ConfigError, MeasurementError
 from dem import plausible as pl
 from dem.insertion import BoxRegion
-from dem.scene import Bool, Int, Real, Vec2, _fail, _Model
+from core.validation import Bool, Int, Model, Real, Vec2, fail
 from dem.walls import primitives as P
 from dem.walls.motion import MotionSegment
 
@@ -94,7 +94,7 @@ from .setup import (
 )
 
 
-class SlidingSample(_Model):
+class SlidingSample(Model):
     mass: Annotated[Optional[Real], pl.SAMPLE_MASS] = Field(0.1, gt=0, description="soil mass (kg); or give count")
     count: Annotated[Optional[Int], pl.COUNT] = Field(None, gt=0, description="number of particles instead of a mass")
     random_orientation: Bool = Field(True, description="random initial particle orientations")
@@ -102,19 +102,19 @@ class SlidingSample(_Model):
     @model_validator(mode="after")
     def _one(self) -> SlidingSample:
         if (self.mass is None) == (self.count is None):
-            _fail("give exactly one of mass and count", got={"mass": self.mass, "count": self.count},
+            fail("give exactly one of mass and count", got={"mass": self.mass, "count": self.count},
                   allowed="mass: kg > 0, or count: particles > 0 (set the other to null)",
                   fix="set one of the two to null")
         return self
 
 
-class SlidingPlate(_Model):
+class SlidingPlate(Model):
     length: Annotated[Real, pl.LENGTH_LAB] = Field(0.25, gt=0, description="plate length along the slope (m)")
     width: Annotated[Real, pl.LENGTH_LAB] = Field(0.2, gt=0, description="plate width across the slope (m)")
     material: str = Field(description="plate material")
 
 
-class Deposit(_Model):
+class Deposit(Model):
     size: Annotated[Vec2, pl.LENGTH_LAB] = Field((0.06, 0.06), description="factory box footprint along x and y (m)")
     bottom_height: Real = Field(0.01, ge=0, description="factory box bottom above the plate (m)")
     height: Annotated[Real, pl.LENGTH_LAB] = Field(0.05, gt=0, description="factory box height (m)")
@@ -123,7 +123,7 @@ class Deposit(_Model):
     speed: Annotated[Real, pl.SPEED] = Field(0.5, ge=0, description="initial downward speed of new particles (m/s)")
 
 
-class Tilt(_Model):
+class Tilt(Model):
     speed_deg_s: Annotated[Real, pl.TILT_RATE] = Field(2.0, gt=0, description="tilt rate where the angle is read (deg/s): the slow tilt")
     max_angle_deg: Real = Field(45.0, gt=0, lt=90, description="largest plate angle (deg)")
     fast_speed_deg_s: Optional[Real] = Field(
@@ -143,14 +143,14 @@ class Tilt(_Model):
     @model_validator(mode="after")
     def _fast_above_slow(self) -> Tilt:
         if self.fast_speed_deg_s is not None and not self.fast_speed_deg_s > self.speed_deg_s:
-            _fail(f"must be above speed_deg_s = {self.speed_deg_s:g}", got=self.fast_speed_deg_s,
+            fail(f"must be above speed_deg_s = {self.speed_deg_s:g}", got=self.fast_speed_deg_s,
                   allowed=f"fast_speed_deg_s > speed_deg_s = {self.speed_deg_s:g} (deg/s), or null for a "
                           f"single-speed tilt",
                   fix="raise fast_speed_deg_s or set it to null", sub="fast_speed_deg_s")
         return self
 
 
-class SlidingMeasure(_Model):
+class SlidingMeasure(Model):
     threshold: Optional[Real] = Field(0.002, gt=0, description="displacement threshold (m); null = one median particle diameter")
     sample_every_deg: Real = Field(0.1, gt=0, description="read-out interval (deg of tilt)")
     stop_after_deg: Real = Field(0.2, ge=0, description="tilt this far past the crossing, then stop (deg)")

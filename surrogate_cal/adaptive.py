@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import qmc
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 
 from .calibration import calibration_config, surrogate_spec, target_for
 from .doe import make_design, make_factors, to_actual

@@ -25,14 +25,14 @@ from typing import Any, Literal, Optional
 
 from pydantic import Field
 
-from dem.errors import ConfigError
-from dem.scene import Bool, Int, Real, _Model, validate_model
+from core.errors import ConfigError
+from core.validation import Bool, Int, Model, Real, validate_model
 
 from .doe import Design, make_design, make_factors
 from .sweep import Point
 
 
-class DesignSpec(_Model):
+class DesignSpec(Model):
     experiment: str = Field(description="registered experiment name")
     factors: list[str] = Field(min_length=1, description="parameter names, each with a range under parameters")
     design: dict[str, Any] = Field(description="design spec for surrogate_cal.doe.make_design")
@@ -43,13 +43,13 @@ class DesignSpec(_Model):
                           "`compare` sets its Sobol order beside it")
 
 
-class Target(_Model):
+class Target(Model):
     value: Real = Field(description="measured value")
     std: Real = Field(gt=0, description="its standard uncertainty")
     note: Optional[str] = Field(None, description="where the value comes from")
 
 
-class SearchSettings(_Model):
+class SearchSettings(Model):
     starts: Int = Field(40, ge=1, description="SLSQP starts (Latin hypercube)")
     trials: Int = Field(200, ge=0, description="Optuna trials (0 = none)")
     sampler: Literal["tpe", "cmaes"] = Field("tpe", description="Optuna sampler: tpe or cmaes")
@@ -59,12 +59,12 @@ class SearchSettings(_Model):
                                            "(one parameter set, verified on every test)")
 
 
-class ValidationSpec(_Model):
+class ValidationSpec(Model):
     design: dict[str, Any] = Field(description="held-out design for `compare`, e.g. {kind: latin_hypercube, n: 8, seed: 7}")
     seed: Int = Field(1001, ge=0, description="DEM seed of the held-out runs")
 
 
-class AdaptiveSettings(_Model):
+class AdaptiveSettings(Model):
     designs: Optional[list[str]] = Field(None, description="designs whose targets are calibrated jointly; null = all with a target")
     initial: dict[str, Any] = Field(default_factory=lambda: {"kind": "latin_hypercube", "n": 12, "seed": 3},
                                     description="space-filling start design over the union of the designs' factors")
@@ -76,7 +76,7 @@ class AdaptiveSettings(_Model):
     candidates: Int = Field(4096, ge=64, description="Sobol candidates scored per round")
 
 
-class CalibrationConfig(_Model):
+class CalibrationConfig(Model):
     store: str = Field("results.sqlite", description="results store file, relative to the output folder")
     workers: Optional[Int] = Field(None, ge=1, description="worker processes; null = CPU count")
     scheduler: Optional[str] = Field(None, description="Dask scheduler address; null = local workers")

@@ -280,7 +280,7 @@ def cmd_demo(args) -> int:
     """The model-vs-measurement loop on a shipped data set with a hidden effect (docs/model_loop.md)."""
     import time
 
-    from dem.errors import ConfigError
+    from core.errors import ConfigError
     from experiments.config import load_config
     from surrogate_cal.model_fit import store_path
     from surrogate_cal.store import ResultsStore
@@ -342,7 +342,7 @@ def cmd_run(args) -> int:
     if args.measurements:
         return cmd_run_measurements(args, raw)
     if args.add_effect:
-        from dem.errors import ConfigError
+        from core.errors import ConfigError
 
         raise ConfigError("--add-effect: needs --measurements FILE (effects are calibrated against measurements)")
     with _progress() as prog:
@@ -614,7 +614,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from dem.errors import ConfigError, MeasurementError, SimulationError, StoreError
+    from core.errors import ConfigError, MeasurementError, SimulationError, StoreError
 
     parser = build_parser()
     args = parser.parse_args(argv)

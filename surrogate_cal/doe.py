@@ -53,7 +53,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 
 __all__ = [
     "Factor", "Design", "make_factors", "to_actual", "to_coded",

@@ -123,7 +123,8 @@ import numpy as np
 import yaml
 from pydantic import BaseModel
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
+from core.validation import read_text
 from experiments.config import parameter_names, resolve
 from experiments.registry import experiment_names, get_experiment
 
@@ -452,12 +453,7 @@ class _Checker:
 
 
 def _read_rows(path: Path, problems: _Problems) -> tuple[int, list[str], list[tuple[int, list[str]]]]:
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise ConfigError(f"measurements file not found: {path}; fix: check the path") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"measurements file {path} cannot be read: {exc}; fix: save it as UTF-8 CSV") from None
+    text = read_text(path, "measurements", encoding="utf-8-sig", fix="save it as UTF-8 CSV")
     reader = csv.reader(text.splitlines(keepends=True))
     header: list[str] | None = None
     header_line = 0

@@ -60,18 +60,18 @@ from typing import Any, Optional
 import numpy as np
 from pydantic import Field
 
-from dem.errors import ConfigError
-from dem.scene import Int, Real, _Model, validate_model
+from core.errors import ConfigError
+from core.validation import Int, Model, Real, validate_model
 
 Z95 = 1.959963984540054
 
 
-class RangeSpec(_Model):
+class RangeSpec(Model):
     low: Real = Field(description="lower end")
     high: Real = Field(description="upper end")
 
 
-class ModelSection(_Model):
+class ModelSection(Model):
     factors: list[str] = Field(min_length=1, description="parameters calibrated against the measurements")
     effects: list[str] = Field(default_factory=list, description="switched-on effects (dem.effects)")
     candidates: Optional[list[str]] = Field(None, description="effects diagnose may propose (null = all not on)")

@@ -36,7 +36,7 @@ def sweep_stage(raw: dict, preset: str | None, out: str | os.PathLike, designs=N
     names = list(cal.designs) if not designs else list(designs)
     unknown = [n for n in names if n not in cal.designs]
     if unknown:
-        from dem.errors import ConfigError
+        from core.errors import ConfigError
 
         raise ConfigError(f"--design {unknown}: not in calibration.designs; allowed: {', '.join(cal.designs)}")
     store = ResultsStore(Path(out) / cal.store)
@@ -81,7 +81,7 @@ def design_data(raw: dict, preset: str | None, out, name: str):
         text = f"{name}: " + stale_message(store.path, stale, store.engine_version, store.reuse_stale_runs,
                                            "leaving them out of the fit (run the sweep again to replace them)")
         if not rows:
-            from dem.errors import ConfigError
+            from core.errors import ConfigError
 
             raise ConfigError(f"design {text}")
         warnings.append(text)
@@ -157,7 +157,7 @@ def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int | N
     ``search.joint`` also all designs at once (the union of their factors, every target): SLSQP
     multistart and Optuna on the surrogates. Each result: ``{"responses": {design: experiment},
     "targets", "solutions", "identifiability"}``; a per-design solution also has ``predicted``."""
-    from dem.errors import ConfigError
+    from core.errors import ConfigError
 
     from .calibration import target_for
     from .doe import make_factors

@@ -91,7 +91,7 @@ def optuna_search(predictors, targets, names: list[str], trials: int = 200, seed
     samplers = {"tpe": lambda: optuna.samplers.TPESampler(seed=seed),
                 "cmaes": lambda: optuna.samplers.CmaEsSampler(seed=seed)}
     if sampler not in samplers:
-        from dem.errors import ConfigError
+        from core.errors import ConfigError
 
         raise ConfigError(f"search.sampler: {sampler!r} is not allowed; allowed: {', '.join(samplers)}")
     if storage is not None:  # a stored study resumes only for the same problem (its trial values stay true)

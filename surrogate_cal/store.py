@@ -16,7 +16,7 @@ store at once never run the same point twice: the second waits for the first one
 
 Damage and a full disk: the file is checked on open (``PRAGMA quick_check``); a damaged file, a
 file that is not a store, a full disk or a database locked for longer than the timeout raise a
-`dem.errors.StoreError` naming the file, what happened, what was kept and the fix. A write that
+`core.errors.StoreError` naming the file, what happened, what was kept and the fix. A write that
 fails leaves no partial row (each write is one statement in one transaction).
 
 Every run records the `dem.versions.engine_version` of the process that made it. A stored run
@@ -51,7 +51,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
 
-from dem.errors import StoreError
+from core.errors import StoreError
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (

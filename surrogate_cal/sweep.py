@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from dem.deadline import check_limit
-from dem.errors import ConfigError
+from core.errors import ConfigError
 
 from .store import BUSY, CLAIMED, HEARTBEAT_SECONDS, LEASE_SECONDS, ResultsStore, new_owner, run_key, stale_message
 

@@ -29,16 +29,16 @@ from typing import Any, Optional
 import numpy as np
 from pydantic import Field
 
-from dem.errors import ConfigError
-from dem.scene import Int, Real, _Model, read_yaml, validate_model
+from core.errors import ConfigError
+from core.validation import Int, Model, Real, read_yaml, validate_model
 
 
-class Noise(_Model):
+class Noise(Model):
     sd: Real = Field(0.0, ge=0, description="absolute noise sd per reading")
     rel: Real = Field(0.0, ge=0, description="relative noise sd per reading")
 
 
-class Truth(_Model):
+class Truth(Model):
     preset: Optional[str] = Field(None, description="preset of the DEM runs")
     set: dict[str, Any] = Field(default_factory=dict, description="dotted name -> truth value")
     replicates: Int = Field(3, ge=1, description="readings per row")

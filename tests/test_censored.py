@@ -119,7 +119,7 @@ def test_model_fit_with_censored_dem_runs_recovers_the_truth(tmp_path, capsys):
 def test_synth_refuses_censored_runs_with_the_rows_and_the_fix(tmp_path):
     import yaml
 
-    from dem.errors import ConfigError
+    from core.errors import ConfigError
     from experiments.config import load_config
     from surrogate_cal.synth import synthesize
 

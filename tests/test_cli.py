@@ -93,7 +93,7 @@ def test_bench_tiles_and_kernel_profile(capsys):
     in Z-order); --kernels times every kernel of a step; a size that is neither <= 3000 nor a
     multiple of 3000 is refused naming the allowed sizes."""
     from dem.bench import tile_counts
-    from dem.errors import ConfigError
+    from core.errors import ConfigError
 
     assert tile_counts(3000) == (1, 1) and tile_counts(30000) == (2, 5) and tile_counts(300000) == (10, 10)
     with pytest.raises(ConfigError, match="multiple of 3000"):

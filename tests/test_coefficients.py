@@ -10,7 +10,7 @@ import pytest
 
 from dem import coefficients as C
 from dem import materials as M
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from dem.scene import InteractionSpec
 from experiments import config as X
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from dem.errors import ConfigError, MeasurementError
+from core.errors import ConfigError, MeasurementError
 from dem.walls.stl import write_stl
 from experiments.config import load_config, resolve
 from experiments.draft import DraftSettings, DraftTool, bed_key, pass_plan, tool_mesh

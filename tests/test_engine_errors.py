@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dem.contact.models import ContactModel
-from dem.errors import ConfigError, SimulationError
+from core.errors import ConfigError, SimulationError
 from dem.insertion import BoxRegion, Insertion
 from dem.materials import Interaction, Material
 from dem.simulation import Safety, Simulation, TimeStep

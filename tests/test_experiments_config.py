@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from experiments import experiment_names, get_experiment
 from experiments.config import get_value, load_config, parameter_names, parse_assignment, resolve
 from surrogate_cal.cli import main

@@ -124,14 +124,14 @@ def test_cli_replicates(tmp_path, capsys):
 
 
 def test_a_heap_too_small_to_read_is_a_measurement_error():
-    from dem.errors import MeasurementError
+    from core.errors import MeasurementError
 
     with pytest.raises(MeasurementError, match=r"repose \(seed 1\): the pile cannot be read.*Pour more soil"):
         run_experiment(PAPER, "repose", "fast", (("experiments.repose.sample.mass", 0.004),), 1)
 
 
 def test_deposit_larger_than_the_plate_is_refused():
-    from dem.errors import ConfigError
+    from core.errors import ConfigError
 
     with pytest.raises(ConfigError, match=r"experiments.sliding.deposit.size.*larger than the plate"):
         run_experiment(PAPER, "sliding", "fast", (("experiments.sliding.deposit.size", [0.5, 0.05]),), 1)

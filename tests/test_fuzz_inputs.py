@@ -2,7 +2,7 @@
 presets, ``--set`` assignments, measurement CSVs, scene YAML and STL files.
 
 Property: the loader either returns a valid result or raises the project's own error
-(`dem.errors.SurrogateCalError`: ConfigError for input) whose message names the file (and, for a
+(`core.errors.SurrogateCalError`: ConfigError for input) whose message names the file (and, for a
 changed key, a part of its key path); never another exception (a traceback), never a hang.
 
 The default suite runs ``SURROGATE_CAL_FUZZ_EXAMPLES`` examples per input kind (default 40, with a
@@ -25,8 +25,9 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from dem.errors import SurrogateCalError  # noqa: E402
-from dem.scene import parse_scene, read_yaml  # noqa: E402
+from core.errors import SurrogateCalError  # noqa: E402
+from core.validation import read_yaml  # noqa: E402
+from dem.scene import parse_scene
 from dem.walls.stl import read_stl  # noqa: E402
 from experiments import get_experiment  # noqa: E402
 from experiments.config import load_config, parse_assignment, resolve, set_value  # noqa: E402

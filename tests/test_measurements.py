@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from experiments.config import load_config
 from surrogate_cal.measurements import (
     ALIASES,

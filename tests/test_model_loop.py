@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from dem.effects import effect_names, get_effect
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from experiments.config import load_config
 from surrogate_cal.cli import main
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from surrogate_cal.model_fit import model_section, signature_seeds
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from dem.walls.primitives import mesh
 from dem.walls.stl import read_stl, triangle_areas, triangle_normals, write_stl
 from experiments.earth_pressure import coulomb_kp, horizontal_draft, passive_force, rankine_kp

@@ -6,8 +6,9 @@ import os
 
 import pytest
 
-from dem.errors import ConfigError
-from dem.scene import load_scene, parse_scene, read_yaml
+from core.errors import ConfigError
+from core.validation import read_yaml
+from dem.scene import load_scene, parse_scene
 from experiments import get_experiment
 from experiments.config import load_config, resolve
 from surrogate_cal.store import ResultsStore

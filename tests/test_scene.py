@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from dem.scene import WALL_KINDS, MeshWall, RectangleWall, Scene, load_scene, parse_scene
 
 DEMO = Path(__file__).resolve().parents[1] / "scenes" / "demo_pile.yaml"

@@ -16,7 +16,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from experiments import get_experiment
 from experiments.config import load_config, resolve
 from experiments.run import run_experiment

@@ -12,7 +12,7 @@ import pytest
 
 import dem.jit
 import dem.versions
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from dem.versions import engine_files, engine_version
 from surrogate_cal.store import REUSE_STALE_ENV, ResultsStore
 from surrogate_cal.sweep import run_sweep

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from dem.walls.stl import read_stl, triangle_normals, write_stl
 
 FUNNEL_SCRIPT = Path(__file__).resolve().parents[1] / "tools" / "liggghts" / "make_funnel_stl.py"

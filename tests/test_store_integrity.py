@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from dem.errors import RunTimeLimitError, StoreError
+from core.errors import RunTimeLimitError, StoreError
 from surrogate_cal import store as store_mod
 from surrogate_cal.store import BUSY, CLAIMED, DONE, ResultsStore
 from surrogate_cal.sweep import plan, run_sweep
@@ -128,7 +128,7 @@ def test_the_wall_time_limit_comes_from_the_calibration_section(tmp_path):
     vals, summ = run_values(raw, None, ResultsStore(tmp_path / "r.sqlite"), points(2), workers=2)
     assert vals == [None, None] and summ.failed == 2
     raw["calibration"]["max_run_seconds"] = -1
-    from dem.errors import ConfigError
+    from core.errors import ConfigError
 
     with pytest.raises(ConfigError, match="max_run_seconds"):
         run_values(raw, None, ResultsStore(tmp_path / "r.sqlite"), points(2), workers=1)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.stats import qmc
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from surrogate_cal.sensitivity import sobol_indices
 from surrogate_cal.surrogates import make_surrogate
 from surrogate_cal.surrogates.pce import PCE, basis, multi_indices

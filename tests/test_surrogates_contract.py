@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.stats import qmc
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from surrogate_cal.surrogates import make_surrogate, surrogate_kinds
 
 KINDS = surrogate_kinds()

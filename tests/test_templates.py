@@ -10,7 +10,7 @@ import pytest
 from scipy import integrate
 from scipy.spatial.transform import Rotation
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from dem.templates import (
     BUILTIN_TEMPLATES,
     ClumpTemplate,

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from dem.walls.elements import DISC, FRUSTUM, GEO_WIDTH, PLANE, RECT, TRIANGLE
 from dem.walls.stl import triangle_areas, triangle_normals
 from dem.walls.tessellate import (

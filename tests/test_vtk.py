@@ -10,7 +10,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from dem.output.vtk import write_mesh, write_particles, write_pvd, write_series
 
 # ----------------------------------------------------------------------------------------------

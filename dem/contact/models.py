@@ -14,7 +14,7 @@ from __future__ import annotations
 import difflib
 from dataclasses import dataclass
 
-from ..errors import ConfigError
+from core.errors import ConfigError
 
 # kernel constants: compiled code reads the values below (see dem/jit.py, cache key)
 NORMAL_MODELS = {"hertz": 0}

@@ -6,7 +6,7 @@ import difflib
 from dataclasses import dataclass, field
 from typing import Callable, Mapping
 
-from ..errors import ConfigError
+from core.errors import ConfigError
 
 _EFFECTS: dict[str, "Effect"] = {}
 

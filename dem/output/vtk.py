@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 
 __all__ = ["write_particles", "write_mesh", "write_pvd", "write_series"]
 

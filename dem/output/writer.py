@@ -32,7 +32,7 @@ def _write_table(path: Path, table: dict[str, np.ndarray], fmt: str) -> None:
             pd.DataFrame(table).to_parquet(path.with_suffix(".parquet"), index=False)
             return
         except ImportError as exc:  # pyarrow missing
-            from ..errors import ConfigError
+            from core.errors import ConfigError
 
             raise ConfigError(
                 "outputs.format: 'parquet' needs pyarrow; install it with `pip install pyarrow` "

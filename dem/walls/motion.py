@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import prange
 
-from ..errors import ConfigError
+from core.errors import ConfigError
 from ..integrate_math import quat_matrix, quat_mul, quat_rotate_vec, quat_turn
 from ..jit import kernel, parallel_kernel
 from .elements import DIR_SLOTS, POINT_SLOTS

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ConfigError
+from core.errors import ConfigError
 from .elements import DISC, FRUSTUM, GEO_WIDTH, PLANE, RECT, TRIANGLE
 from .motion import MotionSegment, check_segments
 

@@ -20,7 +20,7 @@ from typing import NoReturn
 
 import numpy as np
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 
 __all__ = ["read_stl", "write_stl", "triangle_normals", "triangle_areas"]
 

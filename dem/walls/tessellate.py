@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dem.errors import ConfigError
+from core.errors import ConfigError
 from dem.walls.elements import DISC, FRUSTUM, GEO_WIDTH, PLANE, RECT, TRIANGLE, TYPE_NAMES
 
 __all__ = [

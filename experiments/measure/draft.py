@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dem.errors import MeasurementError
+from core.errors import MeasurementError
 
 from ._figures import pyplot, save_png
 

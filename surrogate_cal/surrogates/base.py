@@ -23,8 +23,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from dem.errors import ConfigError
-from dem.scene import _Model, validate_model
+from core.errors import ConfigError
+from core.validation import Model, validate_model
 
 _REGISTRY: dict[str, type["Surrogate"]] = {}
 
@@ -32,10 +32,10 @@ _REGISTRY: dict[str, type["Surrogate"]] = {}
 class Surrogate:
     kind: ClassVar[str] = ""
 
-    class Settings(_Model):
+    class Settings(Model):
         pass
 
-    def __init__(self, settings: "_Model | None" = None):
+    def __init__(self, settings: "Model | None" = None):
         self.settings = settings if settings is not None else self.Settings()
         self.names: tuple[str, ...] = ()
 

@@ -13,7 +13,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from dem.scene import Int, Real
+from core.validation import Int, Real
 
 from .base import Surrogate, register_surrogate
 

@@ -24,7 +24,7 @@ from pydantic import Field
 from scipy.linalg import solve_triangular
 from sklearn.linear_model import lars_path
 
-from dem.scene import Int, Real, _Model
+from core.validation import Int, Model, Real
 
 from .base import Surrogate, register_surrogate
 
@@ -123,7 +123,7 @@ def _lars_select(Psi: np.ndarray, y: np.ndarray) -> np.ndarray:
 class PCE(Surrogate):
     kind = "pce"
 
-    class Settings(_Model):
+    class Settings(Model):
         degree: Int = Field(3, ge=1, description="maximum total polynomial degree of the basis terms")
         q_norm: Real = Field(1.0, gt=0, le=1, description="hyperbolic truncation: keep terms with "
                              "(sum a_i^q)^(1/q) <= degree; 1 = total degree, smaller drops interactions")

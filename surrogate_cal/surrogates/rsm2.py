@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from dem.scene import Bool, Real
+from core.validation import Bool, Real
 
 from ..rsm import fit_rsm
 from .base import Surrogate, register_surrogate
