@@ -87,17 +87,17 @@ __all__ = [
     "TANGENTIAL_MODELS",
     "ROLLING_MODELS",
     "Domain",
-    "ContactModel",
+    "ContactSpec",
     "TimeStepSettings",
     "NeighborSettings",
     "SafetySettings",
     "MaterialSpec",
     "InteractionSpec",
     "TemplateSpec",
-    "BoxRegion",
-    "CylinderRegion",
+    "BoxRegionSpec",
+    "CylinderRegionSpec",
     "InsertionSpec",
-    "MotionSegment",
+    "MotionSpec",
     "PlaneWall",
     "RectangleWall",
     "DiscWall",
@@ -105,7 +105,7 @@ __all__ = [
     "CylinderWall",
     "ConeWall",
     "MeshWall",
-    "OutputSettings",
+    "OutputSpec",
     "Scene",
     "load_scene",
     "parse_scene",
@@ -173,7 +173,7 @@ class Domain(Model):
         return all(self.lower[i] <= lower[i] and upper[i] <= self.upper[i] for i in range(3))
 
 
-class ContactModel(Model):
+class ContactSpec(Model):
     """Contact sub-models chosen by name; the engine combines them into one pair function."""
 
     normal: Literal[NORMAL_MODELS] = Field("hertz", description="normal force law")
@@ -221,7 +221,7 @@ class SafetySettings(Model):
     max_speed: Annotated[Real, pl.Plausible(1e-3, 1e3, "m/s", "a speed limit")] = Field(50.0, gt=0, description="largest particle speed (m/s)")
 
 
-class OutputSettings(Model):
+class OutputSpec(Model):
     interval: Optional[Real] = Field(
         None, gt=0, description="time between particle-state snapshots (s); null = final state only"
     )
@@ -320,13 +320,13 @@ class TemplateSpec(Model):
 # --------------------------------------------------------------------------------------------------
 
 
-class BoxRegion(Model):
+class BoxRegionSpec(Model):
     kind: Literal["box"]
     lower: Vec3 = Field(description="lower corner (m)")
     upper: Vec3 = Field(description="upper corner (m)")
 
     @model_validator(mode="after")
-    def _check_order(self) -> BoxRegion:
+    def _check_order(self) -> BoxRegionSpec:
         bad = [ax for ax, lo, hi in zip("xyz", self.lower, self.upper) if hi <= lo]
         if bad:
             fail(
@@ -342,7 +342,7 @@ class BoxRegion(Model):
         return self.lower, self.upper
 
 
-class CylinderRegion(Model):
+class CylinderRegionSpec(Model):
     """Vertical cylinder (axis along z) from center[2] up to center[2] + height."""
 
     kind: Literal["cylinder"]
@@ -355,7 +355,7 @@ class CylinderRegion(Model):
         return (c[0] - r, c[1] - r, c[2]), (c[0] + r, c[1] + r, c[2] + self.height)
 
 
-Region = Annotated[Union[BoxRegion, CylinderRegion], Field(discriminator="kind")]
+Region = Annotated[Union[BoxRegionSpec, CylinderRegionSpec], Field(discriminator="kind")]
 
 
 class InsertionSpec(Model):
@@ -395,7 +395,7 @@ class InsertionSpec(Model):
 # --------------------------------------------------------------------------------------------------
 
 
-class MotionSegment(Model):
+class MotionSpec(Model):
     """Rigid motion during [start, end): translation plus rotation about an axis through `center`.
 
     The axis point is `center` at time `start` and moves with `velocity`; the wall turns at
@@ -409,7 +409,7 @@ class MotionSegment(Model):
     center: Vec3 = Field((0.0, 0.0, 0.0), description="a point on the rotation axis at time start (m)")
 
     @model_validator(mode="after")
-    def _end_after_start(self) -> MotionSegment:
+    def _end_after_start(self) -> MotionSpec:
         if not self.end > self.start:
             fail(
                 f"must be > start ({fmt_num(self.start)} s)",
@@ -427,7 +427,7 @@ class _WallBase(Model):
     reference_point: Vec3 = Field(
         (0.0, 0.0, 0.0), description="point the recorded wall torque is taken about (m); moves with the wall"
     )
-    motion: list[MotionSegment] = Field(
+    motion: list[MotionSpec] = Field(
         default_factory=list, description="motion segments in time order, non-overlapping"
     )
 
@@ -664,7 +664,7 @@ class Scene(Model):
     duration: Real = Field(gt=0, description="simulated time (s)")
     gravity: Vec3 = Field((0.0, 0.0, -9.81), description="gravitational acceleration (m/s2)")
     domain: Domain = Field(description="simulation box (m)")
-    contact: ContactModel = Field(default_factory=ContactModel, description="contact sub-models")
+    contact: ContactSpec = Field(default_factory=ContactSpec, description="contact sub-models")
     time_step: TimeStepSettings = Field(default_factory=TimeStepSettings, description="time step")
     neighbor: NeighborSettings = Field(default_factory=NeighborSettings, description="neighbour list")
     safety: SafetySettings = Field(default_factory=SafetySettings, description="stability limits")
@@ -675,7 +675,7 @@ class Scene(Model):
     templates: dict[str, TemplateSpec] = Field(default_factory=dict, description="template name -> shape")
     insertions: list[InsertionSpec] = Field(default_factory=list, description="particle insertions")
     walls: list[Wall] = Field(default_factory=list, description="walls")
-    outputs: OutputSettings = Field(default_factory=OutputSettings, description="what to write")
+    outputs: OutputSpec = Field(default_factory=OutputSpec, description="what to write")
     allow_implausible: list[str] = Field(
         default_factory=list, description="dotted keys whose values may lie outside their plausible range "
                                           "(dem.plausible); 'section.*' for a whole section")
@@ -732,14 +732,14 @@ class Scene(Model):
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict of lists, str, float, int, bool and None that parse_scene reads back."""
-        return _plain(self.model_dump(mode="python"))
+        return _yaml_safe(self.model_dump(mode="python"))
 
 
-def _plain(obj: Any) -> Any:
+def _yaml_safe(obj: Any) -> Any:
     if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
+        return {str(k): _yaml_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
+        return [_yaml_safe(v) for v in obj]
     return obj
 
 

@@ -23,7 +23,7 @@ NOT_ENGINE = (
     "core/errors.py",                # exception classes only
     "dem/deadline.py",               # a run's wall-time limit: it stops runs, a stored result never depends on it
     "dem/versions.py",               # this file: it states versions, computes nothing
-    "experiments/measure/_figures.py",  # matplotlib plumbing for the PNG figures
+    "core/figures.py",               # matplotlib plumbing for the PNG figures
 )
 
 

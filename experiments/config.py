@@ -41,7 +41,7 @@ from core.errors import ConfigError
 from core.validation import Fraction, Int, Model, Real, Vec3, check_fractions, fail, read_yaml, validate_model
 from dem.scene import (
     BUILTIN_TEMPLATES,
-    ContactModel,
+    ContactSpec,
     InteractionSpec,
     MaterialSpec,
     NeighborSettings,
@@ -108,7 +108,7 @@ class CommonConfig(Model):
     seed: Int = Field(1, ge=0, description="default random seed")
     threads: Optional[Int] = Field(None, ge=1, description="worker threads; null = automatic")
     gravity: Vec3 = Field((0.0, 0.0, -9.81), description="gravity (m/s2)")
-    contact: ContactModel = Field(default_factory=ContactModel, description="contact sub-models")
+    contact: ContactSpec = Field(default_factory=ContactSpec, description="contact sub-models")
     time_step: TimeStepSettings = Field(default_factory=TimeStepSettings, description="time step")
     neighbor: NeighborSettings = Field(default_factory=NeighborSettings, description="neighbour list")
     safety: SafetySettings = Field(default_factory=SafetySettings, description="stability limits")

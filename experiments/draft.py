@@ -84,7 +84,7 @@ from .setup import (
     OutputSettings,
     SettleOutcome,
     SettleSettings,
-    build_simulation,
+    lab_simulation,
     finish,
     run_until_settled,
     settle_warning,
@@ -221,7 +221,7 @@ def make_bed(cfg: ResolvedConfig, seed: int, threads=None, progress=None) -> dic
     rho = cfg.common.materials[cfg.common.soil.material].density
     top = b.soil_depth + f.gap + f.height
     margin = 0.05
-    sim = build_simulation(cfg, ((-margin, -0.5 * b.width - margin, -margin),
+    sim = lab_simulation(cfg, ((-margin, -0.5 * b.width - margin, -margin),
                                  (b.length + margin, 0.5 * b.width + margin, top + margin)), seed, threads, scale)
     _bin_walls(sim, b, top)
     mass = b.length * b.width * b.soil_depth * f.packing * rho * (1.0 + f.surplus)
@@ -299,7 +299,7 @@ def build_pass(cfg: ResolvedConfig, seed: int, bed: dict, tool: np.ndarray, thre
     t_h = float(tool[..., 2].max())
     top = b.soil_depth - s.depth + t_h + 0.05
     margin = 0.05
-    sim = build_simulation(cfg, ((-margin, -0.5 * b.width - margin, -margin),
+    sim = lab_simulation(cfg, ((-margin, -0.5 * b.width - margin, -margin),
                                  (b.length + margin, 0.5 * b.width + margin, top + margin)), seed, threads,
                            s.scale.particles)
     _bin_walls(sim, b, top)

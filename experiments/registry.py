@@ -49,16 +49,16 @@ def get_experiment(name: str):
     return _REGISTRY[name]()
 
 
-def _plain(x: Any) -> Any:
+def _json_safe(x: Any) -> Any:
     """JSON-safe copy: tuples -> lists, numpy scalars/arrays -> Python, NaN -> None."""
     if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
+        return {str(k): _json_safe(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
+        return [_json_safe(v) for v in x]
     if isinstance(x, np.ndarray):
-        return _plain(x.tolist())
+        return _json_safe(x.tolist())
     if isinstance(x, np.generic):
-        return _plain(x.item())
+        return _json_safe(x.item())
     if isinstance(x, float) and not math.isfinite(x):
         return None
     if isinstance(x, Path):
@@ -91,7 +91,7 @@ class ExperimentResult:
     censored_above: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return _plain(asdict(self))
+        return _json_safe(asdict(self))
 
     def to_json(self, indent: int | None = None) -> str:
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)

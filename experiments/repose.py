@@ -45,7 +45,7 @@ from .registry import ExperimentResult, register
 from .setup import (
     SettleSettings,
     OutputSettings,
-    build_simulation,
+    lab_simulation,
     finish,
     movie_recorder,
     run_until_settled,
@@ -158,7 +158,7 @@ class Repose:
         lower = (-hx, -hy, -0.02)
         z_region = s.fill.region_bottom if s.fill.region_bottom is not None else z_top + 0.002
         upper = (hx, hy, max(z_top, z_region + s.fill.region_height) + 0.03)
-        sim = build_simulation(cfg, (lower, upper), seed, threads)
+        sim = lab_simulation(cfg, (lower, upper), seed, threads)
         if s.base is not None:
             sim.add_wall(P.disc("plate", s.base.material or s.plate.material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0),
                                 s.base.radius))

@@ -43,7 +43,7 @@ class OutputSettings(Model):
     vtk: Bool = Field(True, description="write the test's end states (settled, final) as VTK files")
 
 
-def build_simulation(cfg: ResolvedConfig, domain, seed: int, threads: int | None = None,
+def lab_simulation(cfg: ResolvedConfig, domain, seed: int, threads: int | None = None,
                      template_scale: float = 1.0) -> Simulation:
     """A Simulation with the config's materials, interactions, contact model, time step and the
     soil's templates, each scaled by ``template_scale`` (a coarse-particle test such as the soil
@@ -107,7 +107,7 @@ def soil_insertion(cfg: ResolvedConfig, name: str, region, mass: float | None, r
                    interval: float, velocity=(0.0, 0.0, 0.0), start: float = 0.0, count: int | None = None,
                    random_orientation: bool = True, template_scale: float = 1.0) -> Insertion:
     """Insert ``mass`` kg (or ``count`` particles) of the soil mix into ``region`` at ``rate_kg_s``
-    (None = all at once); ``template_scale`` as given to `build_simulation`."""
+    (None = all at once); ``template_scale`` as given to `lab_simulation`."""
     c = cfg.common
     rate = None
     if rate_kg_s is not None:

@@ -83,7 +83,7 @@ from .setup import (
     SettleSettings,
     OutputSettings,
     advance,
-    build_simulation,
+    lab_simulation,
     finish,
     movie_recorder,
     run_until_settled,
@@ -191,7 +191,7 @@ class Sliding:
         rise = L * math.sin(math.radians(s.tilt.max_angle_deg))
         lower = (-0.5 * L - 0.1, -0.5 * W - 0.03, -0.05)
         upper = (0.5 * L + 0.03, 0.5 * W + 0.03, rise + top + 0.05)
-        sim = build_simulation(cfg, (lower, upper), seed, threads)
+        sim = lab_simulation(cfg, (lower, upper), seed, threads)
         sim.add_wall(P.rectangle("plate", s.plate.material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (L, W)))
         region = BoxRegion((-0.5 * d.size[0], -0.5 * d.size[1], d.bottom_height), (0.5 * d.size[0], 0.5 * d.size[1], top))
         ins = soil_insertion(cfg, "factory", region, s.sample.mass, d.rate,

@@ -178,7 +178,7 @@ def write_adaptive_report(out, res: dict, provenance: dict) -> Path:
 
     import pandas as pd
 
-    from experiments.measure._figures import pyplot, save_png
+    from core.figures import pyplot, save_png
 
     from .html_parts import esc, named_values, page_head, provenance_section, table
 

@@ -72,7 +72,7 @@ def verdicts(result: dict) -> list[str]:
 
 
 def _plots(result: dict, out: Path) -> list[tuple[str, str]]:
-    from experiments.measure._figures import pyplot, save_png
+    from core.figures import pyplot, save_png
 
     plt = pyplot()
     files = []

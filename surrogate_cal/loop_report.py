@@ -83,7 +83,7 @@ def _rows_frame(fit: dict) -> pd.DataFrame:
 
 
 def _plots(fit: dict, versions: list[dict], effects: list[dict] | None, out: Path) -> list[tuple[str, str]]:
-    from experiments.measure._figures import pyplot, save_png
+    from core.figures import pyplot, save_png
 
     plt = pyplot()
     files = []

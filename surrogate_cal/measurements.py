@@ -147,7 +147,7 @@ ALIASES: dict[str, Alias] = {
         {"repose": "experiments.repose.sample.mass", "sliding": "experiments.sliding.sample.mass"}, 1e-3, "g -> kg"
     ),
     "outlet_diameter_mm": Alias({"repose": "experiments.repose.funnel.outlet_diameter"}, 1e-3, "mm -> m"),
-    # the repose test pours onto a square plate; a disc base (base.radius) does not exist yet
+    # the fixed-base method's disc (experiments.repose.base, null = the square plate)
     "base_radius_mm": Alias({"repose": "experiments.repose.base.radius"}, 1e-3, "mm -> m"),
     "tilt_speed_deg_s": Alias({"sliding": "experiments.sliding.tilt.speed_deg_s"}, 1.0, "deg/s"),
     "speed_kmh": Alias({"draft": "experiments.draft.speed_kmh"}, 1.0, "km/h"),

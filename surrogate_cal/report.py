@@ -51,7 +51,7 @@ def _plots(name: str, fit, design, out: Path, solution: dict | None = None,
            target: dict | None = None) -> list[tuple[str, str]]:
     """(file, caption) pairs: predicted vs actual and a contour plot per significant factor pair,
     the other factors held at the best solution (or at their centres without one)."""
-    from experiments.measure._figures import pyplot, save_png
+    from core.figures import pyplot, save_png
 
     from .doe import to_coded
 

@@ -79,7 +79,7 @@ def validate(raw: dict, preset: str | None, measurements_path: str | os.PathLike
 def _write(out: Path, result: dict) -> None:
     import pandas as pd
 
-    from experiments.measure._figures import pyplot, save_png
+    from core.figures import pyplot, save_png
 
     df = pd.DataFrame([{k: r[k] for k in ("line", "test", "quantity", "condition_text", "measured", "measured_sigma",
                                           "simulated_mean", "simulated_sd", "relative_error", "z", "failed")}

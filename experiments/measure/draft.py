@@ -34,7 +34,7 @@ import numpy as np
 
 from core.errors import MeasurementError
 
-from ._figures import pyplot, save_png
+from core.figures import pyplot, save_png
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._figures import pyplot, save_png
+from core.figures import pyplot, save_png
 
 MIN_FLANK_BINS = 3
 MIN_HEIGHT_DIAMETERS = 3.0

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._figures import pyplot, save_png
+from core.figures import pyplot, save_png
 
 
 @dataclass(frozen=True)

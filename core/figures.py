@@ -1,4 +1,4 @@
-"""Shared plotting plumbing for the measurement figures (headless matplotlib, PNG files)."""
+"""Plotting plumbing shared by every figure of the project (headless matplotlib, PNG files)."""
 
 from __future__ import annotations
 
