@@ -79,7 +79,7 @@ from dem.walls.stl import read_stl
 from .config import ResolvedConfig
 from .measure.draft import furrow, plot_force, plot_furrow, plot_views, steady_force, surface_profile
 from .opener import OpenerGeometry, opener_mesh
-from .registry import register
+from .registry import ConditionAlias, register
 from .setup import (
     OutputSettings,
     SettleOutcome,
@@ -330,6 +330,8 @@ class Draft:
     quantity = "draft_force"
     unit = "N"
     Settings = DraftSettings
+    # lab-unit names of its conditions, for measurements CSVs (surrogate_cal.measurements)
+    aliases = {"speed_kmh": ConditionAlias("speed_kmh", 1.0, "km/h", "tool speed of the draft test")}
 
     def run(self, cfg: ResolvedConfig, seed: int, out: Path | None = None, progress=None,
             threads: int | None = None):

@@ -2,8 +2,10 @@
 
 An experiment is a class with a ``name``, the ``quantity`` and ``unit`` it measures, a pydantic
 ``Settings`` schema for its config section, and ``run(cfg, seed, out, progress)`` returning an
-`ExperimentResult`. Register it with ``@register``; `get_experiment` finds it by name. Adding a
-test is one module and a registration (`experiments/__init__.py` imports the builtin ones).
+`ExperimentResult`; optionally ``aliases``, the short lab-unit names of its conditions that a
+measurements CSV may use as columns (`ConditionAlias`: ``mass_g`` for ``sample.mass`` in g).
+Register it with ``@register``; `get_experiment` finds it by name. Adding a test is one module and
+a registration (`experiments/__init__.py` imports the builtin ones).
 """
 
 from __future__ import annotations
@@ -19,6 +21,34 @@ import numpy as np
 from core.errors import ConfigError
 
 _REGISTRY: dict[str, type] = {}
+
+
+@dataclass(frozen=True)
+class ConditionAlias:
+    """A short name of a condition in lab units: the setting it means in the experiment's section
+    (``sample.mass``), the factor from the lab unit to the config's (config value = cell x factor),
+    the unit text ("g -> kg") and what it is ("sample mass"). Tests that share an alias must give
+    it the same factor, unit and meaning."""
+
+    setting: str
+    factor: float
+    unit: str
+    meaning: str
+
+
+def condition_aliases() -> dict[str, dict[str, Any]]:
+    """Every registered test's aliases: {alias: {"paths": {test: dotted setting}, "factor", "unit",
+    "meaning"}}; TypeError when two tests give one alias different factors, units or meanings."""
+    out: dict[str, dict[str, Any]] = {}
+    for name in experiment_names():
+        for alias, a in getattr(_REGISTRY[name], "aliases", {}).items():
+            entry = out.setdefault(alias, {"paths": {}, "factor": a.factor, "unit": a.unit, "meaning": a.meaning})
+            if (entry["factor"], entry["unit"], entry["meaning"]) != (a.factor, a.unit, a.meaning):
+                raise TypeError(f"experiment {name!r}: alias {alias!r} differs from another test's "
+                                f"({a.factor}, {a.unit!r}, {a.meaning!r} against {entry['factor']}, "
+                                f"{entry['unit']!r}, {entry['meaning']!r})")
+            entry["paths"][name] = f"experiments.{name}.{a.setting}"
+    return out
 
 # progress(phase: str, fraction_of_phase: float, message: str)
 Progress = Callable[[str, float, str], None]

@@ -41,7 +41,7 @@ from dem.walls import primitives as P
 
 from .config import ResolvedConfig
 from .measure.repose import measure_repose, plot_repose
-from .registry import ExperimentResult, register
+from .registry import ConditionAlias, ExperimentResult, register
 from .setup import (
     SettleSettings,
     OutputSettings,
@@ -143,6 +143,12 @@ class Repose:
     quantity = "angle_of_repose"
     unit = "deg"
     Settings = ReposeSettings
+    # lab-unit names of its conditions, for measurements CSVs (surrogate_cal.measurements)
+    aliases = {
+        "mass_g": ConditionAlias("sample.mass", 1e-3, "g -> kg", "sample mass"),
+        "outlet_diameter_mm": ConditionAlias("funnel.outlet_diameter", 1e-3, "mm -> m", "funnel outlet diameter"),
+        "base_radius_mm": ConditionAlias("base.radius", 1e-3, "mm -> m", "radius of the base the pile forms on"),
+    }
 
     def build(self, cfg: ResolvedConfig, seed: int, threads: int | None = None):
         s: ReposeSettings = cfg.settings

@@ -78,7 +78,7 @@ from dem.walls.motion import MotionSegment
 
 from .config import ResolvedConfig
 from .measure.sliding import default_threshold, plot_sliding, sliding_angle
-from .registry import ExperimentResult, register
+from .registry import ConditionAlias, ExperimentResult, register
 from .setup import (
     SettleSettings,
     OutputSettings,
@@ -177,6 +177,11 @@ class Sliding:
     quantity = "sliding_angle"
     unit = "deg"
     Settings = SlidingSettings
+    # lab-unit names of its conditions, for measurements CSVs (surrogate_cal.measurements)
+    aliases = {
+        "mass_g": ConditionAlias("sample.mass", 1e-3, "g -> kg", "sample mass"),
+        "tilt_speed_deg_s": ConditionAlias("tilt.speed_deg_s", 1.0, "deg/s", "plate tilt speed"),
+    }
 
     def build(self, cfg: ResolvedConfig, seed: int, threads: int | None = None):
         s: SlidingSettings = cfg.settings

@@ -126,7 +126,7 @@ from pydantic import BaseModel
 from core.errors import ConfigError
 from core.validation import read_text
 from experiments.config import parameter_names, resolve
-from experiments.registry import experiment_names, get_experiment
+from experiments.registry import condition_aliases, experiment_names, get_experiment
 
 REQUIRED = ("test", "quantity", "value", "std", "n")
 ROLES = ("calibrate", "validate")
@@ -142,24 +142,15 @@ class Alias(NamedTuple):
     unit: str
 
 
-ALIASES: dict[str, Alias] = {
-    "mass_g": Alias(
-        {"repose": "experiments.repose.sample.mass", "sliding": "experiments.sliding.sample.mass"}, 1e-3, "g -> kg"
-    ),
-    "outlet_diameter_mm": Alias({"repose": "experiments.repose.funnel.outlet_diameter"}, 1e-3, "mm -> m"),
-    # the fixed-base method's disc (experiments.repose.base, null = the square plate)
-    "base_radius_mm": Alias({"repose": "experiments.repose.base.radius"}, 1e-3, "mm -> m"),
-    "tilt_speed_deg_s": Alias({"sliding": "experiments.sliding.tilt.speed_deg_s"}, 1.0, "deg/s"),
-    "speed_kmh": Alias({"draft": "experiments.draft.speed_kmh"}, 1.0, "km/h"),
-}
+def _aliases() -> tuple[dict[str, Alias], dict[str, str]]:
+    """The short condition names every registered lab test declares (``aliases`` of its class,
+    `experiments.registry.ConditionAlias`), and what each means."""
+    table = condition_aliases()
+    return ({k: Alias(v["paths"], v["factor"], v["unit"]) for k, v in table.items()},
+            {k: v["meaning"] for k, v in table.items()})
 
-_MEANING = {
-    "mass_g": "sample mass",
-    "outlet_diameter_mm": "funnel outlet diameter",
-    "base_radius_mm": "radius of the base the pile forms on",
-    "tilt_speed_deg_s": "plate tilt speed",
-    "speed_kmh": "tool speed of the draft test",
-}
+
+ALIASES, _MEANING = _aliases()
 
 
 @dataclass(frozen=True)

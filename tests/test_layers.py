@@ -62,3 +62,30 @@ def test_statistics_import_and_fit_without_the_engine(module):
         )
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_lab_unit_aliases_come_from_the_tests_that_declare_them():
+    from experiments.registry import ConditionAlias, condition_aliases, register
+    from surrogate_cal.measurements import ALIASES
+
+    table = condition_aliases()
+    assert set(table) == set(ALIASES)
+    assert table["mass_g"]["paths"] == {"repose": "experiments.repose.sample.mass",
+                                        "sliding": "experiments.sliding.sample.mass"}
+    assert ALIASES["speed_kmh"].paths == {"draft": "experiments.draft.speed_kmh"}
+
+    @register
+    class _Clash:  # a test that gives a shared alias another unit is refused
+        name, quantity, unit, Settings = "_clash_test", "x", "-", None
+        aliases = {"mass_g": ConditionAlias("sample.mass", 1.0, "kg", "sample mass")}
+
+        def run(self):
+            pass
+
+    from experiments import registry
+
+    try:
+        with pytest.raises(TypeError, match="mass_g"):
+            condition_aliases()
+    finally:
+        del registry._REGISTRY["_clash_test"]
