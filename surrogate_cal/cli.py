@@ -605,7 +605,7 @@ def build_parser() -> argparse.ArgumentParser:
             g.add_argument("--measurements", default=None,
                            help="calibrate the config's model section against this measurements CSV instead")
             g.add_argument("--add-effect", action="append", default=None,
-                           help="switch on an effect (dem.effects) for this calibration (repeatable)")
+                           help="switch on an effect (surrogate_cal.effects) for this calibration (repeatable)")
         g.add_argument("--json", action="store_true", help="print one JSON object")
         g.set_defaults(func=func)
     for name in STORE_COMMANDS:

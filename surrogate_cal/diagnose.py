@@ -69,7 +69,7 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
     residuals, and a signature that shared their noise would correlate with the residual and bias
     every z upward (with the verification runs as the baseline, z averaged +0.34 under the null in
     the simulated layout of tests/test_failure_signs.py, and P(z >= 2) was twice its nominal rate)."""
-    from dem.effects import get_effect
+    from .effects import get_effect
 
     from .censored import fill_censored
     from .model_fit import signature_seeds
@@ -343,7 +343,7 @@ def applicable_candidates(raw: dict, sec, on: list[str], requested: list[str] | 
     line), else ``model.candidates``, else every registered effect, less those that do not apply to
     this config: already on, no parameter here (e.g. no particle-wall pair for adhesion), a
     parameter that is already a calibrated factor, or a switch that is already set."""
-    from dem.effects import effect_names, get_effect
+    from .effects import effect_names, get_effect
 
     names = list(requested or sec.candidates or effect_names())
     keep, skipped = [], {}

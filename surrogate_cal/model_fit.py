@@ -4,7 +4,7 @@ The ``model`` section of a config says what is calibrated against the measuremen
 
     model:
       factors: [soil_soil.static_friction, soil_soil.rolling_friction, soil_steel.static_friction]
-      effects: []                # switched-on effects (dem.effects); their parameters join the factors
+      effects: []                # switched-on effects (surrogate_cal.effects); their parameters join the factors
       candidates: null           # effects `diagnose` may propose (null = every registered one not on)
       points: null               # design points (null = points_per_parameter x parameters); Latin hypercube
       points_per_parameter: 6
@@ -73,7 +73,7 @@ class RangeSpec(Model):
 
 class ModelSection(Model):
     factors: list[str] = Field(min_length=1, description="parameters calibrated against the measurements")
-    effects: list[str] = Field(default_factory=list, description="switched-on effects (dem.effects)")
+    effects: list[str] = Field(default_factory=list, description="switched-on effects (surrogate_cal.effects)")
     candidates: Optional[list[str]] = Field(None, description="effects diagnose may propose (null = all not on)")
     points: Optional[Int] = Field(None, ge=3, description="design points of every version (null = "
                                                          "points_per_parameter x its parameter count)")
@@ -124,14 +124,14 @@ def model_section(raw: dict) -> ModelSection:
         raise ConfigError(f"{src}: no model section; fix: add one with at least `factors` "
                           "(see surrogate_cal/model_fit.py or configs/paper.yaml)")
     m = validate_model(ModelSection, sec, f"{src}: model")
-    from dem.effects import get_effect
+    from .effects import get_effect
 
     for e in m.effects + (m.candidates or []):
         get_effect(e, "model.effects")
     if m.effect_ranges:
         import difflib
 
-        from dem.effects import effect_names
+        from .effects import effect_names
 
         known = {}
         for e in effect_names():
@@ -169,7 +169,7 @@ def parameter_space(raw: dict, section: ModelSection, effects: list[str]) -> tup
     """(doe factors, off values) of a model version: the base factors with their ``parameters``
     ranges, then each effect's parameters (range from ``effect_ranges``, else ``parameters``,
     else the effect's default)."""
-    from dem.effects import get_effect
+    from .effects import get_effect
 
     from .doe import make_factors
 
@@ -195,7 +195,7 @@ def with_parameters(raw: dict, factors, effects: list[str] = ()) -> dict:
     """A copy of ``raw`` with the switches of ``effects`` on (e.g. the rolling model) and whose
     ``parameters`` give every factor its range (effect parameters included), so runs resolve and
     reports label them."""
-    from dem.effects import get_effect
+    from .effects import get_effect
 
     out = copy.deepcopy(raw)
     for e in effects:
@@ -433,7 +433,7 @@ def design_blocks(raw: dict, raw_v: dict, sec: ModelSection, effects: list[str],
     base's), two: the base version's own design (its config and values, so its stored runs are
     cache hits; coded here with the added parameters at their off values) and a Latin hypercube of
     ``points_per_parameter`` x the added parameters over the whole box."""
-    from dem.effects import get_effect
+    from .effects import get_effect
 
     from .doe import make_design, to_actual
 

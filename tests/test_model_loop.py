@@ -9,7 +9,7 @@ import os
 import pytest
 import yaml
 
-from dem.effects import effect_names, get_effect
+from surrogate_cal.effects import effect_names, get_effect
 from core.errors import ConfigError
 from experiments.config import load_config
 from surrogate_cal.cli import main

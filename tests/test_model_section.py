@@ -45,7 +45,7 @@ def test_default_candidates_are_every_effect_that_applies():
     import copy
     import os
 
-    from dem.effects import effect_names
+    from surrogate_cal.effects import effect_names
     from experiments.config import load_config
     from surrogate_cal.diagnose import applicable_candidates
 
