@@ -124,7 +124,7 @@ class CommonConfig(Model):
     experiments: dict[str, dict] = Field(min_length=1, description="experiment name -> its settings")
     presets: dict[str, dict[str, Any]] = Field(default_factory=dict, description="preset -> overrides")
     default_preset: Optional[str] = Field(None, description="preset used when none is asked for")
-    calibration: Optional[dict] = Field(None, description="designs, targets and search (surrogate_cal.calibration)")
+    calibration: Optional[dict] = Field(None, description="designs, targets and search (surrogate_cal.chain.calibration)")
     model: Optional[dict] = Field(None, description="model vs measurement: factors, effects, candidates "
                                                     "(surrogate_cal.model_section)")
     allow_implausible: list[str] = Field(

@@ -330,7 +330,7 @@ class Draft:
     quantity = "draft_force"
     unit = "N"
     Settings = DraftSettings
-    # lab-unit names of its conditions, for measurements CSVs (surrogate_cal.measurements)
+    # lab-unit names of its conditions, for measurements CSVs (surrogate_cal.loop.measurements)
     aliases = {"speed_kmh": ConditionAlias("speed_kmh", 1.0, "km/h", "tool speed of the draft test")}
 
     def run(self, cfg: ResolvedConfig, seed: int, out: Path | None = None, progress=None,

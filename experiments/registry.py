@@ -117,7 +117,7 @@ class ExperimentResult:
     versions: dict[str, str] = field(default_factory=dict)
     simulation: dict[str, Any] = field(default_factory=dict)
     # the read-out was not reached (a sample that did not slide by the plate's largest angle): the
-    # quantity lies above this bound, and value is NaN (surrogate_cal.censored uses both)
+    # quantity lies above this bound, and value is NaN (surrogate_cal.loop.censored uses both)
     censored_above: float | None = None
 
     def to_dict(self) -> dict[str, Any]:

@@ -143,7 +143,7 @@ class Repose:
     quantity = "angle_of_repose"
     unit = "deg"
     Settings = ReposeSettings
-    # lab-unit names of its conditions, for measurements CSVs (surrogate_cal.measurements)
+    # lab-unit names of its conditions, for measurements CSVs (surrogate_cal.loop.measurements)
     aliases = {
         "mass_g": ConditionAlias("sample.mass", 1e-3, "g -> kg", "sample mass"),
         "outlet_diameter_mm": ConditionAlias("funnel.outlet_diameter", 1e-3, "mm -> m", "funnel outlet diameter"),

@@ -177,7 +177,7 @@ class Sliding:
     quantity = "sliding_angle"
     unit = "deg"
     Settings = SlidingSettings
-    # lab-unit names of its conditions, for measurements CSVs (surrogate_cal.measurements)
+    # lab-unit names of its conditions, for measurements CSVs (surrogate_cal.loop.measurements)
     aliases = {
         "mass_g": ConditionAlias("sample.mass", 1e-3, "g -> kg", "sample mass"),
         "tilt_speed_deg_s": ConditionAlias("tilt.speed_deg_s", 1.0, "deg/s", "plate tilt speed"),

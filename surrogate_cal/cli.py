@@ -77,7 +77,7 @@ def cmd_experiment(args) -> int:
 
     from experiments.run import run_experiment, run_replicates
 
-    from .measurements import resolve_alias
+    from surrogate_cal.loop.measurements import resolve_alias
 
     sets = [resolve_alias(args.name, *parse_assignment(text)) for text in (args.set or [])]
     out = args.out or f"out/{args.name}"
@@ -148,7 +148,7 @@ def _sweep_bars(prog, prefix: str = ""):
 
 def cmd_sweep(args) -> int:
     from experiments.config import load_config
-    from surrogate_cal.pipeline import sweep_stage
+    from surrogate_cal.chain.pipeline import sweep_stage
 
     raw = load_config(args.config)
     with _progress() as prog:
@@ -159,7 +159,7 @@ def cmd_sweep(args) -> int:
     else:
         stale = ""
         if res["stale"]:
-            from surrogate_cal.store import REUSE_STALE_ENV
+            from surrogate_cal.runs.store import REUSE_STALE_ENV
 
             how = "reused as asked" if os.environ.get(REUSE_STALE_ENV) == "1" else "run again"
             stale = f" ({res['stale']} stored by another engine version: {how})"
@@ -182,9 +182,9 @@ def _loop_provenance(raw, args, fit) -> dict:
 
 
 def cmd_run_measurements(args, raw) -> int:
-    from surrogate_cal.loop_report import write_loop_report
-    from surrogate_cal.measurements import load_measurements
-    from surrogate_cal.model_fit import fit_model, model_section, public
+    from surrogate_cal.report.loop_report import write_loop_report
+    from surrogate_cal.loop.measurements import load_measurements
+    from surrogate_cal.loop.model_fit import fit_model, model_section, public
 
     sec = model_section(raw)
     ms = load_measurements(args.measurements, raw, std_floor=sec.std_floor, rel_std_floor=sec.rel_std_floor,
@@ -197,7 +197,7 @@ def cmd_run_measurements(args, raw) -> int:
     if args.json:
         print(json.dumps({**public(fit), "report": str(report)}, default=float))
         return 0
-    from surrogate_cal.discrepancy import overall
+    from surrogate_cal.loop.discrepancy import overall
 
     print(f"model {'+'.join(fit['effects']) or 'friction only'}: {overall(fit)}")
     for k, v in fit["intervals"].items():
@@ -213,7 +213,7 @@ def cmd_run_measurements(args, raw) -> int:
 def cmd_validate(args) -> int:
     from experiments.config import load_config, parse_assignment
 
-    from .validation import validate
+    from surrogate_cal.loop.validation_table import validate
 
     sets = [parse_assignment(text) for text in (args.set or [])]
     with _progress() as prog:
@@ -241,7 +241,7 @@ def cmd_diagnose(args) -> int:
         print(f"  {e['name']}: removes {e['score']:.1f} of chi-square (z = {e['z']:.2f}, dAIC = {e['delta_aic']:.1f})")
     for t in pub["verdict"]:
         print(t)
-    from surrogate_cal.diagnose import effect_warnings
+    from surrogate_cal.loop.diagnose import effect_warnings
 
     for w in pub["model"].get("warnings", []) + effect_warnings(pub["effects"]):
         print(f"warning: {w}")
@@ -251,10 +251,10 @@ def cmd_diagnose(args) -> int:
 
 def _diagnose(raw, args) -> dict:
     """Load the measurements, diagnose, write model.html and diagnose.json; the public result."""
-    from surrogate_cal.diagnose import diagnose, diagnose_public
-    from surrogate_cal.loop_report import write_loop_report
-    from surrogate_cal.measurements import load_measurements
-    from surrogate_cal.model_fit import model_section
+    from surrogate_cal.loop.diagnose import diagnose, diagnose_public
+    from surrogate_cal.report.loop_report import write_loop_report
+    from surrogate_cal.loop.measurements import load_measurements
+    from surrogate_cal.loop.model_fit import model_section
 
     sec = model_section(raw)
     ms = load_measurements(args.measurements, raw, std_floor=sec.std_floor, rel_std_floor=sec.rel_std_floor,
@@ -282,8 +282,8 @@ def cmd_demo(args) -> int:
 
     from core.errors import ConfigError
     from experiments.config import load_config
-    from surrogate_cal.model_fit import store_path
-    from surrogate_cal.store import ResultsStore
+    from surrogate_cal.loop.model_fit import store_path
+    from surrogate_cal.runs.store import ResultsStore
 
     for what, path in (("--config", args.config), ("--measurements", args.measurements)):
         if not Path(path).is_file():
@@ -325,7 +325,7 @@ def cmd_demo(args) -> int:
 
 def cmd_synth(args) -> int:
     from experiments.config import load_config
-    from surrogate_cal.synth import synthesize
+    from surrogate_cal.loop.synth import synthesize
 
     raw = load_config(args.config)
     with _progress() as prog:
@@ -336,7 +336,7 @@ def cmd_synth(args) -> int:
 
 def cmd_run(args) -> int:
     from experiments.config import load_config
-    from surrogate_cal.pipeline import run_pipeline
+    from surrogate_cal.chain.pipeline import run_pipeline
 
     raw = load_config(args.config)
     if args.measurements:
@@ -363,7 +363,7 @@ def cmd_run(args) -> int:
 def cmd_stage(args) -> int:
     """fit / search / verify on what the store holds (run `sweep` first)."""
     from experiments.config import load_config
-    from surrogate_cal import pipeline as pl
+    from surrogate_cal.chain import pipeline as pl
 
     raw = load_config(args.config)
     fits = pl.fit_stage(raw, args.preset, args.out, surrogate=args.surrogate)
@@ -397,8 +397,8 @@ def cmd_stage(args) -> int:
 def cmd_compare(args) -> int:
     from dem.versions import software_versions
     from experiments.config import load_config
-    from surrogate_cal.compare import compare_stage
-    from surrogate_cal.compare_report import metrics_frame, verdicts, write_compare_report
+    from surrogate_cal.chain.compare import compare_stage
+    from surrogate_cal.report.compare_report import metrics_frame, verdicts, write_compare_report
 
     raw = load_config(args.config)
     with _progress() as prog:
@@ -428,7 +428,7 @@ def cmd_compare(args) -> int:
 def cmd_adaptive(args) -> int:
     from dem.versions import software_versions
     from experiments.config import load_config
-    from surrogate_cal.adaptive import adaptive_stage, write_adaptive_report
+    from surrogate_cal.chain.adaptive import adaptive_stage, write_adaptive_report
 
     raw = load_config(args.config)
     with _progress() as prog:
@@ -546,7 +546,7 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("diagnose", help="compare the calibrated model with measurements, show where it fails, "
                                         "rank the effects that could be missing")
     d.add_argument("config", help="config file with a model section")
-    d.add_argument("--measurements", required=True, help="measurements CSV (surrogate_cal/measurements.py)")
+    d.add_argument("--measurements", required=True, help="measurements CSV (surrogate_cal/loop/measurements.py)")
     d.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
     d.add_argument("--out", default="out/diagnose", help="output folder (store, model.html)")
     d.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
@@ -579,7 +579,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     y = sub.add_parser("synth", help="synthetic measurements from a truth model (DEM with any effects)")
     y.add_argument("config", help="config file")
-    y.add_argument("--truth", required=True, help="truth YAML (surrogate_cal/synth.py)")
+    y.add_argument("--truth", required=True, help="truth YAML (surrogate_cal/loop/synth.py)")
     y.add_argument("--out", required=True, help="measurements CSV to write")
     y.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
     y.add_argument("--json", action="store_true", help="print one JSON object")
@@ -605,7 +605,7 @@ def build_parser() -> argparse.ArgumentParser:
             g.add_argument("--measurements", default=None,
                            help="calibrate the config's model section against this measurements CSV instead")
             g.add_argument("--add-effect", action="append", default=None,
-                           help="switch on an effect (surrogate_cal.effects) for this calibration (repeatable)")
+                           help="switch on an effect (surrogate_cal.loop.effects) for this calibration (repeatable)")
         g.add_argument("--json", action="store_true", help="print one JSON object")
         g.set_defaults(func=func)
     for name in STORE_COMMANDS:
@@ -622,7 +622,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
-    from surrogate_cal.store import REUSE_STALE_ENV
+    from surrogate_cal.runs.store import REUSE_STALE_ENV
 
     before = os.environ.get(REUSE_STALE_ENV)
     if getattr(args, "reuse_stale_runs", False):  # every store this command opens reuses stale runs

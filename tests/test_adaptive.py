@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from surrogate_cal.adaptive import adaptive_stage, expected_improvement
+from surrogate_cal.chain.adaptive import adaptive_stage, expected_improvement
 from surrogate_cal.cli import main
 from surrogate_cal.surrogates import make_surrogate
 

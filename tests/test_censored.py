@@ -1,4 +1,4 @@
-"""Censored DEM runs (surrogate_cal.censored): a read-out that was not reached enters as "above its
+"""Censored DEM runs (surrogate_cal.loop.censored): a read-out that was not reached enters as "above its
 bound", not as a dropped NaN. Checked against closed forms and by simulation: the censored-normal
 mean is unbiased where dropping is biased low, its standard error covers at the nominal rate, a
 surrogate trained with censored runs predicts the response above the bound, and the model fit on
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.stats import truncnorm
 
-from surrogate_cal.censored import conditional_mean, fill_censored, fit_censored, mean_and_se
+from surrogate_cal.loop.censored import conditional_mean, fill_censored, fit_censored, mean_and_se
 from surrogate_cal.surrogates import make_surrogate
 
 
@@ -91,8 +91,8 @@ def test_model_fit_with_censored_dem_runs_recovers_the_truth(tmp_path, capsys):
     import yaml
 
     from experiments.config import load_config
-    from surrogate_cal.measurements import load_measurements
-    from surrogate_cal.model_fit import fit_model, model_section
+    from surrogate_cal.loop.measurements import load_measurements
+    from surrogate_cal.loop.model_fit import fit_model, model_section
 
     from test_model_loop import DATA, run_json, write_loop_config
 
@@ -121,7 +121,7 @@ def test_synth_refuses_censored_runs_with_the_rows_and_the_fix(tmp_path):
 
     from core.errors import ConfigError
     from experiments.config import load_config
-    from surrogate_cal.synth import synthesize
+    from surrogate_cal.loop.synth import synthesize
 
     from test_model_loop import DATA, write_loop_config
 

@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from surrogate_cal.cli import main
-from surrogate_cal.compare import cross_validate, error_metrics
+from surrogate_cal.chain.compare import cross_validate, error_metrics
 
 from test_pipeline import toy_config
 from report_checks import assert_report_is_clean

@@ -1,4 +1,4 @@
-"""Designs of experiments (surrogate_cal.doe): textbook tables, alpha values, orthogonality,
+"""Designs of experiments (surrogate_cal.design.doe): textbook tables, alpha values, orthogonality,
 rotatability, space-filling properties and error messages. Fast: no DEM."""
 
 import itertools
@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
-from surrogate_cal.doe import (
+from surrogate_cal.design.doe import (
     Design, Factor, box_behnken, central_composite, fractional_factorial, full_factorial,
     latin_hypercube, make_design, make_factors, plackett_burman, sobol, to_actual, to_coded,
 )

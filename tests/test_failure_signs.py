@@ -1,6 +1,6 @@
 """The loop's statistics on hand-made fits with known answers (no DEM): the parameter intervals
 (model_fit.linear_intervals), the effect screen (diagnose.rank), and the failure signs trends,
-incompatible and unreachable (surrogate_cal.discrepancy). Where a sign is a test, its false-alarm
+incompatible and unreachable (surrogate_cal.loop.discrepancy). Where a sign is a test, its false-alarm
 rate is checked by simulation in the layouts the loop meets (few rows, unequal sigmas, tests that
 see different parameters), within three Monte Carlo standard errors."""
 
@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 import statsmodels.api as sm
 
-from surrogate_cal import discrepancy
-from surrogate_cal.diagnose import rank, signature_column
-from surrogate_cal.discrepancy import incompatible, trends, unreachable, weighted_slope
-from surrogate_cal.doe import Factor
-from surrogate_cal.model_fit import linear_intervals
+from surrogate_cal.loop import discrepancy
+from surrogate_cal.loop.diagnose import rank, signature_column
+from surrogate_cal.loop.discrepancy import incompatible, trends, unreachable, weighted_slope
+from surrogate_cal.design.doe import Factor
+from surrogate_cal.loop.model_fit import linear_intervals
 
 FACTORS = [Factor("a", 0.0, 2.0), Factor("b", 10.0, 20.0), Factor("c", -1.0, 1.0)]
 
@@ -233,7 +233,7 @@ def _two_test_fit(values, slopes, tests, sigma=1.0, factors=FACTORS[:2]):
 
 def _fewer_starts(monkeypatch):
     # the stand-ins are linear (one minimum): two starts find it
-    from surrogate_cal import search
+    from surrogate_cal.chain import search
 
     real = search.slsqp_multistart
     monkeypatch.setattr(search, "slsqp_multistart", lambda p, t, k, starts, seed: real(p, t, k, 2, seed))

@@ -1,4 +1,4 @@
-"""Model building by forward selection (surrogate_cal.forward) on a linear stand-in of the loop
+"""Model building by forward selection (surrogate_cal.loop.forward) on a linear stand-in of the loop
 (no DEM, no surrogates): rows in units of their sigma, a response J theta + sum of the effects'
 strengths times their signatures + N(0, 1) noise, fits by bounded least squares (strengths >= 0).
 The signatures the screen sees are measured with their own noise (independent runs, as
@@ -14,8 +14,8 @@ import pytest
 from scipy.optimize import lsq_linear
 from scipy.stats import chi2 as chi2_dist
 
-from surrogate_cal.diagnose import Z_NEEDED, rank
-from surrogate_cal.forward import select_effects, to_confirm, verdict_text
+from surrogate_cal.loop.diagnose import Z_NEEDED, rank
+from surrogate_cal.loop.forward import select_effects, to_confirm, verdict_text
 
 
 class World:
@@ -171,7 +171,7 @@ def test_a_pair_the_data_cannot_tell_apart_is_refitted_both_ways():
 
 
 def test_separation_expected_z_is_the_difference_of_the_fitted_patterns():
-    from surrogate_cal.diagnose import separation
+    from surrogate_cal.loop.diagnose import separation
 
     fit = {"_state": {"cal_rows": [0, 1, 2]}}
     a = {"name": "a", "signature_perp": [2.0, 2.0, 0.0]}

@@ -173,7 +173,7 @@ CSV_CELLS = st.one_of(st.sampled_from(["repose", "sliding", "draft", "angle_of_r
        st.sampled_from([",", ";", "\t"]), st.sampled_from(["utf-8", "utf-8-sig", "latin-1"]),
        st.booleans())
 def test_fuzz_measurement_csv(tmp_path_factory, header, rows, delim, encoding, comment):
-    from surrogate_cal.measurements import load_measurements
+    from surrogate_cal.loop.measurements import load_measurements
 
     lines = (["# a comment"] if comment else []) + [delim.join(header)] + [delim.join(r) for r in rows]
     path = tmp_path_factory.mktemp("ms") / "m.csv"

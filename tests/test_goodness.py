@@ -1,4 +1,4 @@
-"""The chi-square reference of a model fit (surrogate_cal.goodness) against simulation.
+"""The chi-square reference of a model fit (surrogate_cal.loop.goodness) against simulation.
 
 The simulated world: a linear DEM response f(x) = A x in coded units, a truth x0 inside [-1, 1]
 (or at a bound), measurements y = A x0 + sigma eps, a surrogate S(x) = A x + u with an error u per
@@ -18,7 +18,7 @@ import pytest
 from scipy import stats
 from scipy.optimize import lsq_linear
 
-from surrogate_cal.goodness import chi2_reference
+from surrogate_cal.loop.goodness import chi2_reference
 
 
 @functools.cache

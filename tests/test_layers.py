@@ -14,8 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 LAYERS = ("core", "dem", "experiments", "surrogate_cal")
 # surrogate_cal modules that must not need the engine (nor numba)
 ENGINE_FREE = ("surrogate_cal.surrogates", "surrogate_cal.surrogates.gp", "surrogate_cal.surrogates.pce",
-               "surrogate_cal.surrogates.rsm2", "surrogate_cal.surrogates.base", "surrogate_cal.doe",
-               "surrogate_cal.search", "surrogate_cal.rsm", "surrogate_cal.sensitivity")
+               "surrogate_cal.surrogates.rsm2", "surrogate_cal.surrogates.base", "surrogate_cal.design.doe",
+               "surrogate_cal.chain.search", "surrogate_cal.surrogates.rsm", "surrogate_cal.surrogates.sensitivity")
 
 
 def _imported_packages(path: Path) -> set[str]:
@@ -66,7 +66,7 @@ def test_statistics_import_and_fit_without_the_engine(module):
 
 def test_lab_unit_aliases_come_from_the_tests_that_declare_them():
     from experiments.registry import ConditionAlias, condition_aliases, register
-    from surrogate_cal.measurements import ALIASES
+    from surrogate_cal.loop.measurements import ALIASES
 
     table = condition_aliases()
     assert set(table) == set(ALIASES)

@@ -1,4 +1,4 @@
-"""The measurements table (surrogate_cal.measurements): format, aliases, uncertainty, checks (no DEM)."""
+"""The measurements table (surrogate_cal.loop.measurements): format, aliases, uncertainty, checks (no DEM)."""
 
 import os
 import math
@@ -7,7 +7,7 @@ import pytest
 
 from core.errors import ConfigError
 from experiments.config import load_config
-from surrogate_cal.measurements import (
+from surrogate_cal.loop.measurements import (
     ALIASES,
     Measurement,
     alias_help,

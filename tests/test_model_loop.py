@@ -9,7 +9,7 @@ import os
 import pytest
 import yaml
 
-from surrogate_cal.effects import effect_names, get_effect
+from surrogate_cal.loop.effects import effect_names, get_effect
 from core.errors import ConfigError
 from experiments.config import load_config
 from surrogate_cal.cli import main
@@ -114,9 +114,9 @@ def test_reuse_base_adds_only_a_design_for_the_new_parameters(tmp_path, capsys, 
     """model.reuse_base: the version with cohesion takes the friction-only design runs as its points
     at cohesion 0 (every one a cache hit) and runs only points_per_parameter x 1 new points per
     condition set (plus its verification); the hidden cohesion is still recovered."""
-    from surrogate_cal.measurements import condition_sets, load_measurements
-    from surrogate_cal.model_fit import design_blocks, fit_model, model_section, parameter_space, with_parameters
-    from surrogate_cal.store import ResultsStore
+    from surrogate_cal.loop.measurements import condition_sets, load_measurements
+    from surrogate_cal.loop.model_fit import design_blocks, fit_model, model_section, parameter_space, with_parameters
+    from surrogate_cal.runs.store import ResultsStore
 
     raw = load_config(str(loop_config))
     raw["model"]["reuse_base"] = True
@@ -148,7 +148,7 @@ def test_reuse_base_adds_only_a_design_for_the_new_parameters(tmp_path, capsys, 
 
 
 def test_reuse_base_needs_the_off_value_inside_the_effect_range(loop_config):
-    from surrogate_cal.model_fit import design_blocks, model_section, parameter_space, with_parameters
+    from surrogate_cal.loop.model_fit import design_blocks, model_section, parameter_space, with_parameters
 
     raw = load_config(str(loop_config))
     raw["model"]["reuse_base"] = True

@@ -38,7 +38,8 @@ On configs/loop.yaml (repose at 200 and 300 g, sliding at 20 and 40 g) unless sa
    it, adhesion z 16.0, with it 0.97 (p 0.42), k 2.08e4, posterior 95 % 1.74e4-3.54e4.
    dem_adhesion.csv is the same truth on loop.yaml.
 3. no hidden effect (dem_none.csv): no candidate effect is needed (measured 2026-12-18: chi2/dof
-   0.45, p 0.76, best adhesion z 0.81).
+   0.45, p 0.76, best adhesion z 0.81; 2026-12-20 with all five candidates: chi2/dof 0.89, p 0.46,
+   best cohesion z 1.19, 188 DEM runs, 24 min).
 
 Slow (minutes of DEM each): `python -m pytest -m slow tests/test_model_loop_dem.py`.
 """
@@ -91,7 +92,7 @@ def test_dem_hidden_cohesion_end_to_end(cohesion_out, capsys):
     out = cohesion_out
     d = run_json(capsys, ["diagnose", LOOP, "--measurements", meas, "--out", str(out), "--json"])
     # friction-only: a poor fit, friction on its bound. Measured 2026-12-20 with the bootstrap reference
-    # (surrogate_cal.goodness): chi2 11.17 over dof 2.74, p 0.0054; with the reference before it (the
+    # (surrogate_cal.loop.goodness): chi2 11.17 over dof 2.74, p 0.0054; with the reference before it (the
     # whole surrogate band counted as unabsorbed noise, the bounded friction dropped) dof 3.81, p 0.019,
     # which the 1 % test accepted
     assert d["p_value"] < 0.05

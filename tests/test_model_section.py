@@ -3,7 +3,7 @@
 import pytest
 
 from core.errors import ConfigError
-from surrogate_cal.model_fit import model_section, signature_seeds
+from surrogate_cal.loop.model_fit import model_section, signature_seeds
 
 
 def _raw(**model):
@@ -45,9 +45,9 @@ def test_default_candidates_are_every_effect_that_applies():
     import copy
     import os
 
-    from surrogate_cal.effects import effect_names
+    from surrogate_cal.loop.effects import effect_names
     from experiments.config import load_config
-    from surrogate_cal.diagnose import applicable_candidates
+    from surrogate_cal.loop.diagnose import applicable_candidates
 
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     raw = load_config(os.path.join(root, "configs", "loop.yaml"))

@@ -9,7 +9,7 @@ import yaml
 
 from experiments.config import load_config, set_value
 from surrogate_cal.cli import main
-from surrogate_cal.pipeline import run_pipeline
+from surrogate_cal.chain.pipeline import run_pipeline
 
 from report_checks import assert_report_is_clean
 

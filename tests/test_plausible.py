@@ -11,8 +11,8 @@ from core.validation import read_yaml
 from dem.scene import load_scene, parse_scene
 from experiments import get_experiment
 from experiments.config import load_config, resolve
-from surrogate_cal.store import ResultsStore
-from surrogate_cal.sweep import Point, run_sweep
+from surrogate_cal.runs.store import ResultsStore
+from surrogate_cal.runs.sweep import Point, run_sweep
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PAPER = os.path.join(ROOT, "configs", "paper.yaml")
@@ -81,7 +81,7 @@ def test_a_huge_sample_never_starts_a_run(tmp_path):
 
 
 def test_an_implausible_condition_in_a_measurements_file_names_its_line(tmp_path):
-    from surrogate_cal.measurements import load_measurements
+    from surrogate_cal.loop.measurements import load_measurements
 
     text = open(os.path.join(ROOT, "tests", "data", "dem_cohesion.csv")).read().replace(",,0.02", ",,2e7", 1)
     bad = tmp_path / "bad.csv"

@@ -1,4 +1,4 @@
-"""The posterior of a model fit on its surrogates (surrogate_cal.posterior), on stand-ins with known
+"""The posterior of a model fit on its surrogates (surrogate_cal.loop.posterior), on stand-ins with known
 answers: the likelihood against scipy's multivariate normal, the credible intervals' coverage by
 simulation, a degenerate pair the data see only as a sum."""
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from surrogate_cal.doe import Factor
-from surrogate_cal.posterior import log_likelihood, sample
+from surrogate_cal.design.doe import Factor
+from surrogate_cal.loop.posterior import log_likelihood, sample
 
 FACTORS = [Factor("a", 0.0, 2.0), Factor("b", 10.0, 20.0)]
 

@@ -8,7 +8,7 @@ import pytest
 import statsmodels.formula.api as smf
 from statsmodels.stats.anova import anova_lm
 
-from surrogate_cal.rsm import fit_rsm
+from surrogate_cal.surrogates.rsm import fit_rsm
 
 ALPHA = 2 ** 0.75
 

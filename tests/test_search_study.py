@@ -1,4 +1,4 @@
-"""The persistent Optuna study (surrogate_cal.search.optuna_search with a storage): a rerun of the
+"""The persistent Optuna study (surrogate_cal.chain.search.optuna_search with a storage): a rerun of the
 same problem resumes it; a changed target or a refitted surrogate starts another study, so no
 trial value computed against the old problem ranks the new solutions (it did: a paper-preset
 rerun with a new sliding target returned the old target's solution first)."""
@@ -6,7 +6,7 @@ rerun with a new sliding target returned the old target's solution first)."""
 import numpy as np
 import optuna
 
-from surrogate_cal.search import optuna_search, problem_digest
+from surrogate_cal.chain.search import optuna_search, problem_digest
 
 
 def _pred(a=15.0, b=3.0):

@@ -136,7 +136,7 @@ def test_a_fast_tilt_that_never_reaches_the_precursor_still_reads_slowly():
     assert d["precursor_deg"] is None and d["restored"] is True
     assert d["slow_from_deg"] <= 6.0 - 2.5 + 1e-9  # tilt.margin_deg
     assert np.asarray(d["plate_angle_deg"])[-1] == pytest.approx(6.0, abs=1e-3)  # to within half a step
-    # censored: the sliding angle lies above the largest angle reached (surrogate_cal.censored)
+    # censored: the sliding angle lies above the largest angle reached (surrogate_cal.loop.censored)
     assert res.censored_above == pytest.approx(6.0, abs=1e-3) and res.to_dict()["censored_above"] == res.censored_above
 
 

@@ -14,8 +14,8 @@ import dem.jit
 import dem.versions
 from core.errors import ConfigError
 from dem.versions import engine_files, engine_version
-from surrogate_cal.store import REUSE_STALE_ENV, ResultsStore
-from surrogate_cal.sweep import run_sweep
+from surrogate_cal.runs.store import REUSE_STALE_ENV, ResultsStore
+from surrogate_cal.runs.sweep import run_sweep
 from test_sweep_store import ROOT, analytic_raw, points, toy_config
 
 
@@ -135,7 +135,7 @@ def _make_stale(db, n):
 
 def test_fits_leave_stale_runs_out_unless_told(tmp_path, monkeypatch):
     from experiments.config import load_config
-    from surrogate_cal.pipeline import design_data, sweep_stage
+    from surrogate_cal.chain.pipeline import design_data, sweep_stage
 
     raw = load_config(toy_config(tmp_path))
     out = tmp_path / "out"
@@ -224,7 +224,7 @@ def test_the_version_follows_the_code_that_makes_the_numbers(source_copy):
 def test_runs_are_stored_under_the_version_of_the_worker_that_made_them(tmp_path, monkeypatch, caplog):
     """A Dask worker with other code (or an engine edited during the sweep) makes runs of its own
     version: they are stored as such, with a warning, not passed off as this process's."""
-    import surrogate_cal.sweep as sweep
+    import surrogate_cal.runs.sweep as sweep
 
     real = sweep._execute
     monkeypatch.setattr(sweep, "_execute", lambda *a: {**real(*a), "engine_version": "worker-engine"})

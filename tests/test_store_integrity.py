@@ -13,9 +13,9 @@ import time
 import pytest
 
 from core.errors import RunTimeLimitError, StoreError
-from surrogate_cal import store as store_mod
-from surrogate_cal.store import BUSY, CLAIMED, DONE, ResultsStore
-from surrogate_cal.sweep import plan, run_sweep
+from surrogate_cal.runs import store as store_mod
+from surrogate_cal.runs.store import BUSY, CLAIMED, DONE, ResultsStore
+from surrogate_cal.runs.sweep import plan, run_sweep
 from tests.test_sweep_store import ROOT, analytic_raw, points, toy_config
 
 
@@ -32,8 +32,8 @@ def test_two_sweeps_on_one_store_at_once_run_each_point_once(tmp_path):
         import json, sys
         sys.path.insert(0, {ROOT!r})
         from tests.test_sweep_store import analytic_raw, points
-        from surrogate_cal.store import ResultsStore
-        from surrogate_cal.sweep import run_sweep
+        from surrogate_cal.runs.store import ResultsStore
+        from surrogate_cal.runs.sweep import run_sweep
         s = run_sweep(analytic_raw(delay_s=0.4), points(12), ResultsStore({str(db)!r}), workers=2)
         print(json.dumps(s.to_dict()))
     """)
@@ -49,7 +49,7 @@ def test_two_sweeps_on_one_store_at_once_run_each_point_once(tmp_path):
 
 
 def test_a_run_held_by_a_live_sweep_is_waited_for_and_then_counted(tmp_path, monkeypatch):
-    monkeypatch.setattr("surrogate_cal.sweep.WAIT_POLL_SECONDS", 0.05)
+    monkeypatch.setattr("surrogate_cal.runs.sweep.WAIT_POLL_SECONDS", 0.05)
     st = ResultsStore(tmp_path / "r.sqlite")
     raw = analytic_raw()
     pts = points(3)
@@ -121,7 +121,7 @@ def test_a_run_past_its_wall_time_limit_is_stopped_and_stored_failed(tmp_path):
 
 
 def test_the_wall_time_limit_comes_from_the_calibration_section(tmp_path):
-    from surrogate_cal.pipeline import run_values
+    from surrogate_cal.chain.pipeline import run_values
 
     raw = analytic_raw(delay_s=30.0)
     raw["calibration"]["max_run_seconds"] = 0.2

@@ -5,7 +5,7 @@ import pytest
 from scipy.stats import qmc
 
 from core.errors import ConfigError
-from surrogate_cal.sensitivity import sobol_indices
+from surrogate_cal.surrogates.sensitivity import sobol_indices
 from surrogate_cal.surrogates import make_surrogate
 from surrogate_cal.surrogates.pce import PCE, basis, multi_indices
 

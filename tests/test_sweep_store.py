@@ -12,8 +12,8 @@ import time
 import pytest
 
 from experiments.config import load_config, set_value
-from surrogate_cal.store import ResultsStore, run_key
-from surrogate_cal.sweep import Point, run_sweep
+from surrogate_cal.runs.store import ResultsStore, run_key
+from surrogate_cal.runs.sweep import Point, run_sweep
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -80,8 +80,8 @@ def test_killed_sweep_resumes_with_nothing_lost_or_duplicated(tmp_path):
         import sys
         sys.path.insert(0, {ROOT!r})
         from tests.test_sweep_store import analytic_raw, points
-        from surrogate_cal.store import ResultsStore
-        from surrogate_cal.sweep import run_sweep
+        from surrogate_cal.runs.store import ResultsStore
+        from surrogate_cal.runs.sweep import run_sweep
         run_sweep(analytic_raw(delay_s=0.25), points(12), ResultsStore({str(db)!r}), workers=2)
     """)
     proc = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT, start_new_session=True)
@@ -116,8 +116,8 @@ def test_sweep_on_a_dask_cluster(tmp_path):
 
 
 def test_calibration_designs_replicate_centre_points_with_new_seeds():
-    from surrogate_cal.calibration import calibration_config, design_points
-    from surrogate_cal.sweep import plan
+    from surrogate_cal.chain.calibration import calibration_config, design_points
+    from surrogate_cal.runs.sweep import plan
 
     raw = load_config(os.path.join(ROOT, "configs", "paper.yaml"))
     cal = calibration_config(raw)
@@ -180,7 +180,7 @@ def test_store_keys_list_the_stated_parameters_only():
     """A key is (experiment, config hash, the parameters the config states, seed): a coefficient
     left at its default (an effect switched off) is not in it, so adding a new default coefficient
     to the engine keeps every stored run reusable; setting it makes a new key."""
-    from surrogate_cal.sweep import plan
+    from surrogate_cal.runs.sweep import plan
 
     raw = load_config(os.path.join(ROOT, "configs", "paper.yaml"))
     six = {"soil_soil.restitution": 0.48, "soil_soil.rolling_friction": 0.24, "soil_soil.static_friction": 0.56,

@@ -1,8 +1,8 @@
-"""The loop's verdict in words (surrogate_cal.diagnose.explain) and the at-a-bound failure sign, on
+"""The loop's verdict in words (surrogate_cal.loop.diagnose.explain) and the at-a-bound failure sign, on
 hand-made fits: each branch of the decision (needed, cannot decide, not needed, unexplained)."""
 
-from surrogate_cal.diagnose import explain
-from surrogate_cal.discrepancy import at_bound
+from surrogate_cal.loop.diagnose import explain
+from surrogate_cal.loop.discrepancy import at_bound
 
 
 def _fit(p_value, chi2=9.9, n_parameters=2, fit_dof=2):

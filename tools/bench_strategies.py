@@ -64,8 +64,8 @@ def analytic_config(raw: dict, noise_sd: float) -> dict:
 
 def main(argv=None) -> int:
     from experiments.config import load_config
-    from surrogate_cal.adaptive import adaptive_stage
-    from surrogate_cal.pipeline import run_pipeline
+    from surrogate_cal.chain.adaptive import adaptive_stage
+    from surrogate_cal.chain.pipeline import run_pipeline
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(ROOT / "configs" / "paper.yaml"))

@@ -6,6 +6,6 @@ Kinds: ``rsm2`` (quadratic response surface, `rsm2.py`), ``gp`` (Gaussian proces
 """
 
 from . import gp, pce, rsm2  # noqa: F401  (register the kinds)
-from .base import Surrogate, make_surrogate, register_surrogate, surrogate_kinds
+from surrogate_cal.surrogates.base import Surrogate, make_surrogate, register_surrogate, surrogate_kinds
 
 __all__ = ["Surrogate", "make_surrogate", "register_surrogate", "surrogate_kinds"]

@@ -10,7 +10,7 @@ design region), to a response. Every kind implements:
   ``mean ± 1.96 std`` should cover about 95 % of held-out runs;
 - ``sobol()``: first-order and total Sobol indices per factor over the coded box (uniform
   inputs), as ``{"first": array(k), "total": array(k)}`` when the surrogate has them in closed
-  form, else None (`surrogate_cal.sensitivity.sobol_indices` estimates them by sampling).
+  form, else None (`surrogate_cal.surrogates.sensitivity.sobol_indices` estimates them by sampling).
 
 Kinds register with `register_surrogate`; a config chooses one by ``kind`` with its own
 validated settings: ``{"kind": "gp", "nu": 2.5}``. `make_surrogate` builds one from such a spec.

@@ -15,7 +15,7 @@ from pydantic import Field
 
 from core.validation import Int, Real
 
-from .base import Surrogate, register_surrogate
+from surrogate_cal.surrogates.base import Surrogate, register_surrogate
 
 
 @register_surrogate

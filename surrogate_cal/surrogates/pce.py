@@ -26,7 +26,7 @@ from sklearn.linear_model import lars_path
 
 from core.validation import Int, Model, Real
 
-from .base import Surrogate, register_surrogate
+from surrogate_cal.surrogates.base import Surrogate, register_surrogate
 
 
 def multi_indices(k: int, degree: int, q: float = 1.0) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""``rsm2``: the second-order response surface (`surrogate_cal.rsm.fit_rsm`, Design-Expert ANOVA)
+"""``rsm2``: the second-order response surface (`surrogate_cal.surrogates.rsm.fit_rsm`, Design-Expert ANOVA)
 behind the surrogate interface. Predictive std: sqrt(se(mean)^2 + residual mean square)."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ from pydantic import Field
 
 from core.validation import Bool, Real
 
-from ..rsm import fit_rsm
-from .base import Surrogate, register_surrogate
+from surrogate_cal.surrogates.rsm import fit_rsm
+from surrogate_cal.surrogates.base import Surrogate, register_surrogate
 
 
 @register_surrogate

@@ -29,13 +29,13 @@ from scipy.stats import qmc
 
 from core.errors import ConfigError
 
-from .calibration import calibration_config, surrogate_spec, target_for
-from .doe import make_design, make_factors, to_actual
-from .pipeline import run_grid
-from .search import identifiability, slsqp_multistart
-from .store import ResultsStore
-from .surrogates import make_surrogate
-from .sweep import Point
+from surrogate_cal.chain.calibration import calibration_config, surrogate_spec, target_for
+from surrogate_cal.design.doe import make_design, make_factors, to_actual
+from surrogate_cal.chain.pipeline import run_grid
+from surrogate_cal.chain.search import identifiability, slsqp_multistart
+from surrogate_cal.runs.store import ResultsStore
+from surrogate_cal.surrogates import make_surrogate
+from surrogate_cal.runs.sweep import Point
 
 
 def _chi2_samples(means, sds, targets, rng, draws: int) -> np.ndarray:
@@ -180,7 +180,7 @@ def write_adaptive_report(out, res: dict, provenance: dict) -> Path:
 
     from core.figures import pyplot, save_png
 
-    from .html_parts import esc, named_values, page_head, provenance_section, table
+    from surrogate_cal.report.html_parts import esc, named_values, page_head, provenance_section, table
 
     out = Path(out)
     plt = pyplot()

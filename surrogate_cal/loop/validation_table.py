@@ -2,7 +2,7 @@
 
 The paper's Table 10 compares the simulated draft force of its opener with field measurements at
 5, 6 and 7 km/h (relative errors). `validate` does this for any rows of a measurements CSV
-(`surrogate_cal.measurements`; e.g. ``test = draft``, condition ``speed_kmh``, quantity
+(`surrogate_cal.loop.measurements`; e.g. ``test = draft``, condition ``speed_kmh``, quantity
 ``draft_force``): each row's DEM set-up runs with ``seeds`` (through the results store, so a rerun
 is free) at the parameters the config states (after a calibration: ``--set`` them, or give the
 calibrated config), and the table lists measured value and uncertainty, simulated mean and seed
@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .measurements import load_measurements
-from .store import ResultsStore
-from .sweep import Point, run_sweep
+from surrogate_cal.loop.measurements import load_measurements
+from surrogate_cal.runs.store import ResultsStore
+from surrogate_cal.runs.sweep import Point, run_sweep
 
 
 def _condition_text(conditions) -> str:

@@ -1,7 +1,7 @@
 """``size_spread``: particle size spread: each template's scale uniform in [1 - w, 1 + w] by mass
 (experiments.config.CommonConfig.soil_mix)."""
 
-from .registry import Effect, register_effect
+from surrogate_cal.loop.effects.registry import Effect, register_effect
 
 register_effect(Effect(
     name="size_spread",

@@ -1,7 +1,7 @@
 """``adhesion``: particle-wall linear adhesion, F = k A with k of each particle-wall pair."""
 
-from .cohesion import k_parameters
-from .registry import Effect, particle_pairs, register_effect
+from surrogate_cal.loop.effects.cohesion import k_parameters
+from surrogate_cal.loop.effects.registry import Effect, particle_pairs, register_effect
 
 
 def _parameters(raw):

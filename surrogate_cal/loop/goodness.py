@@ -79,7 +79,7 @@ def chi2_reference(sigma, dem_band, groups, jacobian, surrogate_band=None, x=Non
     set_ids, g = np.unique(groups, return_inverse=True)
     if n == 0:
         return Chi2Reference(0.0, 0, 1.0, 0.0)
-    from .model_fit import seen_directions
+    from surrogate_cal.loop.model_fit import seen_directions
 
     rng = np.random.default_rng(seed)
     W = 1.0 / sigma

@@ -31,7 +31,7 @@ from typing import Any, Callable
 from dem.deadline import check_limit
 from core.errors import ConfigError
 
-from .store import BUSY, CLAIMED, HEARTBEAT_SECONDS, LEASE_SECONDS, ResultsStore, new_owner, run_key, stale_message
+from surrogate_cal.runs.store import BUSY, CLAIMED, HEARTBEAT_SECONDS, LEASE_SECONDS, ResultsStore, new_owner, run_key, stale_message
 
 log = logging.getLogger(__name__)
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from typing import Callable
 
-from .diagnose import Z_NEEDED, _row_label, explain, parallel_pair
+from surrogate_cal.loop.diagnose import Z_NEEDED, _row_label, explain, parallel_pair
 
 FIT_P = 0.01  # a model with p >= FIT_P fits within the uncertainties (the verdicts' threshold)
 

@@ -13,6 +13,6 @@ Adding one: a module here with an `Effect` and ``register_effect``, imported bel
 """
 
 from . import adhesion, cohesion, jkr_cohesion, rolling_type_c, size_spread  # noqa: F401  (register)
-from .registry import Effect, effect_names, get_effect, register_effect
+from surrogate_cal.loop.effects.registry import Effect, effect_names, get_effect, register_effect
 
 __all__ = ["Effect", "effect_names", "get_effect", "register_effect"]

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .html_parts import page_head, provenance_section
-from .report import _table
+from surrogate_cal.report.html_parts import page_head, provenance_section
+from surrogate_cal.report.calibration_report import _table
 
 
 def _esc(x) -> str:
@@ -160,14 +160,14 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
         parts.append("<h2>Verdict</h2>" + "".join(f"<p><b>{_esc(t)}</b></p>" for t in diagnosis["verdict"]["text"]))
     notes = list(fit.get("warnings", []))
     if diagnosis is not None:
-        from .diagnose import effect_warnings
+        from surrogate_cal.loop.diagnose import effect_warnings
 
         notes += effect_warnings(diagnosis["effects"])
     if notes:
         parts.append("<h2>Warnings</h2><ul>" + "".join(f"<li>{_esc(t)}</li>" for t in notes) + "</ul>")
     signs = diagnosis["failure_signs"] if diagnosis is not None else None
     if signs is None:
-        from .discrepancy import failure_signs
+        from surrogate_cal.loop.discrepancy import failure_signs
 
         signs = failure_signs(fit)
     items = [signs["overall"]] + signs["outliers"] + [t["text"] for t in signs["trends"]] + signs["unreachable"] \

@@ -462,7 +462,7 @@ def _read_rows(path: Path, problems: _Problems) -> tuple[int, list[str], list[tu
         raise ConfigError(
             f"measurements file {path}: the file is empty; allowed: a CSV header "
             f"{','.join(REQUIRED)}[,role][,condition columns] and one row per measurement; "
-            f"fix: add the header and the rows (see surrogate_cal.measurements)"
+            f"fix: add the header and the rows (see surrogate_cal.loop.measurements)"
         )
     return header_line, header, rows
 

@@ -28,14 +28,14 @@ from pydantic import Field
 from core.errors import ConfigError
 from core.validation import Bool, Int, Model, Real, validate_model
 
-from .doe import Design, make_design, make_factors
-from .sweep import Point
+from surrogate_cal.design.doe import Design, make_design, make_factors
+from surrogate_cal.runs.sweep import Point
 
 
 class DesignSpec(Model):
     experiment: str = Field(description="registered experiment name")
     factors: list[str] = Field(min_length=1, description="parameter names, each with a range under parameters")
-    design: dict[str, Any] = Field(description="design spec for surrogate_cal.doe.make_design")
+    design: dict[str, Any] = Field(description="design spec for surrogate_cal.design.doe.make_design")
     seed: Int = Field(1, ge=0, description="seed of the first replicate of each point")
     replicates: Int = Field(1, ge=1, description="seeds per design point (1 = each point once)")
     reference_order: Optional[list[str]] = Field(
@@ -123,7 +123,7 @@ def surrogate_spec(cal: CalibrationConfig, name: str | None = None) -> tuple[str
     name = cal.surrogate if name is None else name
     if name in cal.surrogates:
         return name, cal.surrogates[name]
-    from .surrogates import surrogate_kinds
+    from surrogate_cal.surrogates import surrogate_kinds
 
     if name in surrogate_kinds():
         return name, {"kind": name}

@@ -111,7 +111,7 @@ def unreachable(fit: dict, limit: float = 2.0, n: int = 2048) -> list[str]:
 
 def at_bound(fit: dict) -> list[str]:
     """The parameters the fit left on a bound: the same mask (``_state["free"]``) by which the
-    chi-square's reference counts them as fitting nothing (surrogate_cal.goodness)."""
+    chi-square's reference counts them as fitting nothing (surrogate_cal.loop.goodness)."""
     st = fit["_state"]
     out = []
     for f, free, x in zip(st["factors"], st["free"], st["x_hat"]):
@@ -128,15 +128,15 @@ def at_bound(fit: dict) -> list[str]:
 def _rank(J: np.ndarray) -> int:
     """The number of parameter directions the rows of ``J`` tell apart (`model_fit.seen_directions`,
     as the intervals count them)."""
-    from .model_fit import seen_directions
+    from surrogate_cal.loop.model_fit import seen_directions
 
     return len(seen_directions(J)[0])
 
 
 def incompatible(fit: dict, alpha: float = 0.01) -> list[str]:
     """Calibrate each test alone on the surrogates; compare with the joint fit."""
-    from .doe import to_actual
-    from .search import slsqp_multistart
+    from surrogate_cal.design.doe import to_actual
+    from surrogate_cal.chain.search import slsqp_multistart
 
     st = fit["_state"]
     ms, surs, row_set = st["measurements"], st["surrogates"], st["row_set"]

@@ -1,6 +1,6 @@
 """``jkr_cohesion``: particle-particle JKR cohesion with surface energy gamma (law: dem/contact/jkr.py)."""
 
-from .registry import Effect, particle_pairs, register_effect
+from surrogate_cal.loop.effects.registry import Effect, particle_pairs, register_effect
 
 GAMMA_RANGE = (0.0, 5.0)  # J/m2 (EDEM soil calibrations use 0 to about 15; the fast preset's soft soil needs less)
 

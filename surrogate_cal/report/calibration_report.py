@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .html_parts import page_head, provenance_section, table
+from surrogate_cal.report.html_parts import page_head, provenance_section, table
 
 
 _table = table  # the shared table of html_parts (other reports import it from here)
@@ -17,7 +17,7 @@ _table = table  # the shared table of html_parts (other reports import it from h
 def _contour(plt, save_png, name, fit, design, i, j, at, target, out: Path) -> str:
     """Response surface over factors i, j (coded -1..1 = their ranges), the others held at ``at``
     (coded); the target value as a red line with its band dashed, the solution as a star."""
-    from .rsm import LETTERS
+    from surrogate_cal.surrogates.rsm import LETTERS
 
     g = np.linspace(-1, 1, 61)
     A, B = np.meshgrid(g, g)
@@ -53,7 +53,7 @@ def _plots(name: str, fit, design, out: Path, solution: dict | None = None,
     the other factors held at the best solution (or at their centres without one)."""
     from core.figures import pyplot, save_png
 
-    from .doe import to_coded
+    from surrogate_cal.design.doe import to_coded
 
     plt = pyplot()
     files = []

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .calibration import calibration_config, design_points
-from .store import ResultsStore, stale_message
-from .sweep import SweepSummary, run_sweep
+from surrogate_cal.chain.calibration import calibration_config, design_points
+from surrogate_cal.runs.store import ResultsStore, stale_message
+from surrogate_cal.runs.sweep import SweepSummary, run_sweep
 
 
 def store_for(raw: dict, out: str | os.PathLike) -> ResultsStore:
@@ -55,8 +55,8 @@ def design_data(raw: dict, preset: str | None, out, name: str):
     """(design spec, Design, coded X, y, rows, warnings) of a design's finished runs in the store;
     runs another engine version made are left out with a warning, unless the store reuses them
     (`ResultsStore.reuse_stale_runs`), which also warns."""
-    from .doe import to_coded
-    from .sweep import plan
+    from surrogate_cal.design.doe import to_coded
+    from surrogate_cal.runs.sweep import plan
 
     cal = calibration_config(raw)
     spec = cal.designs[name]
@@ -94,9 +94,9 @@ def design_data(raw: dict, preset: str | None, out, name: str):
 def fit_stage(raw: dict, preset: str | None, out, backward: bool = False, surrogate: str | None = None) -> dict:
     """Per design: the quadratic RSM with its ANOVA (always: the Design-Expert tables), written as
     CSV, and the surrogate the search uses (``calibration.surrogate``, or ``surrogate``)."""
-    from .calibration import surrogate_spec
-    from .rsm import fit_rsm
-    from .surrogates import make_surrogate
+    from surrogate_cal.chain.calibration import surrogate_spec
+    from surrogate_cal.surrogates.rsm import fit_rsm
+    from surrogate_cal.surrogates import make_surrogate
 
     cal = calibration_config(raw)
     sname, sspec = surrogate_spec(cal, surrogate)
@@ -126,8 +126,8 @@ def search_problem(predictors: dict, stds: dict, targets: dict, factors: list, c
     """SLSQP multistart + Optuna on ``predictors`` (name -> f(coded X)) against ``targets`` (name ->
     Target) over ``factors`` (doe.Factor, coded box); distinct ranked solutions with warnings, and
     the identifiability of each factor."""
-    from .doe import to_actual
-    from .search import distinct_solutions, identifiability, optuna_search, slsqp_multistart, solution_warnings
+    from surrogate_cal.design.doe import to_actual
+    from surrogate_cal.chain.search import distinct_solutions, identifiability, optuna_search, slsqp_multistart, solution_warnings
 
     names = [f.name for f in factors]
     tg = {n: (t.value, t.std) for n, t in targets.items()}
@@ -159,8 +159,8 @@ def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int | N
     "targets", "solutions", "identifiability"}``; a per-design solution also has ``predicted``."""
     from core.errors import ConfigError
 
-    from .calibration import target_for
-    from .doe import make_factors
+    from surrogate_cal.chain.calibration import target_for
+    from surrogate_cal.design.doe import make_factors
 
     cal = calibration_config(raw)
     cfg = cal.search.model_dump()
@@ -231,7 +231,7 @@ def run_grid_censored(raw: dict, preset: str | None, store: ResultsStore, points
                       progress=None, label: str = "runs") -> tuple[np.ndarray, np.ndarray]:
     """(`run_grid`'s values, the censoring bounds): a run whose read-out was not reached has value
     NaN and its bound (``censored_above``: the quantity lies above it); NaN where not censored
-    (surrogate_cal.censored)."""
+    (surrogate_cal.loop.censored)."""
     got, _ = _run_records(raw, preset, store, points, workers, progress, label)
     vals = np.array([np.nan if g.get("value") is None else g["value"] for g in got], float).reshape(shape)
     bounds = [((g.get("result") or {}).get("censored_above") if g.get("status") == "done" else None) for g in got]
@@ -243,7 +243,7 @@ def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=None, t
     """Full DEM at the best ``top`` solution(s) of each search result, every test the result
     calibrated, with replicate ``seeds`` (runs go to the store, so a rerun is free); simulated vs
     target with the relative error (paper Table 9). One row per solution and response."""
-    from .sweep import Point
+    from surrogate_cal.runs.sweep import Point
 
     cal = calibration_config(raw)
     seeds = tuple(cal.verify_seeds) if seeds is None else tuple(seeds)
@@ -308,7 +308,7 @@ def run_pipeline(raw: dict, preset: str | None, out, workers: int | None = None,
 
     from dem.versions import software_versions
 
-    from .report import write_report
+    from surrogate_cal.report.calibration_report import write_report
 
     t0 = time.perf_counter()
     out = Path(out)

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .html_parts import page_head, provenance_section
-from .report import _table
+from surrogate_cal.report.html_parts import page_head, provenance_section
+from surrogate_cal.report.calibration_report import _table
 
 
 def metrics_frame(result: dict) -> pd.DataFrame:

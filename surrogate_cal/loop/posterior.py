@@ -74,7 +74,7 @@ def sample(fit: dict, walkers: int | None = None, steps: int = 3000, burn: int =
     "samples": (n, k) actual units, "autocorr_steps", "steps", "walkers", "warnings"}."""
     import emcee
 
-    from .doe import to_actual
+    from surrogate_cal.design.doe import to_actual
 
     st = fit["_state"]
     factors, cal = st["factors"], st["cal_rows"]

@@ -2,7 +2,7 @@
 type A (law: dem/contact/rolling.py::type_c_torque). A model switch: no new parameter (it uses the
 rolling friction mu_r and the pairs' rolling_damping)."""
 
-from .registry import Effect, register_effect
+from surrogate_cal.loop.effects.registry import Effect, register_effect
 
 
 def _switch_on(raw: dict) -> None:

@@ -50,10 +50,10 @@ class Truth(Model):
 def synthesize(raw: dict, truth_path, out_csv, workers=None, progress=None) -> dict:
     from experiments import get_experiment
 
-    from .measurements import load_measurements, write_measurements
-    from .pipeline import run_values
-    from .store import ResultsStore
-    from .sweep import Point
+    from surrogate_cal.loop.measurements import load_measurements, write_measurements
+    from surrogate_cal.chain.pipeline import run_values
+    from surrogate_cal.runs.store import ResultsStore
+    from surrogate_cal.runs.sweep import Point
 
     truth_path = Path(truth_path)
     truth = validate_model(Truth, read_yaml(truth_path, "truth file")[0], str(truth_path))

@@ -36,7 +36,7 @@ import warnings
 import numpy as np
 from scipy.optimize import nnls
 
-from .model_fit import _points, conditions_text, fit_model, public
+from surrogate_cal.loop.model_fit import _points, conditions_text, fit_model, public
 
 Z_NEEDED = 3.0
 PARALLEL = 0.9
@@ -69,11 +69,11 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
     residuals, and a signature that shared their noise would correlate with the residual and bias
     every z upward (with the verification runs as the baseline, z averaged +0.34 under the null in
     the simulated layout of tests/test_failure_signs.py, and P(z >= 2) was twice its nominal rate)."""
-    from .effects import get_effect
+    from surrogate_cal.loop.effects import get_effect
 
-    from .censored import fill_censored
-    from .model_fit import signature_seeds
-    from .pipeline import run_grid_censored
+    from surrogate_cal.loop.censored import fill_censored
+    from surrogate_cal.loop.model_fit import signature_seeds
+    from surrogate_cal.chain.pipeline import run_grid_censored
 
     st = fit["_state"]
     sec, sets, ms = st["section"], st["sets"], st["measurements"]
@@ -88,7 +88,7 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
     def runs(raw, values, label):
         pts = [_points(cs, values, s) for cs in sets for s in seeds]
         V, VB = run_grid_censored(raw, st["preset"], st["store"], pts, shape, workers, progress, label)
-        V, only = fill_censored(V, VB, scatter)  # censored runs enter, not as NaN (surrogate_cal.censored)
+        V, only = fill_censored(V, VB, scatter)  # censored runs enter, not as NaN (surrogate_cal.loop.censored)
         notes.extend(f"{label}: every run of {sets[j][0]} {dict(sets[j][1])} is censored; its bound is used, "
                      "which understates the signature there" for j in only)
         return V
@@ -343,7 +343,7 @@ def applicable_candidates(raw: dict, sec, on: list[str], requested: list[str] | 
     line), else ``model.candidates``, else every registered effect, less those that do not apply to
     this config: already on, no parameter here (e.g. no particle-wall pair for adhesion), a
     parameter that is already a calibrated factor, or a switch that is already set."""
-    from .effects import effect_names, get_effect
+    from surrogate_cal.loop.effects import effect_names, get_effect
 
     names = list(requested or sec.candidates or effect_names())
     keep, skipped = [], {}
@@ -383,12 +383,12 @@ def _confirmed(refit: dict, e: dict) -> dict:
 
 def diagnose(raw: dict, preset: str | None, measurements, out, workers=None, progress=None,
              candidates: list[str] | None = None, fit: dict | None = None) -> dict:
-    """Fit (or take) the model, then build it up by forward selection (surrogate_cal.forward): each
+    """Fit (or take) the model, then build it up by forward selection (surrogate_cal.loop.forward): each
     step ranks the candidates at the current solution, refits the best and keeps one that is
     needed, until the model fits or nothing helps."""
-    from .discrepancy import failure_signs
-    from .forward import select_effects, verdict_text
-    from .model_fit import model_section
+    from surrogate_cal.loop.discrepancy import failure_signs
+    from surrogate_cal.loop.forward import select_effects, verdict_text
+    from surrogate_cal.loop.model_fit import model_section
 
     sec = model_section(raw)
     fit = fit or fit_model(raw, preset, measurements, out, workers=workers, progress=progress)
@@ -433,7 +433,7 @@ def diagnose_public(res: dict) -> dict:
     """JSON view: chi2_per_dof, effects (best first), the verdict, failure signs, confirmed refits
     (all of the first step); ``added`` (the effects kept, in order), ``steps`` (each step of the
     model building), ``final_model`` (the model with every added effect), ``not_offered``."""
-    from .forward import final_fit
+    from surrogate_cal.loop.forward import final_fit
 
     added = res["verdict"].get("added", [])
     final = final_fit(res.get("steps", []))

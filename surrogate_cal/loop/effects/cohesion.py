@@ -1,6 +1,6 @@
 """``cohesion``: particle-particle linear cohesion, F = k A (law: dem/contact/cohesion.py)."""
 
-from .registry import Effect, particle_pairs, register_effect
+from surrogate_cal.loop.effects.registry import Effect, particle_pairs, register_effect
 
 K_RANGE = (0.0, 3.0e4)  # J/m3; fast preset, 200 g, paper friction: repose 25.7 deg at 0, 28.3 at 1e4, 34.8 at 2.5e4 (seeds 1-3)
 

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .calibration import calibration_config, surrogate_spec, target_for
-from .pipeline import design_data, run_values, search_problem, sweep_stage, verify_stage
-from .store import ResultsStore
-from .surrogates import make_surrogate
+from surrogate_cal.chain.calibration import calibration_config, surrogate_spec, target_for
+from surrogate_cal.chain.pipeline import design_data, run_values, search_problem, sweep_stage, verify_stage
+from surrogate_cal.runs.store import ResultsStore
+from surrogate_cal.surrogates import make_surrogate
 
 Z95 = 1.959963984540054
 
@@ -67,7 +67,7 @@ def sobol_of(sur, k: int, seed: int = 0) -> dict:
     closed = sur.sobol()
     if closed is not None:
         return {"first": np.asarray(closed["first"]), "total": np.asarray(closed["total"]), "method": "closed form"}
-    from .sensitivity import sobol_indices
+    from surrogate_cal.surrogates.sensitivity import sobol_indices
 
     est = sobol_indices(sur.predict, k, n=4096, seed=seed)
     return {"first": est["first"], "total": est["total"], "method": "sampling (Saltelli / Jansen)"}
@@ -85,8 +85,8 @@ def anova_order(fit, names) -> list[str]:
 
 def validation_points(raw: dict, name: str):
     """The held-out points of a design (``calibration.validation``), or [] without one."""
-    from .calibration import build_design
-    from .sweep import Point
+    from surrogate_cal.chain.calibration import build_design
+    from surrogate_cal.runs.sweep import Point
 
     cal = calibration_config(raw)
     if cal.validation is None:
@@ -101,7 +101,7 @@ def compare_stage(raw: dict, preset: str | None, out, workers: int | None = None
                   verify: bool = True, folds: int = 5, starts: int | None = None, trials: int | None = None) -> dict:
     """Fit, cross-validate, hold-out test, Sobol, search and verify every surrogate on every design.
     Returns ``{"rows": [one per surrogate and design], "designs": {...}, "sweep": ...}``."""
-    from .doe import to_coded
+    from surrogate_cal.design.doe import to_coded
 
     cal = calibration_config(raw)
     out = Path(out)
@@ -124,7 +124,7 @@ def compare_stage(raw: dict, preset: str | None, out, workers: int | None = None
                 warnings.append(f"{name}: {len(vals) - len(ok)} held-out runs failed; left out")
             Xv = to_coded(np.array([[vpoints[i].param_dict[f] for f in spec.factors] for i in ok], float), design.factors)
             yv = np.array([vals[i] for i in ok], float)
-        from .rsm import fit_rsm
+        from surrogate_cal.surrogates.rsm import fit_rsm
 
         rsm = fit_rsm(X, y, spec.factors)
         target = target_for(cal, chosen_preset, name)

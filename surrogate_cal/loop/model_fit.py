@@ -4,7 +4,7 @@ The ``model`` section of a config says what is calibrated against the measuremen
 
     model:
       factors: [soil_soil.static_friction, soil_soil.rolling_friction, soil_steel.static_friction]
-      effects: []                # switched-on effects (surrogate_cal.effects); their parameters join the factors
+      effects: []                # switched-on effects (surrogate_cal.loop.effects); their parameters join the factors
       candidates: null           # effects `diagnose` may propose (null = every registered one not on)
       points: null               # design points (null = points_per_parameter x parameters); Latin hypercube
       points_per_parameter: 6
@@ -13,7 +13,7 @@ The ``model`` section of a config says what is calibrated against the measuremen
       verify_seeds: [101, 102, 103]
       signature_seeds: null      # diagnose's signature runs (null = verify_seeds + 1000)
       surrogate: gp
-      std_floor: 0.0             # floors of a measurement's uncertainty (surrogate_cal.measurements)
+      std_floor: 0.0             # floors of a measurement's uncertainty (surrogate_cal.loop.measurements)
       rel_std_floor: 0.0
       effect_ranges: {}          # parameter -> {low, high}, overriding an effect's default range
       reuse_base: false          # added effects: the base design's runs + a design for the new parameters only
@@ -39,7 +39,7 @@ A model version = the base factors + the effects switched on. Its fit (`fit_mode
 5. parameter 95 % intervals from the surrogates' Jacobian at the solution (linearised, chi-square
    weights, clipped to the ranges; `linear_intervals`); a parameter the data cannot pin down is
    "not identified" and gets its whole range; and the posterior on the surrogates
-   (`surrogate_cal.posterior`: MCMC, 95 % credible intervals), which follows degenerate valleys
+   (`surrogate_cal.loop.posterior`: MCMC, 95 % credible intervals), which follows degenerate valleys
    that the linearisation hides;
 6. chi-square over the calibration rows of z = (DEM mean - measured) / sqrt(sigma^2 + band^2),
    referred to its own distribution for a correct model (`goodness`: a parametric bootstrap of
@@ -73,7 +73,7 @@ class RangeSpec(Model):
 
 class ModelSection(Model):
     factors: list[str] = Field(min_length=1, description="parameters calibrated against the measurements")
-    effects: list[str] = Field(default_factory=list, description="switched-on effects (surrogate_cal.effects)")
+    effects: list[str] = Field(default_factory=list, description="switched-on effects (surrogate_cal.loop.effects)")
     candidates: Optional[list[str]] = Field(None, description="effects diagnose may propose (null = all not on)")
     points: Optional[Int] = Field(None, ge=3, description="design points of every version (null = "
                                                          "points_per_parameter x its parameter count)")
@@ -122,16 +122,16 @@ def model_section(raw: dict) -> ModelSection:
     sec = raw.get("model")
     if sec is None:
         raise ConfigError(f"{src}: no model section; fix: add one with at least `factors` "
-                          "(see surrogate_cal/model_fit.py or configs/paper.yaml)")
+                          "(see surrogate_cal/loop/model_fit.py or configs/paper.yaml)")
     m = validate_model(ModelSection, sec, f"{src}: model")
-    from .effects import get_effect
+    from surrogate_cal.loop.effects import get_effect
 
     for e in m.effects + (m.candidates or []):
         get_effect(e, "model.effects")
     if m.effect_ranges:
         import difflib
 
-        from .effects import effect_names
+        from surrogate_cal.loop.effects import effect_names
 
         known = {}
         for e in effect_names():
@@ -169,9 +169,9 @@ def parameter_space(raw: dict, section: ModelSection, effects: list[str]) -> tup
     """(doe factors, off values) of a model version: the base factors with their ``parameters``
     ranges, then each effect's parameters (range from ``effect_ranges``, else ``parameters``,
     else the effect's default)."""
-    from .effects import get_effect
+    from surrogate_cal.loop.effects import get_effect
 
-    from .doe import make_factors
+    from surrogate_cal.design.doe import make_factors
 
     ranges = raw.get("parameters") or {}
     spec, off = {}, {}
@@ -195,7 +195,7 @@ def with_parameters(raw: dict, factors, effects: list[str] = ()) -> dict:
     """A copy of ``raw`` with the switches of ``effects`` on (e.g. the rolling model) and whose
     ``parameters`` give every factor its range (effect parameters included), so runs resolve and
     reports label them."""
-    from .effects import get_effect
+    from surrogate_cal.loop.effects import get_effect
 
     out = copy.deepcopy(raw)
     for e in effects:
@@ -210,7 +210,7 @@ def with_parameters(raw: dict, factors, effects: list[str] = ()) -> dict:
 
 
 def _points(cset, values: dict, seed: int):
-    from .sweep import Point
+    from surrogate_cal.runs.sweep import Point
 
     test, conditions = cset
     return Point.make(test, {**values, **dict(conditions)}, seed)
@@ -220,15 +220,15 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
               workers: int | None = None, progress=None) -> dict:
     """Fit one model version (module docstring). Returns a dict with the version's effects,
     parameters, intervals, per-row comparison and the objects later stages need (``_state``)."""
-    from .calibration import calibration_config, surrogate_spec
-    from .doe import to_actual
-    from .goodness import chi2_reference
-    from .measurements import condition_sets
-    from .censored import fit_censored
-    from .pipeline import run_grid_censored
-    from .search import slsqp_multistart
-    from .store import ResultsStore
-    from .surrogates import make_surrogate
+    from surrogate_cal.chain.calibration import calibration_config, surrogate_spec
+    from surrogate_cal.design.doe import to_actual
+    from surrogate_cal.loop.goodness import chi2_reference
+    from surrogate_cal.loop.measurements import condition_sets
+    from surrogate_cal.loop.censored import fit_censored
+    from surrogate_cal.chain.pipeline import run_grid_censored
+    from surrogate_cal.chain.search import slsqp_multistart
+    from surrogate_cal.runs.store import ResultsStore
+    from surrogate_cal.surrogates import make_surrogate
 
     sec = model_section(raw)
     effects = list(dict.fromkeys(sec.effects + list(effects or [])))
@@ -264,7 +264,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     for round_ in range(1 + sec.refine):
         surs = []
         for j, cs in enumerate(sets):
-            ok = np.isfinite(Ys[j]) | np.isfinite(Bs[j])  # a censored run counts (surrogate_cal.censored)
+            ok = np.isfinite(Ys[j]) | np.isfinite(Bs[j])  # a censored run counts (surrogate_cal.loop.censored)
             if ok.sum() < d + 2:
                 raise ConfigError(f"model: only {int(ok.sum())} of {len(X)} design runs of {cs[0]} {dict(cs[1])} "
                                   "succeeded; fix: check the failed runs in the store")
@@ -320,7 +320,7 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     z_cal = np.array([rows[i]["z"] for i in cal_rows])
     chi2 = float(np.sum(z_cal ** 2))
     J_raw = _jacobian(surs, row_set, cal_rows, x_hat)
-    # the chi-square's own reference (surrogate_cal.goodness): the DEM means at the solution carry
+    # the chi-square's own reference (surrogate_cal.loop.goodness): the DEM means at the solution carry
     # noise the fit never saw, the fit absorbed part of the surrogates' error, and parameters may
     # sit at a bound (a parametric bootstrap of the linearised bounded fit)
     cal_sets = [row_set[i] for i in cal_rows]
@@ -358,8 +358,8 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
                    "section": sec, "J": J, "preset": preset,
                    "free": np.abs(x_hat) < 1 - 1e-6},
     }
-    # the posterior on the surrogates (surrogate_cal.posterior); its samples stay internal
-    from .posterior import sample
+    # the posterior on the surrogates (surrogate_cal.loop.posterior); its samples stay internal
+    from surrogate_cal.loop.posterior import sample
 
     post = sample(fit)
     fit["posterior"] = {k: v for k, v in post.items() if k != "samples"}
@@ -420,7 +420,7 @@ def linear_intervals(J: np.ndarray, factors, params: dict) -> tuple[int, dict]:
 
 def store_path(raw: dict, out) -> Path:
     """The results store of a model fit in the output folder ``out`` (``calibration.store``)."""
-    from .calibration import calibration_config
+    from surrogate_cal.chain.calibration import calibration_config
 
     return Path(out) / (calibration_config(raw).store if raw.get("calibration") else "results.sqlite")
 
@@ -433,9 +433,9 @@ def design_blocks(raw: dict, raw_v: dict, sec: ModelSection, effects: list[str],
     base's), two: the base version's own design (its config and values, so its stored runs are
     cache hits; coded here with the added parameters at their off values) and a Latin hypercube of
     ``points_per_parameter`` x the added parameters over the whole box."""
-    from .effects import get_effect
+    from surrogate_cal.loop.effects import get_effect
 
-    from .doe import make_design, to_actual
+    from surrogate_cal.design.doe import make_design, to_actual
 
     def lhs(fs, n):
         X = np.asarray(make_design({"kind": "latin_hypercube", "n": n, "seed": sec.design_seed}, fs).coded)
@@ -475,7 +475,7 @@ def _dem_means(surs, x, V, VB) -> list[dict]:
     included (`censored.mean_and_se`, the run scatter the surrogate learnt from all the set's runs:
     the sd of a few seeds alone is itself very uncertain); a set whose runs are all censored takes
     the surrogate's prediction there as its prior."""
-    from .censored import mean_and_se
+    from surrogate_cal.loop.censored import mean_and_se
 
     out = []
     for j, s in enumerate(surs):

@@ -1,0 +1,1 @@
+"""The calibration chain: the config's calibration section (calibration), the stages design -> sweep -> surrogates -> search -> verification -> report (pipeline), the search over surrogates (search), surrogates against each other (compare), the joint adaptive calibration (adaptive)."""

@@ -1,0 +1,1 @@
+"""Designs of experiments: factorial, central composite, Box-Behnken, Latin hypercube, Sobol (doe)."""

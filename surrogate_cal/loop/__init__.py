@@ -1,0 +1,1 @@
+"""The model-vs-measurement loop: lab data (measurements), the model fit and its posterior (model_fit, posterior, censored, goodness), failure signs (discrepancy), the missing effect (diagnose, forward, effects/), synthetic data (synth) and the field validation table (validation_table)."""
