@@ -397,7 +397,7 @@ def body_forces(
             # first, that are not within a sphere radius of an accepted contact on the same wall.
             # Deepest first: a shallow graze on the edge of a neighbouring triangle (at a wedge's
             # nose: the diagonal of the face's other triangle) would otherwise be accepted first and
-            # hide the real edge contact, which then grows unresisted (tests/test_engine_walls.py)
+            # hide the real edge contact, which then grows unresisted (tests/dem/test_engine_walls.py)
             r = rs[s]
             for sweep in range(2):
                 for kk in range(wstart[s], wstart[s + 1]):

@@ -28,7 +28,7 @@ inclusion-exclusion, truncated after pairs, plus a numerical remainder:
    ``union - sum(single chords) + sum(pair overlaps)``, non-zero only where three or more chords
    overlap, so only that small region's discretisation error remains.
 
-Measured accuracy (tests/test_templates.py): for ``square_four`` the default grid (200 x 400 =
+Measured accuracy (tests/dem/test_templates.py): for ``square_four`` the default grid (200 x 400 =
 80 000 columns, about 50 ms uncached) differs from a grid 8 times finer by 8e-7 relative in volume
 and 2e-7 to 5e-7 in the principal moments (the error falls as h^2 in this aligned case); its two
 in-plane moments, equal by symmetry, agree to 6e-8 (the x-columns break the x/y symmetry). For

@@ -7,7 +7,7 @@
 References: Hertz (1882); Tsuji, Tanaka & Ishida, Powder Technol. 71 (1992) 239; EDEM help
 "Hertz-Mindlin (no slip) model"; LIGGGHTS ``normal_model_hertz.h``. With this damping the
 coefficient of restitution of a head-on collision equals the input e for any impact speed
-(Antypov & Elliott, EPL 94 (2011) 50004), which tests/test_physics_contact_laws.py checks.
+(Antypov & Elliott, EPL 94 (2011) 50004), which tests/dem/test_physics_contact_laws.py checks.
 """
 
 from __future__ import annotations

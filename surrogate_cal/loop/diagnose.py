@@ -68,7 +68,7 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
     (``model.signature_seeds``), not minus the solution's verification runs: those define the
     residuals, and a signature that shared their noise would correlate with the residual and bias
     every z upward (with the verification runs as the baseline, z averaged +0.34 under the null in
-    the simulated layout of tests/test_failure_signs.py, and P(z >= 2) was twice its nominal rate)."""
+    the simulated layout of tests/surrogate_cal/test_failure_signs.py, and P(z >= 2) was twice its nominal rate)."""
     from surrogate_cal.loop.effects import get_effect
 
     from surrogate_cal.loop.censored import fill_censored

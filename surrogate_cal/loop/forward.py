@@ -11,7 +11,7 @@ of the next step, where it is judged on top of the chosen one. Building stops wh
 when no candidate is needed, when none is left, or after ``model.max_added`` effects.
 
 `select_effects` takes the screen and the refit as functions, so the same logic runs on the DEM
-(`diagnose.diagnose`) and on the linear stand-in of tests/test_forward_selection.py.
+(`diagnose.diagnose`) and on the linear stand-in of tests/surrogate_cal/test_forward_selection.py.
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ above. The bootstrap's mean is the effective degrees of freedom (what chi-square
 by); the p-value is Satterthwaite's on the bootstrap's mean and variance (chi-square / g against
 chi2 with h degrees of freedom), smooth into the far tail. Without bounds in play and without
 surrogate uncertainty this is chi2 with rows - parameters degrees of freedom. Checked by simulation
-in tests/test_goodness.py (p-values uniform, 5 % below 0.05, also with a parameter whose truth is
+in tests/surrogate_cal/test_goodness.py (p-values uniform, 5 % below 0.05, also with a parameter whose truth is
 at a bound).
 """
 
