@@ -43,25 +43,31 @@ def test_the_rule_is_seen_by_the_check(tmp_path):
     assert _imported_packages(f) == {"surrogate_cal", "experiments"}
 
 
-@pytest.mark.parametrize("module", ENGINE_FREE)
-def test_statistics_import_and_fit_without_the_engine(module):
+def test_statistics_import_and_fit_without_the_engine():
+    """One fresh interpreter with numba blocked imports every engine-free module and fits a
+    Gaussian process; none of them may have pulled in the engine or the lab tests."""
     code = (
         "import sys\n"
         "sys.modules['numba'] = None  # any import of numba now fails\n"
-        f"import {module}\n"
+        "import importlib\n"
+        f"for m in {list(ENGINE_FREE)!r}:\n"
+        "    importlib.import_module(m)\n"
         "assert not any(k == 'dem' or k.startswith(('dem.', 'experiments')) for k in sys.modules), "
         "sorted(k for k in sys.modules if k.startswith(('dem', 'experiments')))\n"
+        "import numpy as np\n"
+        "from surrogate_cal.surrogates import make_surrogate\n"
+        "x = np.linspace(0, 1, 12)[:, None]\n"
+        "m = make_surrogate('gp').fit(x, np.sin(3 * x[:, 0]))\n"
+        "assert abs(float(m.predict(np.array([[0.5]]))[0]) - np.sin(1.5)) < 0.05\n"
     )
-    if module == "surrogate_cal.surrogates.gp":  # and a surrogate does its job
-        code += (
-            "import numpy as np\n"
-            "from surrogate_cal.surrogates import make_surrogate\n"
-            "x = np.linspace(0, 1, 12)[:, None]\n"
-            "m = make_surrogate('gp').fit(x, np.sin(3 * x[:, 0]))\n"
-            "assert abs(float(m.predict(np.array([[0.5]]))[0]) - np.sin(1.5)) < 0.05\n"
-        )
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_the_numba_block_is_seen():
+    code = "import sys\nsys.modules['numba'] = None\nimport dem.jit\n"
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode != 0 and "numba" in r.stderr
 
 
 def test_lab_unit_aliases_come_from_the_tests_that_declare_them():
