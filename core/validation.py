@@ -313,6 +313,10 @@ def convert_error(err: dict, root: Any, top: str = "config") -> list[str]:
     path = where.path
     leaf = path.rsplit(".", 1)[-1]
     value = err.get("input", MISSING)
+    # where the user can read the allowed keys: the schema's class and file
+    schema_hint = ("see the scene schema in dem/scene.py" if top == "scene" else
+                   f"see the schema {getattr(root, '__name__', 'of this section')} in "
+                   f"{str(getattr(root, '__module__', '')).replace('.', '/')}.py")
     field_text = _describe(where.field, leaf)
 
     if etype == "scene_value":
@@ -341,7 +345,7 @@ def convert_error(err: dict, root: Any, top: str = "config") -> list[str]:
                 path,
                 "required key is missing",
                 MISSING,
-                field_text or "see the scene schema in dem/scene.py",
+                field_text or schema_hint,
                 f"add {leaf}: <value>",
             )
         ]
@@ -426,7 +430,7 @@ def convert_error(err: dict, root: Any, top: str = "config") -> list[str]:
     }
     if etype in simple:
         problem, fix = simple[etype]
-        return [problem_line(path, problem, value, field_text or "see the scene schema in dem/scene.py", fix)]
+        return [problem_line(path, problem, value, field_text or schema_hint, fix)]
 
     if etype == "too_short":
         n = ctx.get("min_length", 1)
@@ -435,7 +439,7 @@ def convert_error(err: dict, root: Any, top: str = "config") -> list[str]:
                 path,
                 f"must have at least {n} entr{'y' if n == 1 else 'ies'}",
                 value,
-                field_text or "see the scene schema in dem/scene.py",
+                field_text or schema_hint,
                 "add the missing entries",
             )
         ]
@@ -450,7 +454,7 @@ def convert_error(err: dict, root: Any, top: str = "config") -> list[str]:
             path,
             err["msg"],
             value,
-            field_text or "see the scene schema in dem/scene.py",
+            field_text or schema_hint,
             "correct the value",
         )
     ]
