@@ -14,7 +14,7 @@ import json
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Mapping, NamedTuple
 
 import numpy as np
 
@@ -36,18 +36,26 @@ class ConditionAlias:
     meaning: str
 
 
-def condition_aliases() -> dict[str, dict[str, Any]]:
-    """Every registered test's aliases: {alias: {"paths": {test: dotted setting}, "factor", "unit",
-    "meaning"}}; TypeError when two tests give one alias different factors, units or meanings."""
-    out: dict[str, dict[str, Any]] = {}
+class Alias(NamedTuple):
+    """A short condition name as the measurements reader uses it: the setting it means in each test
+    that declares it (dotted paths), the factor from its unit to the config's, the unit text and
+    what it is."""
+
+    paths: Mapping[str, str]
+    factor: float
+    unit: str
+    meaning: str
+
+
+def condition_aliases() -> dict[str, Alias]:
+    """Every registered test's aliases, merged by name (`register` has made sure that tests sharing
+    one give it the same factor, unit and meaning)."""
+    out: dict[str, Alias] = {}
     for name in experiment_names():
         for alias, a in getattr(_REGISTRY[name], "aliases", {}).items():
-            entry = out.setdefault(alias, {"paths": {}, "factor": a.factor, "unit": a.unit, "meaning": a.meaning})
-            if (entry["factor"], entry["unit"], entry["meaning"]) != (a.factor, a.unit, a.meaning):
-                raise TypeError(f"experiment {name!r}: alias {alias!r} differs from another test's "
-                                f"({a.factor}, {a.unit!r}, {a.meaning!r} against {entry['factor']}, "
-                                f"{entry['unit']!r}, {entry['meaning']!r})")
-            entry["paths"][name] = f"experiments.{name}.{a.setting}"
+            paths = dict(out[alias].paths) if alias in out else {}
+            paths[name] = f"experiments.{name}.{a.setting}"
+            out[alias] = Alias(paths, a.factor, a.unit, a.meaning)
     return out
 
 # progress(phase: str, fraction_of_phase: float, message: str)
@@ -64,6 +72,13 @@ def register(cls: type) -> type:
     for attr in ("quantity", "unit", "Settings", "run"):
         if not hasattr(cls, attr):
             raise TypeError(f"experiment {name!r}: missing attribute {attr!r}")
+    for alias, a in getattr(cls, "aliases", {}).items():
+        for other, known in _REGISTRY.items():
+            b = getattr(known, "aliases", {}).get(alias)
+            if other != name and b is not None and (b.factor, b.unit, b.meaning) != (a.factor, a.unit, a.meaning):
+                raise TypeError(f"experiment {name!r}: alias {alias!r} differs from experiment {other!r}'s "
+                                f"({a.factor}, {a.unit!r}, {a.meaning!r} against {b.factor}, {b.unit!r}, "
+                                f"{b.meaning!r}); a shared alias needs the same factor, unit and meaning")
     _REGISTRY[name] = cls
     return cls
 

@@ -39,7 +39,7 @@ Every other column is a *condition* of the measurement, a setting of the row's t
   config's own units (SI: m, kg, s; degrees where the key ends in ``_deg``/``_deg_s``), e.g.
   ``experiments.repose.sample.mass`` (kg) or ``experiments.sliding.tilt.speed_deg_s``; the cell is
   read as YAML like ``--set`` (a number, ``[0.3, 0.3]``, ``median``, ``null``);
-- or a short alias with its unit (table `ALIASES`, text `alias_help`), converted on reading:
+- or a short alias with its unit (declared by each lab test, `experiments.registry.condition_aliases`; text `alias_help`), converted on reading:
 
   - ``mass_g``: sample mass, g -> kg; repose: ``experiments.repose.sample.mass``, sliding:
     ``experiments.sliding.sample.mass``;
@@ -117,7 +117,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from decimal import Decimal, InvalidOperation
 from pathlib import Path
-from typing import Any, NamedTuple, Optional
+from typing import Any, Optional
 
 import numpy as np
 import yaml
@@ -131,26 +131,6 @@ from experiments.registry import condition_aliases, experiment_names, get_experi
 REQUIRED = ("test", "quantity", "value", "std", "n")
 ROLES = ("calibrate", "validate")
 DEFAULT_ROLE = "calibrate"
-
-
-class Alias(NamedTuple):
-    """A short condition name: the setting it means in each test, the factor from its unit to the
-    config's unit (config value = cell x factor) and the unit text ("g -> kg")."""
-
-    paths: Mapping[str, str]
-    factor: float
-    unit: str
-
-
-def _aliases() -> tuple[dict[str, Alias], dict[str, str]]:
-    """The short condition names every registered lab test declares (``aliases`` of its class,
-    `experiments.registry.ConditionAlias`), and what each means."""
-    table = condition_aliases()
-    return ({k: Alias(v["paths"], v["factor"], v["unit"]) for k, v in table.items()},
-            {k: v["meaning"] for k, v in table.items()})
-
-
-ALIASES, _MEANING = _aliases()
 
 
 @dataclass(frozen=True)
@@ -248,21 +228,16 @@ def setting_paths(test: str) -> list[str]:
 
 def _alias_status(alias: str, test: str) -> tuple[str | None, str]:
     """(dotted path, "") where the alias is valid for ``test``; (None, why not) otherwise."""
-    spec = ALIASES[alias]
+    spec = condition_aliases()[alias]
     path = spec.paths.get(test)
-    if path is None:
-        for_tests = ", ".join(spec.paths)
-        unreg = [t for t in spec.paths if t not in experiment_names()]
-        extra = f" ({', '.join(unreg)}: no such test is registered yet)" if unreg else ""
-        return None, f"{alias} ({_MEANING.get(alias, '')}) is a condition of the {for_tests} test only{extra}"
-    if test not in experiment_names():
-        return None, f"{alias} means {path}, but no {test!r} test is registered"
+    if path is None:  # (an alias names only registered tests: those that declare it)
+        return None, f"{alias} ({spec.meaning}) is a condition of the {', '.join(spec.paths)} test only"
     model = get_experiment(test).Settings
     parts = path.split(".")[2:]
     if not _has_setting(model, parts):
         have = ", ".join(model.model_fields)
         return None, (
-            f"{alias} ({_MEANING.get(alias, '')}) means {path}, which the {test} test does not support: its settings "
+            f"{alias} ({spec.meaning}) means {path}, which the {test} test does not support: its settings "
             f"({model.__name__}) have no {'.'.join(parts)} (its sections and settings: {have})"
         )
     return path, ""
@@ -272,41 +247,40 @@ def resolve_alias(test: str, name: str, value: Any) -> tuple[str, Any]:
     """``(path, value)`` for a ``--set`` assignment: a short alias valid for ``test`` (e.g.
     ``speed_kmh`` on draft) becomes its dotted setting with the value in config units; any other
     name is returned unchanged. An alias that ``test`` does not support is a ConfigError."""
-    if name not in ALIASES:
+    spec = condition_aliases().get(name)
+    if spec is None:
         return name, value
     path, why = _alias_status(name, test)
     if path is None:
         raise ConfigError(f"--set {name}: {why}; allowed for {test}: {', '.join(aliases_for(test)) or '(none)'}, "
                           f"or any dotted setting of experiments.{test}")
-    factor = ALIASES[name].factor
-    if factor != 1.0:
+    if spec.factor != 1.0:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"--set {name}: {value!r} is not a number; allowed: a number in {ALIASES[name].unit}")
-        value = value * factor
+            raise ConfigError(f"--set {name}: {value!r} is not a number; allowed: a number in {spec.unit}")
+        value = value * spec.factor
     return path, value
 
 
 def aliases_for(test: str) -> list[str]:
     """The aliases valid on rows of ``test`` (their setting exists in the test's Settings)."""
-    return [a for a in ALIASES if _alias_status(a, test)[0] is not None]
+    return [a for a in condition_aliases() if _alias_status(a, test)[0] is not None]
 
 
 def alias_help(test: str | None = None) -> str:
     """The alias table as text, one line per alias (only those of ``test`` if given), with the
     setting each means per test and whether the registered tests support it."""
     lines = []
-    for alias, spec in ALIASES.items():
+    for alias, spec in condition_aliases().items():
         targets = []
         for t, path in spec.paths.items():
             if test is not None and t != test:
                 continue
             ok, why = _alias_status(alias, t)
-            note = "" if ok else (" [no such test registered]" if t not in experiment_names()
-                                  else " [not a setting of this test yet]")
+            note = "" if ok else " [not a setting of this test yet]"
             targets.append(f"{t}: {path}{note}")
         if not targets:
             continue
-        lines.append(f"  {alias} ({_MEANING.get(alias, '')}, {spec.unit}): {'; '.join(targets)}")
+        lines.append(f"  {alias} ({spec.meaning}, {spec.unit}): {'; '.join(targets)}")
     return "\n".join(lines)
 
 
@@ -481,6 +455,7 @@ def load_measurements(path: str | os.PathLike, raw: Mapping, std_floor: float = 
     p = Path(path).expanduser().absolute()
     problems = _Problems(str(p))
     header_line, header, rows = _read_rows(p, problems)
+    aliases = condition_aliases()
 
     # ---- header
     seen: dict[str, int] = {}
@@ -620,7 +595,7 @@ def load_measurements(path: str | os.PathLike, raw: Mapping, std_floor: float = 
             if not test_ok:
                 continue  # the test is unknown: its conditions cannot be checked
             names = _condition_names(test)
-            if col in ALIASES:
+            if col in aliases:
                 cpath, why = _alias_status(col, test)
                 if cpath is None:
                     problems.add(line, col, f"not a condition of {test} rows: {why}", got=text,
@@ -629,11 +604,11 @@ def load_measurements(path: str | os.PathLike, raw: Mapping, std_floor: float = 
                     ok = False
                     continue
                 try:
-                    value: Any = float(Decimal(text) * Decimal(repr(ALIASES[col].factor)))
+                    value: Any = float(Decimal(text) * Decimal(repr(aliases[col].factor)))
                 except (InvalidOperation, ValueError):
                     value = None
                 if value is None or not math.isfinite(value):
-                    problems.add(line, col, "not a number", got=text, allowed=f"a number in {ALIASES[col].unit.split(' ')[0]}",
+                    problems.add(line, col, "not a number", got=text, allowed=f"a number in {aliases[col].unit.split(' ')[0]}",
                                  fix="write a number, e.g. 200")
                     ok = False
                     continue
@@ -675,7 +650,7 @@ def load_measurements(path: str | os.PathLike, raw: Mapping, std_floor: float = 
                         err += f"; did you mean {close[0]!r}?"
                 if not _has_setting(model, sub):
                     err += f" (conditions of {test}: {names})"
-                shown = f" -> {cpath} = {value!r}" if col in ALIASES else ""
+                shown = f" -> {cpath} = {value!r}" if col in aliases else ""
                 problems.add(line, col, f"{text!r}{shown} is rejected by the config's {test} test: {err}")
                 ok = False
                 continue

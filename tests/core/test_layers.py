@@ -71,27 +71,40 @@ def test_the_numba_block_is_seen():
 
 
 def test_lab_unit_aliases_come_from_the_tests_that_declare_them():
+    from experiments import registry
     from experiments.registry import ConditionAlias, condition_aliases, register
-    from surrogate_cal.loop.measurements import ALIASES
+    from pydantic import BaseModel
+    from surrogate_cal.loop.measurements import aliases_for, resolve_alias
 
     table = condition_aliases()
-    assert set(table) == set(ALIASES)
-    assert table["mass_g"]["paths"] == {"repose": "experiments.repose.sample.mass",
-                                        "sliding": "experiments.sliding.sample.mass"}
-    assert ALIASES["speed_kmh"].paths == {"draft": "experiments.draft.speed_kmh"}
+    assert table["mass_g"].paths == {"repose": "experiments.repose.sample.mass",
+                                     "sliding": "experiments.sliding.sample.mass"}
+    assert table["speed_kmh"].paths == {"draft": "experiments.draft.speed_kmh"}
 
-    @register
-    class _Clash:  # a test that gives a shared alias another unit is refused
-        name, quantity, unit, Settings = "_clash_test", "x", "-", None
+    class _Sample(BaseModel):
+        mass: float = 0.1
+
+    class _Settings(BaseModel):
+        sample: _Sample = _Sample()
+
+    class _Clash:  # a test that gives a shared alias another unit is refused when it registers
+        name, quantity, unit, Settings = "_clash_test", "x", "-", _Settings
         aliases = {"mass_g": ConditionAlias("sample.mass", 1.0, "kg", "sample mass")}
 
         def run(self):
             pass
 
-    from experiments import registry
+    with pytest.raises(TypeError, match="mass_g"):
+        register(_Clash)
+    assert "_clash_test" not in registry.experiment_names()
 
+    class _Weigh(_Clash):  # registered after the reader was imported: its aliases count at once
+        name = "_weigh_test"
+        aliases = {"mass_g": ConditionAlias("sample.mass", 1e-3, "g -> kg", "sample mass")}
+
+    register(_Weigh)
     try:
-        with pytest.raises(TypeError, match="mass_g"):
-            condition_aliases()
+        assert aliases_for("_weigh_test") == ["mass_g"]
+        assert resolve_alias("_weigh_test", "mass_g", 250) == ("experiments._weigh_test.sample.mass", 0.25)
     finally:
-        del registry._REGISTRY["_clash_test"]
+        del registry._REGISTRY["_weigh_test"]

@@ -7,8 +7,8 @@ import pytest
 
 from core.errors import ConfigError
 from experiments.config import load_config
+from experiments.registry import condition_aliases
 from surrogate_cal.loop.measurements import (
-    ALIASES,
     Measurement,
     alias_help,
     aliases_for,
@@ -184,13 +184,14 @@ def test_condition_values_and_paths_are_resolved_for_the_rows_test(tmp_path, raw
 
 
 def test_aliases_are_checked_against_the_tests_settings(tmp_path, raw):
-    assert ALIASES["mass_g"].paths == {"repose": MASS_R, "sliding": MASS_S}
-    assert ALIASES["outlet_diameter_mm"].paths["repose"] == OUTLET and ALIASES["outlet_diameter_mm"].factor == 1e-3
-    assert ALIASES["tilt_speed_deg_s"].paths["sliding"] == TILT
+    aliases = condition_aliases()
+    assert aliases["mass_g"].paths == {"repose": MASS_R, "sliding": MASS_S}
+    assert aliases["outlet_diameter_mm"].paths["repose"] == OUTLET and aliases["outlet_diameter_mm"].factor == 1e-3
+    assert aliases["tilt_speed_deg_s"].paths["sliding"] == TILT
     assert aliases_for("repose") == ["mass_g", "outlet_diameter_mm", "base_radius_mm"]  # fixed-base method
     assert aliases_for("sliding") == ["mass_g", "tilt_speed_deg_s"]
     help_text = alias_help()
-    for alias in ALIASES:
+    for alias in aliases:
         assert alias in help_text
     assert "[no such test registered]" not in help_text  # every alias's test exists (draft included)
     assert aliases_for("draft") == ["speed_kmh"]
