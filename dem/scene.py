@@ -52,7 +52,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from core.errors import ConfigError
-from core.validation import (  # noqa: F401 (Fraction, RealOrInf, Vec2: field types the schemas below and the layers above use)
+from core.validation import (
     CONSISTENCY,
     Bool,
     Fraction,
