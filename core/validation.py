@@ -314,7 +314,7 @@ def convert_error(err: dict, root: Any, top: str = "config") -> list[str]:
     leaf = path.rsplit(".", 1)[-1]
     value = err.get("input", MISSING)
     # where the user can read the allowed keys: the schema's class and file
-    schema_hint = ("see the scene schema in dem/scene.py" if top == "scene" else
+    schema_hint = ("see the scene schema in dem/scene/ (a module per section)" if top == "scene" else
                    f"see the schema {getattr(root, '__name__', 'of this section')} in "
                    f"{str(getattr(root, '__module__', '')).replace('.', '/')}.py")
     field_text = _describe(where.field, leaf)

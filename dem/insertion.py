@@ -132,7 +132,7 @@ class Inserter:
     template_ids : list of int, the simulation's template index per mixture entry
     masses : per mixture entry, the particle mass (kg)
     bounding : per mixture entry, the bounding radius about the COM (m)
-    mixture : dem.templates.Mixture
+    mixture : dem.mixture.Mixture
     """
 
     def __init__(self, spec: Insertion, template_ids, masses, bounding, mixture):

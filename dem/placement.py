@@ -1,7 +1,7 @@
 """Random sequential placement of particles, compiled: the inner loop of `dem.insertion`.
 
 `place_batch` places the particles of one insertion batch: for each particle the template the
-mixture needs next (the largest mass deficit, as `dem.templates.Mixture.next_index`), then up to
+mixture needs next (the largest mass deficit, as `dem.mixture.Mixture.next_index`), then up to
 ``max_attempts`` random centres (uniform in the region, kept a bounding radius inside it) and
 orientations (uniform, Shoemake's method), the first whose spheres overlap no sphere already in the
 simulation or placed before it. Overlaps are found in a hash grid of cells (a cell per bounding

@@ -29,7 +29,9 @@ from .placement import padded_spheres
 from .integrate import sphere_kinematics
 from .loop import C_REBUILDS, C_REMOVED, C_STEPS, NL_FIELDS, empty_lists, run_segment
 from .materials import Interaction, Material, interaction_table, rayleigh_time
-from .templates import ClumpTemplate, Mixture, mass_properties
+from .mass_properties import mass_properties
+from .mixture import Mixture
+from .templates import ClumpTemplate
 from .walls.elements import GEO_WIDTH
 from .walls.motion import MotionSegment, segment_arrays
 from .walls.primitives import Wall

@@ -48,6 +48,7 @@ from dem.scene import (
     SafetySettings,
     TemplateSpec,
     TimeStepSettings,
+    template_named,
 )
 
 # the interaction coefficients a parameter <pair>.<coefficient> may name (dem.coefficients)
@@ -151,13 +152,7 @@ class CommonConfig(Model):
         return out
 
     def template_spec(self, name: str) -> TemplateSpec:
-        if name in self.templates:
-            return self.templates[name]
-        if name in BUILTIN_TEMPLATES:
-            return TemplateSpec(builtin=name)
-        raise ConfigError(
-            f"templates: no template {name!r}; allowed: {', '.join(list(self.templates) + list(BUILTIN_TEMPLATES))}"
-        )
+        return template_named(self.templates, name)
 
 
 # --------------------------------------------------------------------------------------------------

@@ -18,7 +18,7 @@ from dem.output import vtk
 from dem.output.writer import write_vtk_frame
 from core.validation import Bool, Model, Real
 from dem.simulation import Safety, Simulation, TimeStep
-from dem.templates import mass_properties
+from dem.mass_properties import mass_properties
 from pydantic import Field
 
 from .config import ResolvedConfig

@@ -29,13 +29,13 @@ from scipy.stats import qmc
 
 from core.errors import ConfigError
 
-from surrogate_cal.chain.calibration import calibration_config, surrogate_spec, target_for
+from surrogate_cal.chain.calibration import surrogate_spec, target_for
 from surrogate_cal.design.doe import make_design, make_factors, to_actual
 from surrogate_cal.chain.pipeline import run_grid
 from surrogate_cal.chain.search import identifiability, slsqp_multistart
-from surrogate_cal.runs.store import ResultsStore
 from surrogate_cal.surrogates import make_surrogate
 from surrogate_cal.runs.sweep import Point
+from surrogate_cal.study import Study
 
 
 def _chi2_samples(means, sds, targets, rng, draws: int) -> np.ndarray:
@@ -81,14 +81,14 @@ def next_batch(sur: dict, targets: dict, X: np.ndarray, x_star: np.ndarray, size
     return np.array(chosen)
 
 
-def adaptive_stage(raw: dict, preset: str | None, out, workers: int | None = None, progress=None,
+def adaptive_stage(study: Study, workers: int | None = None, progress=None,
                    max_points: int | None = None, tolerance: float | None = None) -> dict:
     """Run the adaptive calibration (module docstring); returns status (converged | budget), the
     parameters, DEM runs used (verification included), the verified errors, the identifiability of
     each factor at the end, and the rounds."""
-    cal = calibration_config(raw)
+    cal, raw = study.calibration, study.raw
     ad = cal.adaptive
-    chosen_preset = preset if preset is not None else raw.get("default_preset")
+    chosen_preset = study.chosen_preset
     names = ad.designs or [n for n in cal.designs if target_for(cal, chosen_preset, n) is not None]
     unknown = [n for n in names if n not in cal.designs]
     if unknown:
@@ -107,8 +107,7 @@ def adaptive_stage(raw: dict, preset: str | None, out, workers: int | None = Non
     budget = ad.max_points if max_points is None else max_points
     batch = ad.batch or workers or cal.workers or 2
     sname, sspec = surrogate_spec(cal, ad.surrogate)
-    store = ResultsStore(Path(out) / cal.store)
-    Path(out).mkdir(parents=True, exist_ok=True)
+    study.out.mkdir(parents=True, exist_ok=True)
 
     def run(X, seeds, label):
         """DEM values (n, responses) at coded X (row i with seeds[i]) for every response, all in
@@ -116,7 +115,7 @@ def adaptive_stage(raw: dict, preset: str | None, out, workers: int | None = Non
         A = to_actual(np.atleast_2d(X), factors)
         pts = [Point.make(cal.designs[n].experiment, dict(zip(union, map(float, a))), int(sd))
                for n in names for a, sd in zip(A, seeds)]
-        return run_grid(raw, preset, store, pts, (len(names), len(A)), workers, progress, label).T
+        return run_grid(study, pts, (len(names), len(A)), workers, progress, label).T
 
     t0 = time.perf_counter()
     X = np.asarray(make_design(ad.initial, factors).coded, float)

@@ -15,13 +15,12 @@ of each design, and measured:
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 
-from surrogate_cal.chain.calibration import calibration_config, surrogate_spec, target_for
+from surrogate_cal.chain.calibration import surrogate_spec, target_for
 from surrogate_cal.chain.pipeline import design_data, run_values, search_problem, sweep_stage, verify_stage
-from surrogate_cal.runs.store import ResultsStore
+from surrogate_cal.study import Study
 from surrogate_cal.surrogates import make_surrogate
 
 Z95 = 1.959963984540054
@@ -83,42 +82,41 @@ def anova_order(fit, names) -> list[str]:
     return sorted(ss, key=ss.get, reverse=True)
 
 
-def validation_points(raw: dict, name: str):
+def validation_points(study: Study, name: str):
     """The held-out points of a design (``calibration.validation``), or [] without one."""
     from surrogate_cal.chain.calibration import build_design
     from surrogate_cal.runs.sweep import Point
 
-    cal = calibration_config(raw)
+    cal = study.calibration
     if cal.validation is None:
         return None, []
     spec = cal.designs[name]
-    vd = build_design(raw, spec.model_copy(update={"design": cal.validation.design}))
+    vd = build_design(study.raw, spec.model_copy(update={"design": cal.validation.design}))
     return vd, [Point.make(spec.experiment, dict(zip(spec.factors, map(float, row))), cal.validation.seed)
                 for row in vd.actual]
 
 
-def compare_stage(raw: dict, preset: str | None, out, workers: int | None = None, progress=None,
+def compare_stage(study: Study, workers: int | None = None, progress=None,
                   verify: bool = True, folds: int = 5, starts: int | None = None, trials: int | None = None) -> dict:
     """Fit, cross-validate, hold-out test, Sobol, search and verify every surrogate on every design.
     Returns ``{"rows": [one per surrogate and design], "designs": {...}, "sweep": ...}``."""
     from surrogate_cal.design.doe import to_coded
 
-    cal = calibration_config(raw)
-    out = Path(out)
+    cal = study.calibration
+    out = study.out
     out.mkdir(parents=True, exist_ok=True)
-    store = ResultsStore(out / cal.store)
-    sweep = sweep_stage(raw, preset, out, workers=workers, progress=progress)
-    chosen_preset = preset if preset is not None else raw.get("default_preset")
+    sweep = sweep_stage(study, workers=workers, progress=progress)
+    chosen_preset = study.chosen_preset
     cfg = cal.search.model_dump()
     cfg["starts"] = cfg["starts"] if starts is None else starts
     cfg["trials"] = cfg["trials"] if trials is None else trials
     rows, designs = [], {}
     for name, dspec in cal.designs.items():
-        spec, design, X, y, runs, warnings = design_data(raw, preset, out, name)
-        vdesign, vpoints = validation_points(raw, name)
+        spec, design, X, y, runs, warnings = design_data(study, name)
+        vdesign, vpoints = validation_points(study, name)
         Xv = yv = None
         if vpoints:
-            vals, _ = run_values(raw, preset, store, vpoints, workers, progress, f"validation {name}")
+            vals, _ = run_values(study, vpoints, workers, progress, f"validation {name}")
             ok = [i for i, v in enumerate(vals) if v is not None]
             if len(ok) < len(vals):
                 warnings.append(f"{name}: {len(vals) - len(ok)} held-out runs failed; left out")
@@ -163,7 +161,7 @@ def compare_stage(raw: dict, preset: str | None, out, workers: int | None = None
                 if verify:
                     res["responses"] = {name: spec.experiment}
                     res["targets"] = {name: {"value": target.value, "std": target.std, "note": target.note}}
-                    (v,) = verify_stage(raw, preset, {name: res}, out, workers=workers, progress=progress)[name]
+                    (v,) = verify_stage(study, {name: res}, workers=workers, progress=progress)[name]
                     row["verification"] = {k: v[k] for k in ("seeds", "values", "simulated_mean", "simulated_sd",
                                                              "target", "relative_error")}
             rows.append(row)

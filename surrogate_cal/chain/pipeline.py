@@ -8,61 +8,54 @@ them plus the HTML report). Every stage reads the store, so a rerun only does wh
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
-from surrogate_cal.chain.calibration import calibration_config, design_points
-from surrogate_cal.runs.store import ResultsStore, stale_message
+from surrogate_cal.chain.calibration import design_points
+from surrogate_cal.runs.store import stale_message
 from surrogate_cal.runs.sweep import SweepSummary, run_sweep
+from surrogate_cal.study import Study
 
 
-def store_for(raw: dict, out: str | os.PathLike) -> ResultsStore:
-    cal = calibration_config(raw)
-    return ResultsStore(Path(out) / cal.store)
-
-
-def sweep_stage(raw: dict, preset: str | None, out: str | os.PathLike, designs=None, workers: int | None = None,
-                scheduler: str | None = None, retry_failed: bool = False, progress=None,
-                reuse_stale_runs: bool | None = None) -> dict:
-    """Run every design point of the chosen designs (default: all) into the store under ``out``.
+def sweep_stage(study: Study, designs=None, workers: int | None = None, scheduler: str | None = None,
+                retry_failed: bool = False, progress=None, reuse_stale_runs: bool | None = None) -> dict:
+    """Run every design point of the chosen designs (default: all) into the study's store.
 
     Returns ``{"total", "done", "cached", "failed", "ran", "stale", "designs": {name: summary}}``.
     ``progress(design_name, summary, remaining, eta_s)`` after each finished run.
     ``reuse_stale_runs``: reuse stored runs another engine version made (`run_sweep`).
     """
-    cal = calibration_config(raw)
+    cal, raw = study.calibration, study.raw
     names = list(cal.designs) if not designs else list(designs)
     unknown = [n for n in names if n not in cal.designs]
     if unknown:
         from core.errors import ConfigError
 
         raise ConfigError(f"--design {unknown}: not in calibration.designs; allowed: {', '.join(cal.designs)}")
-    store = ResultsStore(Path(out) / cal.store)
+    store = study.store
     per: dict[str, SweepSummary] = {}
     for name in names:
         _, points = design_points(raw, cal.designs[name])
         cb = None if progress is None else (lambda s, rem, eta, _n=name: progress(_n, s, rem, eta))
-        per[name] = run_sweep(raw, points, store, preset=preset, workers=workers or cal.workers,
+        per[name] = run_sweep(raw, points, store, preset=study.preset, workers=workers or cal.workers,
                               scheduler=scheduler or cal.scheduler, retry_failed=retry_failed, progress=cb,
                               reuse_stale_runs=reuse_stale_runs, max_run_seconds=cal.max_run_seconds)
     totals = {k: sum(getattr(s, k) for s in per.values()) for k in ("total", "done", "cached", "failed", "ran", "stale")}
     return {**totals, "store": str(store.path), "designs": {n: s.to_dict() for n, s in per.items()}}
 
 
-def design_data(raw: dict, preset: str | None, out, name: str):
+def design_data(study: Study, name: str):
     """(design spec, Design, coded X, y, rows, warnings) of a design's finished runs in the store;
     runs another engine version made are left out with a warning, unless the store reuses them
     (`ResultsStore.reuse_stale_runs`), which also warns."""
     from surrogate_cal.design.doe import to_coded
     from surrogate_cal.runs.sweep import plan
 
-    cal = calibration_config(raw)
-    spec = cal.designs[name]
-    design, points = design_points(raw, spec)
-    planned = plan(raw, points, preset)
-    store = ResultsStore(Path(out) / cal.store)
+    spec = study.calibration.designs[name]
+    design, points = design_points(study.raw, spec)
+    planned = plan(study.raw, points, study.preset)
+    store = study.store
     rows, warnings, stale = [], [], []
     for p in planned:
         r = store.get(p.key)
@@ -91,19 +84,19 @@ def design_data(raw: dict, preset: str | None, out, name: str):
     return spec, design, X, y, rows, warnings
 
 
-def fit_stage(raw: dict, preset: str | None, out, backward: bool = False, surrogate: str | None = None) -> dict:
+def fit_stage(study: Study, backward: bool = False, surrogate: str | None = None) -> dict:
     """Per design: the quadratic RSM with its ANOVA (always: the Design-Expert tables), written as
     CSV, and the surrogate the search uses (``calibration.surrogate``, or ``surrogate``)."""
     from surrogate_cal.chain.calibration import surrogate_spec
     from surrogate_cal.surrogates.rsm import fit_rsm
     from surrogate_cal.surrogates import make_surrogate
 
-    cal = calibration_config(raw)
+    cal = study.calibration
     sname, sspec = surrogate_spec(cal, surrogate)
-    out = Path(out)
+    out = study.out
     fits = {}
     for name in cal.designs:
-        spec, design, X, y, rows, warnings = design_data(raw, preset, out, name)
+        spec, design, X, y, rows, warnings = design_data(study, name)
         fit = fit_rsm(X, y, spec.factors, backward=backward)
         low = [f.low for f in design.factors]
         high = [f.high for f in design.factors]
@@ -151,8 +144,8 @@ def search_problem(predictors: dict, stds: dict, targets: dict, factors: list, c
     return {"solutions": listed, "identifiability": identifiability(cands, names)}
 
 
-def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int | None = None,
-                 trials: int | None = None, joint: bool | None = None) -> dict:
+def search_stage(study: Study, fits: dict, starts: int | None = None, trials: int | None = None,
+                 joint: bool | None = None) -> dict:
     """Per design with a target (the paper calibrates each test on its own factors), and with
     ``search.joint`` also all designs at once (the union of their factors, every target): SLSQP
     multistart and Optuna on the surrogates. Each result: ``{"responses": {design: experiment},
@@ -162,12 +155,12 @@ def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int | N
     from surrogate_cal.chain.calibration import target_for
     from surrogate_cal.design.doe import make_factors
 
-    cal = calibration_config(raw)
+    cal = study.calibration
     cfg = cal.search.model_dump()
     cfg["starts"] = cfg["starts"] if starts is None else starts
     cfg["trials"] = cfg["trials"] if trials is None else trials
     joint = cal.search.joint if joint is None else joint
-    chosen_preset = preset if preset is not None else raw.get("default_preset")
+    chosen_preset = study.chosen_preset
     with_target = {n: target_for(cal, chosen_preset, n) for n in fits}
     with_target = {n: t for n, t in with_target.items() if t is not None}
     if not with_target:
@@ -189,7 +182,7 @@ def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int | N
             cols = [col[f] for f in fits[m]["spec"].factors]
             predictors[m] = _on(cols, sur.predict)
             stds[m] = _on(cols, lambda X, _s=sur: _s.predict(X, return_std=True)[1])
-        res = search_problem(predictors, stds, {m: with_target[m] for m in members}, factors, cfg, out,
+        res = search_problem(predictors, stds, {m: with_target[m] for m in members}, factors, cfg, study.out,
                              f"{pname}-{chosen_preset}-{cfg['sampler']}-{fits[members[0]]['surrogate_name']}")
         if len(members) == 1:
             for sol in res["solutions"]:
@@ -203,58 +196,57 @@ def search_stage(raw: dict, preset: str | None, fits: dict, out, starts: int | N
     return results
 
 
-def _run_records(raw: dict, preset: str | None, store: ResultsStore, points, workers, progress,
-                 label: str) -> tuple[list[dict], SweepSummary]:
-    """Run (or read from the store) ``points``; their stored rows in order ({} where none)."""
-    cal = calibration_config(raw)
-    summ = run_sweep(raw, points, store, preset=preset, workers=workers or cal.workers, scheduler=cal.scheduler,
-                     max_run_seconds=cal.max_run_seconds,
+def _run_records(study: Study, points, workers, progress, label: str,
+                 config=None) -> tuple[list[dict], SweepSummary]:
+    """Run (or read from the study's store) ``points`` of ``config`` (default: the study's own; the
+    model loop passes a version's copy of it); their stored rows in order ({} where none)."""
+    summ = run_sweep(study.raw if config is None else config, points, study.store, preset=study.preset,
+                     workers=workers or study.workers, scheduler=study.scheduler,
+                     max_run_seconds=study.max_run_seconds,
                      progress=None if progress is None else (lambda s, rem, eta: progress(label, s, rem, eta)))
-    return [store.get(k) or {} for k in summ.keys], summ
+    return [study.store.get(k) or {} for k in summ.keys], summ
 
 
-def run_values(raw: dict, preset: str | None, store: ResultsStore, points, workers=None, progress=None,
-               label: str = "runs") -> tuple[list, SweepSummary]:
+def run_values(study: Study, points, workers=None, progress=None, label: str = "runs",
+               config=None) -> tuple[list, SweepSummary]:
     """Run (or read from the store) ``points``; their values in order (None where a run failed)."""
-    got, summ = _run_records(raw, preset, store, points, workers, progress, label)
+    got, summ = _run_records(study, points, workers, progress, label, config)
     return [g.get("value") for g in got], summ
 
 
-def run_grid(raw: dict, preset: str | None, store: ResultsStore, points, shape, workers=None, progress=None,
-             label: str = "runs") -> np.ndarray:
+def run_grid(study: Study, points, shape, workers=None, progress=None, label: str = "runs",
+             config=None) -> np.ndarray:
     """`run_values` as a float array of ``shape`` (points in row-major order), NaN where a run failed."""
-    vals, _ = run_values(raw, preset, store, points, workers, progress, label)
+    vals, _ = run_values(study, points, workers, progress, label, config)
     return np.array([np.nan if v is None else v for v in vals], float).reshape(shape)
 
 
-def run_grid_censored(raw: dict, preset: str | None, store: ResultsStore, points, shape, workers=None,
-                      progress=None, label: str = "runs") -> tuple[np.ndarray, np.ndarray]:
+def run_grid_censored(study: Study, points, shape, workers=None, progress=None, label: str = "runs",
+                      config=None) -> tuple[np.ndarray, np.ndarray]:
     """(`run_grid`'s values, the censoring bounds): a run whose read-out was not reached has value
     NaN and its bound (``censored_above``: the quantity lies above it); NaN where not censored
     (surrogate_cal.loop.censored)."""
-    got, _ = _run_records(raw, preset, store, points, workers, progress, label)
+    got, _ = _run_records(study, points, workers, progress, label, config)
     vals = np.array([np.nan if g.get("value") is None else g["value"] for g in got], float).reshape(shape)
     bounds = [((g.get("result") or {}).get("censored_above") if g.get("status") == "done" else None) for g in got]
     return vals, np.array([np.nan if b is None else b for b in bounds], float).reshape(shape)
 
 
-def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=None, top: int = 1,
-                 workers: int | None = None, progress=None) -> dict:
+def verify_stage(study: Study, search: dict, seeds=None, top: int = 1, workers: int | None = None,
+                 progress=None) -> dict:
     """Full DEM at the best ``top`` solution(s) of each search result, every test the result
     calibrated, with replicate ``seeds`` (runs go to the store, so a rerun is free); simulated vs
     target with the relative error (paper Table 9). One row per solution and response."""
     from surrogate_cal.runs.sweep import Point
 
-    cal = calibration_config(raw)
-    seeds = tuple(cal.verify_seeds) if seeds is None else tuple(seeds)
-    store = ResultsStore(Path(out) / cal.store)
+    seeds = tuple(study.calibration.verify_seeds) if seeds is None else tuple(seeds)
     table = {}
     for name, res in search.items():
         rows = []
         for sol in res["solutions"][:top]:
             for resp, experiment in res["responses"].items():
                 pts = [Point.make(experiment, sol["parameters"], s) for s in seeds]
-                vals, summ = run_values(raw, preset, store, pts, workers, progress, f"verify {name}")
+                vals, summ = run_values(study, pts, workers, progress, f"verify {name}")
                 vals = np.array([v for v in vals if v is not None], float)
                 mean = float(vals.mean()) if vals.size else float("nan")
                 sd = float(vals.std(ddof=1)) if vals.size > 1 else float("nan")
@@ -269,16 +261,16 @@ def verify_stage(raw: dict, preset: str | None, search: dict, out, seeds=None, t
     return table
 
 
-def _provenance(raw: dict, preset: str | None, fits: dict, verify_seeds=None) -> dict:
+def _provenance(study: Study, fits: dict, verify_seeds=None) -> dict:
     """What a reader needs to reproduce the report: the config file's SHA-256, the preset's
     targets with their notes, per design the experiment, the run config hash(es), the seeds and
     the DEM time spent, the engine version(s) of its runs, and the verification seeds."""
     import hashlib
 
-    cal = calibration_config(raw)
-    src = raw.get("_source")
+    cal = study.calibration
+    src = study.raw.get("_source")
     sha = hashlib.sha256(Path(src).read_bytes()).hexdigest() if src and Path(src).is_file() else None
-    key = preset if preset is not None else raw.get("default_preset")
+    key = study.chosen_preset
     designs = {}
     for name, f in fits.items():
         secs = [r["wall_seconds"] for r in f["rows"] if r.get("wall_seconds") is not None]
@@ -297,8 +289,8 @@ def _provenance(raw: dict, preset: str | None, fits: dict, verify_seeds=None) ->
             "verify_seeds": list(verify_seeds or cal.verify_seeds)}
 
 
-def run_pipeline(raw: dict, preset: str | None, out, workers: int | None = None, verify_seeds=None,
-                 starts: int | None = None, trials: int | None = None, progress=None, joint: bool | None = None,
+def run_pipeline(study: Study, workers: int | None = None, verify_seeds=None, starts: int | None = None,
+                 trials: int | None = None, progress=None, joint: bool | None = None,
                  surrogate: str | None = None) -> dict:
     """Design, sweep, fit, search, verify and report, reusing every stored run. Returns the summary
     that ``surrogate-cal run --json`` prints and writes ``report.html`` + ``summary.json``. The
@@ -311,12 +303,12 @@ def run_pipeline(raw: dict, preset: str | None, out, workers: int | None = None,
     from surrogate_cal.report.calibration_report import write_report
 
     t0 = time.perf_counter()
-    out = Path(out)
+    out = study.out
     out.mkdir(parents=True, exist_ok=True)
-    sweep = sweep_stage(raw, preset, out, workers=workers, progress=progress)
-    fits = fit_stage(raw, preset, out, surrogate=surrogate)
-    search = search_stage(raw, preset, fits, out, starts=starts, trials=trials, joint=joint)
-    verify = verify_stage(raw, preset, search, out, seeds=verify_seeds, workers=workers, progress=progress)
+    sweep = sweep_stage(study, workers=workers, progress=progress)
+    fits = fit_stage(study, surrogate=surrogate)
+    search = search_stage(study, fits, starts=starts, trials=trials, joint=joint)
+    verify = verify_stage(study, search, seeds=verify_seeds, workers=workers, progress=progress)
     chosen = {}
     targets = {}
     for name, rows in ({"joint": verify["joint"]} if "joint" in verify else verify).items():
@@ -327,8 +319,8 @@ def run_pipeline(raw: dict, preset: str | None, out, workers: int | None = None,
             targets[r["response"]] = {"measured": r["target"], "verified": r["simulated_mean"],
                                       "verified_sd": r["simulated_sd"], "relative_error": r["relative_error"]}
     summary = {
-        "preset": preset if preset is not None else raw.get("default_preset"),
-        "config": raw.get("_source"),
+        "preset": study.chosen_preset,
+        "config": study.raw.get("_source"),
         "parameters": chosen,
         "targets": targets,
         "identifiability": {n: s["identifiability"] for n, s in search.items()},
@@ -339,7 +331,7 @@ def run_pipeline(raw: dict, preset: str | None, out, workers: int | None = None,
         "report": str(out / "report.html"),
     }
     provenance = {k: summary[k] for k in ("preset", "config", "sweep", "wall_seconds", "versions")}
-    provenance.update(_provenance(raw, preset, fits, verify_seeds))
+    provenance.update(_provenance(study, fits, verify_seeds))
     write_report(out, fits, search, verify, provenance)
     (out / "summary.json").write_text(json.dumps({**summary, "search": search, "verification": verify, "provenance": provenance}, indent=1,
                                                  default=float), encoding="utf-8")

@@ -32,11 +32,16 @@ from __future__ import annotations
 
 import copy
 import warnings
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import nnls
 
-from surrogate_cal.loop.model_fit import _points, conditions_text, fit_model, public
+from surrogate_cal.loop.model_fit import _points, conditions_text, fit_model
+from surrogate_cal.loop.results import Diagnosis, ModelFit
+
+if TYPE_CHECKING:
+    from surrogate_cal.study import Study
 
 Z_NEEDED = 3.0
 PARALLEL = 0.9
@@ -60,7 +65,7 @@ def signature_column(P: np.ndarray, B: np.ndarray, row_set, total_sigma) -> np.n
     return np.array([diff[j] / s for j, s in zip(row_set, total_sigma)])
 
 
-def signatures(fit: dict, candidates: list[str], workers=None, progress=None) -> dict:
+def signatures(fit: ModelFit, candidates: list[str], workers=None, progress=None) -> dict:
     """Per candidate: its probe values and its columns (parameter name, standardised signature at
     every row); `rank` takes the calibrate rows of them.
 
@@ -75,25 +80,24 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
     from surrogate_cal.loop.model_fit import signature_seeds
     from surrogate_cal.chain.pipeline import run_grid_censored
 
-    st = fit["_state"]
-    sec, sets, ms = st["section"], st["sets"], st["measurements"]
+    sec, sets, ms = fit.study.model, fit.condition_sets, fit.measurements
     seeds = signature_seeds(sec)
     shape = (len(sets), len(seeds))
-    row_set = st["row_set"]
-    sig = [fit["rows"][i]["total_sigma"] for i in range(len(ms))]
+    row_set = fit.row_set
+    sig = [fit.rows[i]["total_sigma"] for i in range(len(ms))]
 
-    scatter = [s.noise_std() for s in st["surrogates"]]
+    scatter = [s.noise_std() for s in fit.surrogates]
     notes = []
 
     def runs(raw, values, label):
         pts = [_points(cs, values, s) for cs in sets for s in seeds]
-        V, VB = run_grid_censored(raw, st["preset"], st["store"], pts, shape, workers, progress, label)
+        V, VB = run_grid_censored(fit.study, pts, shape, workers, progress, label, config=raw)
         V, only = fill_censored(V, VB, scatter)  # censored runs enter, not as NaN (surrogate_cal.loop.censored)
         notes.extend(f"{label}: every run of {sets[j][0]} {dict(sets[j][1])} is censored; its bound is used, "
                      "which understates the signature there" for j in only)
         return V
 
-    base = runs(st["raw"], fit["parameters"], "signature baseline")
+    base = runs(fit.config, fit.parameters, "signature baseline")
 
     def column(raw, values, label):
         return signature_column(runs(raw, values, f"signature {label}"), base, row_set, sig)
@@ -101,12 +105,12 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
     out = {}
     for name in candidates:
         eff = get_effect(name)
-        params = eff.parameters(st["raw"])
+        params = eff.parameters(fit.config)
         if not params:  # a model switch: its signature is the switched-on model at the solution
-            raw_on = copy.deepcopy(st["raw"])
+            raw_on = copy.deepcopy(fit.config)
             eff.switch_on(raw_on)
             out[name] = {"effect": eff, "probes": {}, "switch": True,
-                         "columns": [("switch", column(raw_on, fit["parameters"], name))]}
+                         "columns": [("switch", column(raw_on, fit.parameters, name))]}
             continue
         cols, probes, highs = [], {}, {}
         for pname, (_, hi, off) in params.items():
@@ -114,7 +118,7 @@ def signatures(fit: dict, candidates: list[str], workers=None, progress=None) ->
                 hi = sec.effect_ranges[pname].high
             probes[pname] = off + sec.probe_fraction * (hi - off)
             highs[pname] = hi
-            cols.append((pname, column(st["raw"], {**fit["parameters"], pname: probes[pname]}, name)))
+            cols.append((pname, column(fit.config, {**fit.parameters, pname: probes[pname]}, name)))
         out[name] = {"effect": eff, "probes": probes, "highs": highs, "columns": cols}
     for name, s in out.items():
         bad = sorted({row_set[i] for _, c in s["columns"] for i in range(len(ms)) if not np.isfinite(c[i])})
@@ -134,12 +138,11 @@ def effect_warnings(effects: list[dict]) -> list[str]:
     return [f"{e['name']}: {t}" for e in effects for t in e.get("beyond_range", []) + e.get("notes", [])]
 
 
-def rank(fit: dict, sigs: dict) -> list[dict]:
+def rank(fit: ModelFit, sigs: dict) -> list[dict]:
     """The candidates of ``sigs`` that could be screened (no ``failed``), best (lowest dAIC) first."""
-    st = fit["_state"]
-    cal = st["cal_rows"]
-    r = -np.array([fit["rows"][i]["z"] for i in cal])  # (measured - model) / sigma
-    J = st["J"][:, st["free"]]  # a parameter on a bound cannot absorb more
+    cal = fit.cal_rows
+    r = -np.array([fit.rows[i]["z"] for i in cal])  # (measured - model) / sigma
+    J = fit.jacobian[:, fit.free]  # a parameter on a bound cannot absorb more
     r_perp = _orth_complement(J, r)
     ranked = []
     for name, s in sigs.items():
@@ -177,13 +180,13 @@ def rank(fit: dict, sigs: dict) -> list[dict]:
 
 
 def _row_label(fit, i):
-    r = fit["rows"][i]
+    r = fit.rows[i]
     cond = conditions_text(r["conditions"].items())
     return f"line {r['line']} ({r['test']}{', ' + cond if cond else ''})"
 
 
-def _aic(fit: dict) -> float:
-    return fit["chi2"] + 2 * fit["n_parameters"]
+def _aic(fit: ModelFit) -> float:
+    return fit.chi2 + 2 * fit.n_parameters
 
 
 def passes_screen(e: dict) -> bool:
@@ -191,7 +194,7 @@ def passes_screen(e: dict) -> bool:
     return e["z"] >= Z_NEEDED and e["delta_aic"] < -2
 
 
-def separation(fit: dict, a: dict, b: dict) -> dict:
+def separation(fit: ModelFit, a: dict, b: dict) -> dict:
     """How far the measurements tell two ranked candidates apart, and which measured condition would
     tell them apart best. Each one's pattern is its signature at its screened strength beyond what the
     parameters absorb (in units of each row's total sigma); fitted by the other (at a non-negative
@@ -213,11 +216,11 @@ def separation(fit: dict, a: dict, b: dict) -> dict:
     ez = float(per_row[i]) if per_row.size else 0.0
     return {"a": a["name"], "b": b["name"], "cosine": cos,
             "z_now": float(min(np.linalg.norm(da), np.linalg.norm(db))),
-            "row": int(fit["_state"]["cal_rows"][i]) if per_row.size else None, "expected_z": ez,
+            "row": int(fit.cal_rows[i]) if per_row.size else None, "expected_z": ez,
             "measurements_for_z": int(np.ceil((Z_NEEDED / ez) ** 2)) if ez > 0 else None}
 
 
-def parallel_group(fit: dict, ranked: list[dict]) -> list[dict]:
+def parallel_group(fit: ModelFit, ranked: list[dict]) -> list[dict]:
     """The `separation` from the best candidate of every other one that removes chi-square with a
     nearly parallel pattern (cosine > PARALLEL): the candidates the data cannot tell from the best,
     in rank order (empty when none)."""
@@ -227,7 +230,7 @@ def parallel_group(fit: dict, ranked: list[dict]) -> list[dict]:
     return [s for s in seps if s["cosine"] > PARALLEL]
 
 
-def parallel_pair(fit: dict, ranked: list[dict]) -> dict | None:
+def parallel_pair(fit: ModelFit, ranked: list[dict]) -> dict | None:
     """The `separation` of the two best candidates when the data cannot tell them apart, else None
     (the first of `parallel_group` when it is the second-ranked)."""
     group = parallel_group(fit, ranked)
@@ -250,7 +253,7 @@ def _strength_words(conf: dict | None) -> str:
     return " Its strength in the refit: " + "; ".join(out) + "."
 
 
-def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
+def explain(fit: ModelFit, ranked: list[dict], confirmed: list[dict]) -> dict:
     """The verdict in words, the winner, and whether the data can decide or tell the candidates apart.
 
     Needed: a candidate whose evidence beyond what the parameters absorb is z >= 3 with dAIC < -2
@@ -261,7 +264,7 @@ def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
     rather than "no effect needed". With no degrees of freedom left (rows <= parameters the fit can
     move) the data cannot test the model at all, and the verdict says that.
     """
-    consistent = fit["fit_dof"] > 0 and fit["p_value"] >= 0.01
+    consistent = fit.fit_dof > 0 and fit.p_value >= 0.01
     best = ranked[0] if ranked else None
     by_name = {e["name"]: e for e in ranked}
     lines = []
@@ -276,19 +279,19 @@ def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
     needed = chosen is not None
     conf = next((c for c in confirmed if best is not None and c["name"] == best["name"]), None)
     lower_aic = best is not None and best["delta_aic"] < -2 and (conf is None or conf["aic"] < aic)
-    untestable = fit["fit_dof"] <= 0
+    untestable = fit.fit_dof <= 0
     undecided = untestable or (consistent and not needed and lower_aic and best["score"] > 0)
     if untestable:
-        lines.append(f"The data cannot test this model: {fit.get('n_calibrate', 'its')} calibration rows and "
-                     f"{fit['n_parameters']} parameters leave no degrees of freedom, so any measurements fit and no "
+        lines.append(f"The data cannot test this model: {fit.n_calibrate} calibration rows and "
+                     f"{fit.n_parameters} parameters leave no degrees of freedom, so any measurements fit and no "
                      "effect can be judged. Add conditions or tests.")
         winner, needed = None, False
     elif undecided:
         carried = "; ".join(_row_label(fit, i) for i in best["carried_by"])
-        refit = (f" (refit with it: chi-square per dof {fit['chi2_per_dof']:.2f} -> {conf['chi2_per_dof']:.2f}, "
+        refit = (f" (refit with it: chi-square per dof {fit.chi2_per_dof:.2f} -> {conf['chi2_per_dof']:.2f}, "
                  f"AIC {aic:.1f} -> {conf['aic']:.1f})" if conf is not None else "")
         lines.append(f"The data cannot decide whether {best['name']} is missing. The model fits within the "
-                     f"uncertainties (chi-square per dof {fit['chi2_per_dof']:.2f}, p = {fit['p_value']:.2g} >= 0.01), "
+                     f"uncertainties (chi-square per dof {fit.chi2_per_dof:.2f}, p = {fit.p_value:.2g} >= 0.01), "
                      f"and adding {best['name']} improves the fit{refit}, but its evidence beyond what the current "
                      f"parameters absorb is z = {best['z']:.2f}, below the {Z_NEEDED:.0f} this verdict requires. "
                      f"The pattern is carried by {carried}: more replicates there, or conditions where its "
@@ -296,7 +299,7 @@ def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
         winner = None
     elif consistent and not needed:
         lines.append("No candidate effect is needed: the model fits within the uncertainties "
-                     f"(chi-square per dof {fit['chi2_per_dof']:.2f}) and no candidate explains a significant share "
+                     f"(chi-square per dof {fit.chi2_per_dof:.2f}) and no candidate explains a significant share "
                      f"of what is left (best: {best['name']}, z = {best['z']:.2f})." if best else
                      "No candidate effect is needed: the model fits within the uncertainties.")
         winner = None
@@ -310,7 +313,7 @@ def explain(fit: dict, ranked: list[dict], confirmed: list[dict]) -> dict:
         carried = "; ".join(_row_label(fit, i) for i in chosen["carried_by"])
         over = (f" It is chosen over {best['name']} (z = {best['z']:.2f}) by its refit's lower AIC "
                 f"({chosen_conf['aic']:.1f} against {conf['aic']:.1f})." if chosen is not best and conf else "")
-        refit = (f" Refitted with it: chi-square per dof {fit['chi2_per_dof']:.2f} -> {chosen_conf['chi2_per_dof']:.2f} "
+        refit = (f" Refitted with it: chi-square per dof {fit.chi2_per_dof:.2f} -> {chosen_conf['chi2_per_dof']:.2f} "
                  f"(p = {chosen_conf['p_value']:.2g})." if chosen_conf and chosen_conf.get("p_value") is not None
                  else "")
         alike = [n for n in [ranked[0]["name"]] + [g["b"] for g in group] if n != chosen["name"]] if group else []
@@ -374,25 +377,24 @@ def applicable_candidates(raw: dict, sec, on: list[str], requested: list[str] | 
     return keep, skipped
 
 
-def _confirmed(refit: dict, e: dict) -> dict:
-    return {"name": e["name"], "chi2": refit["chi2"], "chi2_per_dof": refit["chi2_per_dof"],
-            "p_value": refit["p_value"], "aic": _aic(refit),
-            "intervals": {p: refit["intervals"][p] for p in e["parameters"]},
-            "posterior": {p: refit["posterior"]["parameters"][p] for p in e["parameters"]}, "fit": refit}
+def _confirmed(refit: ModelFit, e: dict) -> dict:
+    return {"name": e["name"], "chi2": refit.chi2, "chi2_per_dof": refit.chi2_per_dof,
+            "p_value": refit.p_value, "aic": _aic(refit),
+            "intervals": {p: refit.intervals[p] for p in e["parameters"]},
+            "posterior": {p: refit.posterior["parameters"][p] for p in e["parameters"]}, "fit": refit}
 
 
-def diagnose(raw: dict, preset: str | None, measurements, out, workers=None, progress=None,
-             candidates: list[str] | None = None, fit: dict | None = None) -> dict:
-    """Fit (or take) the model, then build it up by forward selection (surrogate_cal.loop.forward): each
-    step ranks the candidates at the current solution, refits the best and keeps one that is
-    needed, until the model fits or nothing helps."""
+def diagnose(study: "Study", measurements, workers=None, progress=None, candidates: list[str] | None = None,
+             fit: ModelFit | None = None) -> Diagnosis:
+    """Fit (or take) the study's model, then build it up by forward selection
+    (surrogate_cal.loop.forward): each step ranks the candidates at the current solution, refits the
+    best and keeps one that is needed, until the model fits or nothing helps."""
     from surrogate_cal.loop.discrepancy import failure_signs
     from surrogate_cal.loop.forward import select_effects, verdict_text
-    from surrogate_cal.loop.model_fit import model_section
 
-    sec = model_section(raw)
-    fit = fit or fit_model(raw, preset, measurements, out, workers=workers, progress=progress)
-    pool, skipped = applicable_candidates(raw, sec, fit["effects"], candidates)
+    sec = study.model
+    fit = fit or fit_model(study, measurements, workers=workers, progress=progress)
+    pool, skipped = applicable_candidates(study.raw, sec, fit.effects, candidates)
     signs = failure_signs(fit)
 
     unscreened = {}
@@ -403,47 +405,47 @@ def diagnose(raw: dict, preset: str | None, measurements, out, workers=None, pro
         return rank(current, sigs)
 
     def refit(current, e):
-        new = fit_model(raw, preset, measurements, out, effects=current["effects"] + [e["name"]], workers=workers,
+        new = fit_model(study, measurements, effects=current.effects + [e["name"]], workers=workers,
                         progress=progress)
-        e["confirmed_chi2_per_dof"] = new["chi2_per_dof"]
+        e["confirmed_chi2_per_dof"] = new.chi2_per_dof
         return _confirmed(new, e)
 
     steps = select_effects(fit, pool, screen, refit, sec.confirm_top, sec.max_added) if pool else []
     first = steps[0] if steps else {"ranked": [], "confirmed": [], "verdict": explain(fit, [], [])}
     words = dict(first["verdict"])
-    words["text"] = (verdict_text(steps, fit["effects"], sec.max_added) if steps else words["text"]) \
+    words["text"] = (verdict_text(steps, fit.effects, sec.max_added) if steps else words["text"]) \
         + list(unscreened.values())
     words["added"] = [s["added"] for s in steps if s["added"]]
-    return {"chi2_per_dof": fit["chi2_per_dof"], "p_value": fit["p_value"], "failure_signs": signs,
-            "effects": [{k: v for k, v in e.items() if k != "signature_perp"} for e in first["ranked"]],
-            "verdict": words, "fit": fit, "confirmed": first["confirmed"], "steps": steps, "not_offered": skipped,
-            "not_screened": unscreened}
+    return Diagnosis(fit=fit, failure_signs=signs,
+                     effects=[{k: v for k, v in e.items() if k != "signature_perp"} for e in first["ranked"]],
+                     verdict=words, confirmed=first["confirmed"], steps=steps, not_offered=skipped,
+                     not_screened=unscreened)
 
 
 def _public_step(s: dict) -> dict:
     m = s["model"]
-    return {"model_effects": list(m["effects"]), "chi2_per_dof": m["chi2_per_dof"], "p_value": m["p_value"],
+    return {"model_effects": list(m.effects), "chi2_per_dof": m.chi2_per_dof, "p_value": m.p_value,
             "candidates": s["candidates"], "added": s["added"], "stop": s["stop"],
             "effects": [{k: v for k, v in e.items() if k != "signature_perp"} for e in s["ranked"]],
             "confirmed": [{k: v for k, v in c.items() if k != "fit"} for c in s["confirmed"]],
             "verdict": s["verdict"]["text"], "separation": s["verdict"].get("separation")}
 
 
-def diagnose_public(res: dict) -> dict:
+def diagnose_public(res: Diagnosis) -> dict:
     """JSON view: chi2_per_dof, effects (best first), the verdict, failure signs, confirmed refits
     (all of the first step); ``added`` (the effects kept, in order), ``steps`` (each step of the
     model building), ``final_model`` (the model with every added effect), ``not_offered``."""
     from surrogate_cal.loop.forward import final_fit
 
-    added = res["verdict"].get("added", [])
-    final = final_fit(res.get("steps", []))
-    return {"chi2_per_dof": res["chi2_per_dof"], "p_value": res["p_value"], "effects": res["effects"],
-            "winner": res["verdict"]["winner"], "needed": res["verdict"]["needed"],
-            "undecided": res["verdict"]["undecided"], "verdict": res["verdict"]["text"],
-            "added": added, "separation": res["verdict"].get("separation"),
-            "cannot_tell_apart": res["verdict"].get("cannot_tell_apart", []),
-            "failure_signs": res["failure_signs"], "model": public(res["fit"]),
-            "confirmed": [{k: v for k, v in c.items() if k != "fit"} for c in res["confirmed"]],
-            "steps": [_public_step(s) for s in res.get("steps", [])],
-            "final_model": public(final) if final is not None else None,
-            "not_offered": res.get("not_offered", {}), "not_screened": res.get("not_screened", {})}
+    added = res.verdict.get("added", [])
+    final = final_fit(res.steps)
+    return {"chi2_per_dof": res.chi2_per_dof, "p_value": res.p_value, "effects": res.effects,
+            "winner": res.verdict["winner"], "needed": res.verdict["needed"],
+            "undecided": res.verdict["undecided"], "verdict": res.verdict["text"],
+            "added": added, "separation": res.verdict.get("separation"),
+            "cannot_tell_apart": res.verdict.get("cannot_tell_apart", []),
+            "failure_signs": res.failure_signs, "model": res.fit.to_dict(),
+            "confirmed": [{k: v for k, v in c.items() if k != "fit"} for c in res.confirmed],
+            "steps": [_public_step(s) for s in res.steps],
+            "final_model": final.to_dict() if final is not None else None,
+            "not_offered": res.not_offered, "not_screened": res.not_screened}

@@ -18,14 +18,19 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from scipy import stats
 
+if TYPE_CHECKING:
+    from surrogate_cal.loop.results import ModelFit
 
-def overall(fit: dict) -> str:
-    c, dof, p = fit["chi2"], fit["dof"], fit["p_value"]
-    if fit["fit_dof"] <= 0 or dof <= 0:
-        return (f"chi-square {c:.2f} with {fit['n_calibrate']} calibration rows and {fit['n_parameters']} parameters: "
+
+def overall(fit: "ModelFit") -> str:
+    c, dof, p = fit.chi2, fit.dof, fit.p_value
+    if fit.fit_dof <= 0 or dof <= 0:
+        return (f"chi-square {c:.2f} with {fit.n_calibrate} calibration rows and {fit.n_parameters} parameters: "
                 "no degrees of freedom left, the data cannot test this model (add conditions or tests)")
     verdict = ("consistent with the measurement uncertainties" if p >= 0.01 else
                "the model does not fit the measurements within their uncertainties")
@@ -33,9 +38,9 @@ def overall(fit: dict) -> str:
             f"p = {p:.2g}): {verdict}")
 
 
-def outliers(fit: dict, limit: float = 3.0) -> list[str]:
+def outliers(fit: "ModelFit", limit: float = 3.0) -> list[str]:
     out = []
-    for r in fit["rows"]:
+    for r in fit.rows:
         if abs(r["z"]) > limit:
             cond = ", ".join(f"{k.split('.')[-1]} = {v:g}" if isinstance(v, float) else f"{k.split('.')[-1]} = {v}"
                              for k, v in r["conditions"].items()) or "the config's conditions"
@@ -64,12 +69,12 @@ def weighted_slope(x, y, sigma) -> tuple[float, float, float]:
     return float(coef[1]), se, float(2.0 * stats.t.sf(abs(t), n - 2))
 
 
-def trends(fit: dict, alpha: float = 0.01) -> list[dict]:
+def trends(fit: "ModelFit", alpha: float = 0.01) -> list[dict]:
     """Per test, role (calibrate, validate) and condition with >= 3 distinct values: the weighted
     slope of the residual (model - measured, weights 1 / total sigma^2) against the condition,
     t test. Calibrate and validate rows are not mixed: the fit has shrunk the first, not the second."""
     found = []
-    rows = fit["rows"]
+    rows = fit.rows
     for test in sorted({r["test"] for r in rows}):
         for role in ("calibrate", "validate"):
             sub = [r for r in rows if r["test"] == test and r["role"] == role]
@@ -90,17 +95,16 @@ def trends(fit: dict, alpha: float = 0.01) -> list[dict]:
     return found
 
 
-def unreachable(fit: dict, limit: float = 2.0, n: int = 2048) -> list[str]:
+def unreachable(fit: "ModelFit", limit: float = 2.0, n: int = 2048) -> list[str]:
     from scipy.stats import qmc
 
-    st = fit["_state"]
-    k = len(st["factors"])
+    k = len(fit.factors)
     C = 2 * qmc.Sobol(d=k, scramble=True, seed=0).random(n) - 1
     out = []
-    preds = [s.predict(C) for s in st["surrogates"]]
-    for i, m in enumerate(st["measurements"]):
-        p = preds[st["row_set"][i]]
-        z = np.abs(p - m.value) / fit["rows"][i]["total_sigma"]
+    preds = [s.predict(C) for s in fit.surrogates]
+    for i, m in enumerate(fit.measurements):
+        p = preds[fit.row_set[i]]
+        z = np.abs(p - m.value) / fit.rows[i]["total_sigma"]
         if z.min() > limit:
             side = "above" if m.value > p.max() else "below"
             out.append(f"line {m.line} ({m.test}): measured {m.value:.3g} lies {side} everything the model reaches "
@@ -109,15 +113,14 @@ def unreachable(fit: dict, limit: float = 2.0, n: int = 2048) -> list[str]:
     return out
 
 
-def at_bound(fit: dict) -> list[str]:
-    """The parameters the fit left on a bound: the same mask (``_state["free"]``) by which the
+def at_bound(fit: "ModelFit") -> list[str]:
+    """The parameters the fit left on a bound: the same mask (``fit.free``) by which the
     chi-square's reference counts them as fitting nothing (surrogate_cal.loop.goodness)."""
-    st = fit["_state"]
     out = []
-    for f, free, x in zip(st["factors"], st["free"], st["x_hat"]):
+    for f, free, x in zip(fit.factors, fit.free, fit.x_hat):
         if free:
             continue
-        iv = fit["intervals"][f.name]
+        iv = fit.intervals[f.name]
         lo, hi = iv["range"]
         out.append(f"{f.name} = {iv['value']:.4g} sits on the {'upper' if x > 0 else 'lower'} bound of its range "
                    f"[{lo:.4g}, {hi:.4g}]: the data would move it further (the range is too narrow, or the model "
@@ -133,36 +136,35 @@ def _rank(J: np.ndarray) -> int:
     return len(seen_directions(J)[0])
 
 
-def incompatible(fit: dict, alpha: float = 0.01) -> list[str]:
+def incompatible(fit: "ModelFit", alpha: float = 0.01) -> list[str]:
     """Calibrate each test alone on the surrogates; compare with the joint fit."""
     from surrogate_cal.design.doe import to_actual
     from surrogate_cal.chain.search import slsqp_multistart
 
-    st = fit["_state"]
-    ms, surs, row_set = st["measurements"], st["surrogates"], st["row_set"]
-    tests = sorted({ms[i].test for i in st["cal_rows"]})
+    ms, surs, row_set = fit.measurements, fit.surrogates, fit.row_set
+    tests = sorted({ms[i].test for i in fit.cal_rows})
     if len(tests) < 2:
         return []
-    k = len(st["factors"])
+    k = len(fit.factors)
 
     def solve(rows):
         preds = {str(i): (lambda X, _s=surs[row_set[i]]: _s.predict(X)) for i in rows}
-        tg = {str(i): (ms[i].value, fit["rows"][i]["total_sigma"]) for i in rows}
+        tg = {str(i): (ms[i].value, fit.rows[i]["total_sigma"]) for i in rows}
         best = min(slsqp_multistart(preds, tg, k, 20, 0), key=lambda c: c.misfit)
         return best.misfit, best.coded
 
-    joint, _ = solve(st["cal_rows"])
+    joint, _ = solve(fit.cal_rows)
     sep, where = 0.0, {}
     for t in tests:
-        c, x = solve([i for i in st["cal_rows"] if ms[i].test == t])
+        c, x = solve([i for i in fit.cal_rows if ms[i].test == t])
         sep += c
-        where[t] = dict(zip([f.name for f in st["factors"]], to_actual(x[None, :], st["factors"])[0]))
+        where[t] = dict(zip([f.name for f in fit.factors], to_actual(x[None, :], fit.factors)[0]))
     # the separate fits move sum_t rank(J_t) parameter directions, the joint fit rank(J): the
     # difference is chi-square with that many degrees of freedom (k (T - 1) only when every test
     # alone pins down all k parameters)
-    J = st["J"]
-    pos = {row: n for n, row in enumerate(st["cal_rows"])}
-    dof = sum(_rank(J[[pos[i] for i in st["cal_rows"] if ms[i].test == t]]) for t in tests) - _rank(J)
+    J = fit.jacobian
+    pos = {row: n for n, row in enumerate(fit.cal_rows)}
+    dof = sum(_rank(J[[pos[i] for i in fit.cal_rows if ms[i].test == t]]) for t in tests) - _rank(J)
     if dof <= 0:  # no test sees a direction the others do not: they cannot pull apart
         return []
     delta = joint - sep
@@ -179,6 +181,6 @@ def incompatible(fit: dict, alpha: float = 0.01) -> list[str]:
             f"(p = {p:.2g}); most for {name}: {wants}"]
 
 
-def failure_signs(fit: dict) -> dict:
+def failure_signs(fit: "ModelFit") -> dict:
     return {"overall": overall(fit), "outliers": outliers(fit), "trends": trends(fit),
             "unreachable": unreachable(fit), "at_bound": at_bound(fit), "incompatible": incompatible(fit)}

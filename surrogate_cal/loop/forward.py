@@ -16,15 +16,18 @@ when no candidate is needed, when none is left, or after ``model.max_added`` eff
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 from surrogate_cal.loop.diagnose import Z_NEEDED, _row_label, explain, parallel_pair
+
+if TYPE_CHECKING:
+    from surrogate_cal.loop.results import ModelFit
 
 FIT_P = 0.01  # a model with p >= FIT_P fits within the uncertainties (the verdicts' threshold)
 
 
-def fits(fit: dict) -> bool:
-    return fit["fit_dof"] > 0 and fit["p_value"] >= FIT_P
+def fits(fit: "ModelFit") -> bool:
+    return fit.fit_dof > 0 and fit.p_value >= FIT_P
 
 
 def to_confirm(ranked: list[dict], confirm_top: int, pair: dict | None) -> list[dict]:
@@ -37,7 +40,7 @@ def to_confirm(ranked: list[dict], confirm_top: int, pair: dict | None) -> list[
     return picks
 
 
-def select_effects(base: dict, pool: list[str], screen: Callable, refit: Callable, confirm_top: int,
+def select_effects(base: "ModelFit", pool: list[str], screen: Callable, refit: Callable, confirm_top: int,
                    max_added: int) -> list[dict]:
     """Forward selection from ``base`` over the effects of ``pool`` (module docstring).
 
@@ -47,7 +50,7 @@ def select_effects(base: dict, pool: list[str], screen: Callable, refit: Callabl
     "added": the effect kept or None, "stop": why building ended after it or None}."""
     steps, current = [], base
     while True:
-        cands = [c for c in pool if c not in current["effects"]]
+        cands = [c for c in pool if c not in current.effects]
         if not cands:
             if steps:
                 steps[-1]["stop"] = "no candidate left"
@@ -76,7 +79,7 @@ def select_effects(base: dict, pool: list[str], screen: Callable, refit: Callabl
     return steps
 
 
-def final_fit(steps: list[dict]) -> dict | None:
+def final_fit(steps: list[dict]) -> "ModelFit | None":
     """The model the building ended with when it added an effect (the refit of the last effect
     added, or the model of the last step when that step added none); None when nothing was added."""
     if not any(s["added"] for s in steps):
@@ -99,24 +102,24 @@ def verdict_text(steps: list[dict], base_effects, max_added: int) -> list[str]:
         return []
     text = list(steps[0]["verdict"]["text"])
     for s in steps[1:]:
-        on = " + ".join(e for e in s["model"]["effects"] if e not in base_effects)
+        on = " + ".join(e for e in s["model"].effects if e not in base_effects)
         text += [f"On top of {on}: {t}" for t in s["verdict"]["text"]]
     added = [s["added"] for s in steps if s["added"]]
     final = final_fit(steps)
     if final is None:
         return text
     last = steps[-1]
-    name = _label([e for e in final["effects"]])
-    stat = f"chi-square per dof {final['chi2_per_dof']:.2f}, p = {final['p_value']:.2g}"
+    name = _label([e for e in final.effects])
+    stat = f"chi-square per dof {final.chi2_per_dof:.2f}, p = {final.p_value:.2g}"
     if fits(final):
         order = " then ".join(added)
         text.append(f"Model built: {name} fits the measurements ({stat}); effects added in this order: {order}.")
         return text
-    worst = sorted((i for i in final["_state"]["cal_rows"]), key=lambda i: -abs(final["rows"][i]["z"]))[:3]
-    misses = "; ".join(f"{_row_label(final, i)} z = {final['rows'][i]['z']:+.2f}" for i in worst)
+    worst = sorted((i for i in final.cal_rows), key=lambda i: -abs(final.rows[i]["z"]))[:3]
+    misses = "; ".join(f"{_row_label(final, i)} z = {final.rows[i]['z']:+.2f}" for i in worst)
     if last["stop"] == "max_added":
         why = (f"building stopped at model.max_added = {max_added} effect(s); raise it to try the remaining "
-               f"candidates ({', '.join(c for c in last['candidates'] if c not in final['effects'])}) on top")
+               f"candidates ({', '.join(c for c in last['candidates'] if c not in final.effects)}) on top")
     elif last["stop"] == "no candidate left":
         why = "every candidate is in the model"
     else:

@@ -54,14 +54,18 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
-from pathlib import Path
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Optional
 
 import numpy as np
 from pydantic import Field
 
 from core.errors import ConfigError
 from core.validation import Int, Model, Real, validate_model
+
+from surrogate_cal.loop.results import ModelFit
+
+if TYPE_CHECKING:
+    from surrogate_cal.study import Study
 
 Z95 = 1.959963984540054
 
@@ -216,21 +220,23 @@ def _points(cset, values: dict, seed: int):
     return Point.make(test, {**values, **dict(conditions)}, seed)
 
 
-def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[str] | None = None,
-              workers: int | None = None, progress=None) -> dict:
-    """Fit one model version (module docstring). Returns a dict with the version's effects,
-    parameters, intervals, per-row comparison and the objects later stages need (``_state``)."""
-    from surrogate_cal.chain.calibration import calibration_config, surrogate_spec
+def fit_model(study: "Study", measurements, effects: list[str] | None = None, workers: int | None = None,
+              progress=None) -> ModelFit:
+    """Fit one model version (module docstring): the study's base model with ``effects`` added.
+    Returns its `ModelFit`: effects, parameters, intervals, per-row comparison and what the
+    diagnosis computes from."""
+    from dataclasses import replace
+
+    from surrogate_cal.chain.calibration import surrogate_spec
     from surrogate_cal.design.doe import to_actual
     from surrogate_cal.loop.goodness import chi2_reference
     from surrogate_cal.loop.measurements import condition_sets
     from surrogate_cal.loop.censored import fit_censored
     from surrogate_cal.chain.pipeline import run_grid_censored
     from surrogate_cal.chain.search import slsqp_multistart
-    from surrogate_cal.runs.store import ResultsStore
     from surrogate_cal.surrogates import make_surrogate
 
-    sec = model_section(raw)
+    raw, preset, sec, store = study.raw, study.preset, study.model, study.store
     effects = list(dict.fromkeys(sec.effects + list(effects or [])))
     factors, off = parameter_space(raw, sec, effects)
     raw_v = with_parameters(raw, factors, effects)
@@ -241,19 +247,18 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
     cal_rows = [i for i, m in enumerate(ms) if m.role == "calibrate"]
     if not cal_rows:
         raise ConfigError("measurements: no row has role 'calibrate'; fix: mark the rows to fit as calibrate")
-    store = ResultsStore(store_path(raw, out))
     blocks = design_blocks(raw, raw_v, sec, effects, factors, off)
     Xb, Yb, Bb, n_design_runs = [], [], [], 0
     for b_raw, b_coded, b_points in blocks:
         pts = [_points(cs, p, sec.seed) for cs in sets for p in b_points]
-        y_b, bound_b = run_grid_censored(b_raw, preset, store, pts, (len(sets), len(b_points)), workers, progress,
-                                         "model design")
+        y_b, bound_b = run_grid_censored(study, pts, (len(sets), len(b_points)), workers, progress,
+                                         "model design", config=b_raw)
         Yb.append(y_b)
         Bb.append(bound_b)
         Xb.append(b_coded)
         n_design_runs += len(pts)
     X, Y, B = np.vstack(Xb), np.hstack(Yb), np.hstack(Bb)
-    sname, sspec = surrogate_spec(calibration_config(raw), sec.surrogate) if raw.get("calibration") else \
+    sname, sspec = surrogate_spec(study.calibration, sec.surrogate) if study.has_calibration else \
         (sec.surrogate, {"kind": sec.surrogate})
     set_of = {cs: j for j, cs in enumerate(sets)}
     row_set = [set_of[m.key] for m in ms]
@@ -276,8 +281,8 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         params = dict(zip(names, map(float, to_actual(x_hat[None, :], factors)[0])))
         # full DEM at the solution; all but the last round feed it back into the surrogates
         vpts = [_points(cs, params, s) for cs in sets for s in sec.verify_seeds]
-        V, VB = run_grid_censored(raw_v, preset, store, vpts, (len(sets), len(sec.verify_seeds)), workers, progress,
-                                  "model verify")
+        V, VB = run_grid_censored(study, vpts, (len(sets), len(sec.verify_seeds)), workers, progress,
+                                  "model verify", config=raw_v)
         verify_runs += len(vpts)
         n_censored += int(np.isfinite(VB).sum())
         dem = _dem_means(surs, x_hat, V, VB)
@@ -343,33 +348,30 @@ def fit_model(raw: dict, preset: str | None, measurements, out, effects: list[st
         "chi2": chi2, "dof": dof, "fit_dof": ref.fit_dof, "chi2_per_dof": chi2 / dof if dof > 0 else None,
         "parameters": params,
         "intervals": intervals, "per_test": per_test, "preset": preset})
-    fit = {
-        "version": vkey, "measurements_sha256": meas_sha, "per_test": per_test,
-        "effects": effects, "parameters": params, "intervals": intervals, "rows": rows,
-        "chi2": chi2, "dof": dof, "fit_dof": ref.fit_dof, "chi2_per_dof": chi2 / dof if dof > 0 else float("nan"),
-        "p_value": ref.p_value(chi2),
-        "n_calibrate": len(cal_rows), "n_parameters": d, "effective_parameters": rank, "points": int(len(X)),
-        "sets": [{"test": t, "conditions": dict(c)} for t, c in sets],
-        "dem_runs": int(n_design_runs + verify_runs), "censored_runs": n_censored, "surrogate": sname,
-        "refine_rounds": rounds,
-        "warnings": warnings,
-        "_state": {"raw": raw_v, "factors": factors, "off": off, "surrogates": surs, "x_hat": x_hat, "sets": sets,
-                   "row_set": row_set, "cal_rows": cal_rows, "measurements": ms, "V": V, "store": store,
-                   "section": sec, "J": J, "preset": preset,
-                   "free": np.abs(x_hat) < 1 - 1e-6},
-    }
-    # the posterior on the surrogates (surrogate_cal.loop.posterior); its samples stay internal
+    fit = ModelFit(
+        version=vkey, measurements_sha256=meas_sha, per_test=per_test,
+        effects=effects, parameters=params, intervals=intervals, rows=rows,
+        chi2=chi2, dof=dof, fit_dof=ref.fit_dof, chi2_per_dof=chi2 / dof if dof > 0 else float("nan"),
+        p_value=ref.p_value(chi2),
+        n_calibrate=len(cal_rows), n_parameters=d, effective_parameters=rank, points=int(len(X)),
+        sets=[{"test": t, "conditions": dict(c)} for t, c in sets],
+        dem_runs=int(n_design_runs + verify_runs), censored_runs=n_censored, surrogate=sname,
+        refine_rounds=rounds, warnings=warnings,
+        study=study, config=raw_v, factors=factors, off=off, surrogates=surs, x_hat=x_hat, condition_sets=sets,
+        row_set=row_set, cal_rows=cal_rows, measurements=ms, verify_values=V, jacobian=J,
+        free=np.abs(x_hat) < 1 - 1e-6,
+    )
+    # the posterior on the surrogates (surrogate_cal.loop.posterior)
     from surrogate_cal.loop.posterior import sample
 
     post = sample(fit)
-    fit["posterior"] = {k: v for k, v in post.items() if k != "samples"}
-    fit["_state"]["posterior_samples"] = post["samples"]
-    fit["warnings"].extend(post["warnings"])
-    if fit["fit_dof"] > 0 and fit["p_value"] < 0.01:
-        fit["warnings"].append(f"this model does not fit the measurements (p = {fit['p_value']:.2g}): its posterior is that "
-                               "of a wrong model, and its mass goes where the surrogates are least certain (often "
-                               "a bound), not to the truth; read the posterior of a model that fits")
-    return fit
+    warnings = warnings + post["warnings"]
+    if fit.fit_dof > 0 and fit.p_value < 0.01:
+        warnings.append(f"this model does not fit the measurements (p = {fit.p_value:.2g}): its posterior is that "
+                        "of a wrong model, and its mass goes where the surrogates are least certain (often "
+                        "a bound), not to the truth; read the posterior of a model that fits")
+    return replace(fit, posterior={k: v for k, v in post.items() if k != "samples"},
+                   posterior_samples=post["samples"], warnings=warnings)
 
 
 def seen_directions(J: np.ndarray, rel_tol: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
@@ -416,13 +418,6 @@ def linear_intervals(J: np.ndarray, factors, params: dict) -> tuple[int, dict]:
             "range": [f.low, f.high],
         }
     return rank, intervals
-
-
-def store_path(raw: dict, out) -> Path:
-    """The results store of a model fit in the output folder ``out`` (``calibration.store``)."""
-    from surrogate_cal.chain.calibration import calibration_config
-
-    return Path(out) / (calibration_config(raw).store if raw.get("calibration") else "results.sqlite")
 
 
 def design_blocks(raw: dict, raw_v: dict, sec: ModelSection, effects: list[str], factors, off: dict) -> list[tuple]:
@@ -517,8 +512,3 @@ def _jacobian(surs, row_set, rows, x, h: float = 0.02) -> np.ndarray:
             s = surs[row_set[i]]
             J[r, k] = (s.predict(hi)[0] - s.predict(lo)[0]) / (hi[k] - lo[k])
     return J
-
-
-def public(fit: dict) -> dict[str, Any]:
-    """The fit without its internal state (for JSON)."""
-    return {k: v for k, v in fit.items() if not k.startswith("_")}

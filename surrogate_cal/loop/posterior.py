@@ -25,7 +25,12 @@ degenerate valleys: on dem_cohesion_10.csv the cohesion refit's linearised inter
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from surrogate_cal.loop.results import ModelFit
 
 
 def _groups(surrogates, row_set, cal_rows, values, sigmas) -> list[tuple]:
@@ -68,7 +73,7 @@ def log_likelihood(X: np.ndarray, surrogates, row_set, cal_rows, values, sigmas)
 MIN_EFFECTIVE_SAMPLES = 400  # fewer effective samples than this: the 2.5 / 97.5 % quantiles are rough
 
 
-def sample(fit: dict, walkers: int | None = None, steps: int = 3000, burn: int = 800, seed: int = 0) -> dict:
+def sample(fit: "ModelFit", walkers: int | None = None, steps: int = 3000, burn: int = 800, seed: int = 0) -> dict:
     """Posterior of ``fit`` (a `model_fit.fit_model` result) on its surrogates; see the module
     docstring. Returns {"parameters": {name: {mean, median, low95, high95, identified, range}},
     "samples": (n, k) actual units, "autocorr_steps", "steps", "walkers", "warnings"}."""
@@ -76,9 +81,8 @@ def sample(fit: dict, walkers: int | None = None, steps: int = 3000, burn: int =
 
     from surrogate_cal.design.doe import to_actual
 
-    st = fit["_state"]
-    factors, cal = st["factors"], st["cal_rows"]
-    ms = st["measurements"]
+    factors, cal = fit.factors, fit.cal_rows
+    ms = fit.measurements
     values = [ms[i].value for i in cal]
     sigmas = [ms[i].sigma for i in cal]
     k = len(factors)
@@ -86,13 +90,13 @@ def sample(fit: dict, walkers: int | None = None, steps: int = 3000, burn: int =
     if nw % 2:
         nw += 1
 
-    groups = _groups(st["surrogates"], st["row_set"], cal, values, sigmas)  # once, not at every step
+    groups = _groups(fit.surrogates, fit.row_set, cal, values, sigmas)  # once, not at every step
 
     def logp(X):
         return _log_likelihood(X, groups)
 
     rng = np.random.default_rng(seed)
-    start = np.clip(np.asarray(st["x_hat"], float)[None, :] + 0.05 * rng.normal(size=(nw, k)), -0.999, 0.999)
+    start = np.clip(np.asarray(fit.x_hat, float)[None, :] + 0.05 * rng.normal(size=(nw, k)), -0.999, 0.999)
     sampler = emcee.EnsembleSampler(nw, k, logp, vectorize=True)
     sampler.random_state = np.random.RandomState(seed).get_state()
     sampler.run_mcmc(start, steps, progress=False)

@@ -24,13 +24,16 @@ from __future__ import annotations
 import hashlib
 import tempfile
 from pathlib import Path
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 from pydantic import Field
 
 from core.errors import ConfigError
 from core.validation import Int, Model, Real, read_yaml, validate_model
+
+if TYPE_CHECKING:
+    from surrogate_cal.study import Study
 
 
 class Noise(Model):
@@ -47,17 +50,21 @@ class Truth(Model):
     rows: list[dict[str, Any]] = Field(min_length=1, description="test, conditions, optional replicates and role")
 
 
-def synthesize(raw: dict, truth_path, out_csv, workers=None, progress=None) -> dict:
+def synthesize(study: "Study", truth_path, out_csv, workers=None, progress=None) -> dict:
+    """Write the measurements CSV ``out_csv`` of the truth file (module docstring) from DEM runs of
+    the study's config at the truth's preset; the runs go to a store beside the CSV."""
+    from dataclasses import replace
+
     from experiments import get_experiment
 
     from surrogate_cal.loop.measurements import load_measurements, write_measurements
     from surrogate_cal.chain.pipeline import run_values
-    from surrogate_cal.runs.store import ResultsStore
     from surrogate_cal.runs.sweep import Point
 
     truth_path = Path(truth_path)
     truth = validate_model(Truth, read_yaml(truth_path, "truth file")[0], str(truth_path))
     preset = truth.preset
+    raw = study.raw
     # validate the rows' tests and conditions with the measurements loader
     rows = []
     for r in truth.rows:
@@ -71,14 +78,15 @@ def synthesize(raw: dict, truth_path, out_csv, workers=None, progress=None) -> d
         probe = Path(tmp) / "rows.csv"
         write_measurements(probe, rows)
         parsed = load_measurements(probe, raw, preset=preset)
-    store = ResultsStore(Path(str(out_csv) + ".store.sqlite"))
+    runs = replace(study, preset=preset, store_at=Path(str(out_csv) + ".store.sqlite"))
+    store = runs.store
     pts, spans = [], []
     for r, m in zip(truth.rows, parsed):
         n = int(r.get("replicates", truth.replicates))
         spans.append((len(pts), n))
         for j in range(n):
             pts.append(Point.make(m.test, {**truth.set, **dict(m.conditions)}, truth.seed + j))
-    vals, summ = run_values(raw, preset, store, pts, workers, progress, "synth")
+    vals, summ = run_values(runs, pts, workers, progress, "synth")
     if summ.failed:
         raise ConfigError(f"synth: {summ.failed} DEM runs failed; see {store.path}")
     missing = [k for k, (start, n) in enumerate(spans) if any(v is None for v in vals[start:start + n])]

@@ -18,12 +18,15 @@ import json
 import math
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from surrogate_cal.loop.measurements import load_measurements
-from surrogate_cal.runs.store import ResultsStore
 from surrogate_cal.runs.sweep import Point, run_sweep
+
+if TYPE_CHECKING:
+    from surrogate_cal.study import Study
 
 
 def _condition_text(conditions) -> str:
@@ -31,19 +34,19 @@ def _condition_text(conditions) -> str:
                      for k, v in conditions) or "(config)"
 
 
-def validate(raw: dict, preset: str | None, measurements_path: str | os.PathLike, out, seeds=(1,),
-             tests=None, overrides=(), workers: int | None = None, progress=None) -> dict:
+def validate(study: "Study", measurements_path: str | os.PathLike, seeds=(1,), tests=None, overrides=(),
+             workers: int | None = None, progress=None) -> dict:
     """Run every measurement row (of ``tests``, default all) at the config's parameters (plus
     ``overrides``, (dotted name, value) pairs) with ``seeds``; returns ``{"rows": [...], ...}``
     and writes ``validation.csv``, ``validation.png`` and ``validation.html`` under ``out``."""
-    out = Path(out)
+    raw, preset, out = study.raw, study.preset, study.out
     out.mkdir(parents=True, exist_ok=True)
     ms = load_measurements(measurements_path, raw, preset=preset)
     if tests:
         ms = [m for m in ms if m.test in set(tests)]
     if not ms:
         raise ValueError(f"{measurements_path}: no rows of the test(s) {', '.join(tests or [])} to validate")
-    store = ResultsStore(out / ((raw.get("calibration") or {}).get("store") or "results.sqlite"))
+    store = study.store
     seeds = [int(s) for s in seeds]
     rows = []
     for m in ms:
@@ -51,7 +54,7 @@ def validate(raw: dict, preset: str | None, measurements_path: str | os.PathLike
         pts = [Point.make(m.test, params, s) for s in seeds]
         label = f"validate {m.test} line {m.line}"
         summ = run_sweep(raw, pts, store, preset=preset, workers=workers,
-                         max_run_seconds=(raw.get("calibration") or {}).get("max_run_seconds"),
+                         max_run_seconds=study.max_run_seconds,
                          progress=None if progress is None else (lambda sm, rem, eta: progress(label, sm, rem, eta)))
         vals = [(store.get(k) or {}).get("value") for k in summ.keys]
         v = np.array([x for x in vals if x is not None], float)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import html
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -17,24 +18,27 @@ import pandas as pd
 from surrogate_cal.report.html_parts import page_head, provenance_section
 from surrogate_cal.report.calibration_report import _table
 
+if TYPE_CHECKING:
+    from surrogate_cal.loop.results import Diagnosis, ModelFit
+
 
 def _esc(x) -> str:
     return html.escape(str(x))
 
 
-def _corner(fit: dict, out: Path) -> Path | None:
+def _corner(fit: "ModelFit", out: Path) -> Path | None:
     """Corner plot of the posterior samples: histograms on the diagonal, pair scatter below."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    A = fit["_state"].get("posterior_samples")
+    A = fit.posterior_samples
     if A is None or not len(A):
         return None
-    names = list(fit["posterior"]["parameters"])
+    names = list(fit.posterior["parameters"])
     k = len(names)
-    best = [fit["parameters"][n] for n in names]
+    best = [fit.parameters[n] for n in names]
     fig, axes = plt.subplots(k, k, figsize=(2.3 * k + 0.5, 2.3 * k + 0.5), squeeze=False)
     for i in range(k):
         for j in range(k):
@@ -69,25 +73,25 @@ def _strength_text(strength: dict) -> str:
     return "; ".join(f"{k} = {v:.3g} {parameter_unit(k)}".rstrip() for k, v in strength.items())
 
 
-def _rows_frame(fit: dict) -> pd.DataFrame:
+def _rows_frame(fit: "ModelFit") -> pd.DataFrame:
     recs = []
-    for r in fit["rows"]:
+    for r in fit.rows:
         cond = "; ".join(f"{k.split('.')[-1]}={v:g}" if isinstance(v, float) else f"{k.split('.')[-1]}={v}"
                          for k, v in r["conditions"].items())
         recs.append({"line": r["line"], "test": r["test"], "conditions": cond, "role": r["role"],
                      "measured": r["measured"], "sigma": r["sigma"], "model": r["model"], "model_band": r["model_band"],
                      "residual": r["residual"], "z": r["z"]})
-        if any(x.get("censored_runs") for x in fit["rows"]):  # runs at the solution that gave only a bound
+        if any(x.get("censored_runs") for x in fit.rows):  # runs at the solution that gave only a bound
             recs[-1]["censored runs"] = r.get("censored_runs", 0)
     return pd.DataFrame(recs).set_index("line")
 
 
-def _plots(fit: dict, versions: list[dict], effects: list[dict] | None, out: Path) -> list[tuple[str, str]]:
+def _plots(fit: "ModelFit", versions: list[dict], effects: list[dict] | None, out: Path) -> list[tuple[str, str]]:
     from core.figures import pyplot, save_png
 
     plt = pyplot()
     files = []
-    rows = fit["rows"]
+    rows = fit.rows
     tests = sorted({r["test"] for r in rows})
     keys = {t: sorted({k for r in rows if r["test"] == t for k, v in r["conditions"].items()
                        if isinstance(v, (int, float))}) for t in tests}
@@ -137,8 +141,8 @@ def _steps_frame(steps) -> pd.DataFrame:
     for k, s in enumerate(steps, 1):
         best = s["ranked"][0] if s["ranked"] else None
         conf = {c["name"]: c for c in s["confirmed"]}
-        rows.append({"step": k, "model": "+".join(s["model"]["effects"]) or "friction only",
-                     "chi2/dof": s["model"]["chi2_per_dof"], "p": s["model"]["p_value"],
+        rows.append({"step": k, "model": "+".join(s["model"].effects) or "friction only",
+                     "chi2/dof": s["model"].chi2_per_dof, "p": s["model"].p_value,
                      "best candidate": best["name"] if best else "", "z": best["z"] if best else np.nan,
                      "dAIC": best["delta_aic"] if best else np.nan,
                      "refits (chi2/dof)": "; ".join(f"{n} {c['chi2_per_dof']:.2f}" for n, c in conf.items()),
@@ -146,26 +150,27 @@ def _steps_frame(steps) -> pd.DataFrame:
     return pd.DataFrame(rows).set_index("step")
 
 
-def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, diagnosis: dict | None = None) -> Path:
+def write_loop_report(out, fit: "ModelFit", versions: list[dict], provenance: dict,
+                      diagnosis: "Diagnosis | None" = None) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows = _rows_frame(fit)
     rows.to_csv(out / "model_rows.csv")
     parts = [page_head("surrogate-cal: model vs measurement"),
              "<h1>Model vs measurement</h1>",
-             f"<p>Model version: {_esc('+'.join(fit['effects']) or 'friction only')}; "
-             f"{fit['n_calibrate']} calibration rows, {fit['n_parameters']} parameters "
-             f"({fit['effective_parameters']} the data can tell apart); {fit['dem_runs']} DEM runs.</p>"]
+             f"<p>Model version: {_esc('+'.join(fit.effects) or 'friction only')}; "
+             f"{fit.n_calibrate} calibration rows, {fit.n_parameters} parameters "
+             f"({fit.effective_parameters} the data can tell apart); {fit.dem_runs} DEM runs.</p>"]
     if diagnosis is not None:
-        parts.append("<h2>Verdict</h2>" + "".join(f"<p><b>{_esc(t)}</b></p>" for t in diagnosis["verdict"]["text"]))
-    notes = list(fit.get("warnings", []))
+        parts.append("<h2>Verdict</h2>" + "".join(f"<p><b>{_esc(t)}</b></p>" for t in diagnosis.verdict["text"]))
+    notes = list(fit.warnings)
     if diagnosis is not None:
         from surrogate_cal.loop.diagnose import effect_warnings
 
-        notes += effect_warnings(diagnosis["effects"])
+        notes += effect_warnings(diagnosis.effects)
     if notes:
         parts.append("<h2>Warnings</h2><ul>" + "".join(f"<li>{_esc(t)}</li>" for t in notes) + "</ul>")
-    signs = diagnosis["failure_signs"] if diagnosis is not None else None
+    signs = diagnosis.failure_signs if diagnosis is not None else None
     if signs is None:
         from surrogate_cal.loop.discrepancy import failure_signs
 
@@ -176,7 +181,7 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
     parts.append("<h2>Measured vs model</h2>" + _table(rows))
     parts.append("<p>model = mean of the DEM runs at the solution (verification seeds); model_band = their "
                  "standard error with the surrogate's uncertainty; z uses sigma and the band together.</p>")
-    effects = diagnosis["effects"] if diagnosis is not None else None
+    effects = diagnosis.effects if diagnosis is not None else None
     for png, cap in _plots(fit, versions, effects, out):
         parts.append(f"<figure><img src='{Path(png).name}'>"
                      f"<figcaption>{_esc(cap)}</figcaption></figure>")
@@ -188,10 +193,10 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
                             "signature": e["signature_text"]} for e in effects]).set_index("effect")
         ef.to_csv(out / "model_effects.csv")
         parts.append("<h2>Candidate effects</h2>" + _table(ef))
-    iv = pd.DataFrame(fit["intervals"]).T[["value", "low95", "high95", "identified"]]
+    iv = pd.DataFrame(fit.intervals).T[["value", "low95", "high95", "identified"]]
     iv.index.name = "parameter"
-    if fit.get("posterior"):
-        post = pd.DataFrame(fit["posterior"]["parameters"]).T[["mean", "median", "low95", "high95", "identified"]]
+    if fit.posterior:
+        post = pd.DataFrame(fit.posterior["parameters"]).T[["mean", "median", "low95", "high95", "identified"]]
         post.columns = [f"posterior {c}" for c in post.columns]
         iv = iv.rename(columns={c: f"linearised {c}" for c in ("low95", "high95", "identified")}).join(post)
         corner = _corner(fit, out)
@@ -202,13 +207,13 @@ def write_loop_report(out, fit: dict, versions: list[dict], provenance: dict, di
                         "solution.</figcaption></figure>" if corner else ""))
     else:
         parts.append("<h2>Parameters (95 % intervals, linearised)</h2>" + _table(iv))
-    if diagnosis is not None and any(s["added"] for s in diagnosis.get("steps", [])):
-        parts.append("<h2>Model building (forward selection)</h2>" + _table(_steps_frame(diagnosis["steps"]))
+    if diagnosis is not None and any(s["added"] for s in diagnosis.steps):
+        parts.append("<h2>Model building (forward selection)</h2>" + _table(_steps_frame(diagnosis.steps))
                      + "<p>Each step ranks the candidates not yet in the model at its solution and refits the "
                        "best; an effect is kept when its evidence is z >= 3 and its refit lowers the AIC, and the "
                        "next step starts from that refit until the model fits.</p>")
     if diagnosis is not None:
-        for c in [c for s in diagnosis.get("steps", [])[1:] for c in s["confirmed"]] + list(diagnosis["confirmed"]):
+        for c in [c for s in diagnosis.steps[1:] for c in s["confirmed"]] + list(diagnosis.confirmed):
             ci = pd.DataFrame(c["intervals"]).T[["value", "low95", "high95"]]
             ci.columns = ["value", "linearised low95", "linearised high95"]
             if c.get("posterior"):

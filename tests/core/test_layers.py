@@ -71,10 +71,11 @@ def test_the_numba_block_is_seen():
 
 
 def test_lab_unit_aliases_come_from_the_tests_that_declare_them():
-    from experiments import registry
-    from experiments.registry import ConditionAlias, condition_aliases, register
     from pydantic import BaseModel
-    from surrogate_cal.loop.measurements import aliases_for, resolve_alias
+
+    from experiments import registry
+    from experiments.conditions import aliases_for, resolve_alias
+    from experiments.registry import ConditionAlias, condition_aliases, register
 
     table = condition_aliases()
     assert table["mass_g"].paths == {"repose": "experiments.repose.sample.mass",

@@ -7,7 +7,8 @@ from scipy.spatial.distance import pdist
 from dem.insertion import BoxRegion, CylinderRegion, Insertion
 from dem.materials import Interaction, Material
 from dem.simulation import Simulation
-from dem.templates import ClumpTemplate, builtin_template, mass_properties
+from dem.mass_properties import mass_properties
+from dem.templates import ClumpTemplate, builtin_template
 from dem.walls import primitives as P
 
 SOIL = Material("soil", 1250.0, 1e7, 0.36)

@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from dem.placement import REGION_BOX, REGION_CYLINDER, _next_kind, _uniform, place_batch
-from dem.templates import Mixture, builtin_template, mass_properties
+from dem.mass_properties import mass_properties
+from dem.mixture import Mixture
+from dem.templates import builtin_template
 
 MASK64 = (1 << 64) - 1
 

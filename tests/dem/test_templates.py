@@ -1,4 +1,5 @@
-"""Tests of dem.templates: clump mass properties, paper templates and the mass-fraction mixture."""
+"""Tests of dem.templates, dem.mass_properties and dem.mixture: clump mass properties, paper templates
+and the mass-fraction mixture."""
 
 from __future__ import annotations
 
@@ -11,13 +12,9 @@ from scipy import integrate
 from scipy.spatial.transform import Rotation
 
 from core.errors import ConfigError
-from dem.templates import (
-    BUILTIN_TEMPLATES,
-    ClumpTemplate,
-    Mixture,
-    builtin_template,
-    mass_properties,
-)
+from dem.mass_properties import mass_properties
+from dem.mixture import Mixture
+from dem.templates import BUILTIN_TEMPLATES, ClumpTemplate, builtin_template
 
 RHO = 1250.0
 

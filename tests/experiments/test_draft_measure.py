@@ -13,7 +13,7 @@ from experiments.config import load_config, resolve
 from experiments.draft import DraftSettings, DraftTool, bed_key, pass_plan, tool_mesh
 from experiments.measure.draft import furrow, steady_force, surface_profile
 from experiments.opener import OpenerGeometry, opener_mesh
-from surrogate_cal.loop.measurements import resolve_alias
+from experiments.conditions import resolve_alias
 
 PAPER = "configs/paper.yaml"
 

@@ -14,6 +14,7 @@ from surrogate_cal.surrogates import make_surrogate
 
 from helpers.configs import toy_pipeline_config
 from helpers.reports import assert_report_is_clean
+from surrogate_cal.study import Study
 
 
 def adaptive_toy():
@@ -25,20 +26,20 @@ def adaptive_toy():
 
 def test_adaptive_converges_with_fewer_runs_and_resumes(tmp_path):
     raw, static_truth = adaptive_toy()
-    res = adaptive_stage(raw, None, tmp_path, workers=1)
+    res = adaptive_stage(Study(raw, None, tmp_path), workers=1)
     assert res["status"] == "converged"
     assert abs(res["verified"]["relative_error"]["toy"]) <= 0.01
     assert res["dem_runs"] < 20 + 3  # the CCD's 20 runs plus its 3 verification runs
     assert res["parameters"]["soil_soil.static_friction"] == pytest.approx(static_truth, abs=0.06)
     assert res["identifiability"]["soil_soil.static_friction"]["identified"]
     assert not res["identifiability"]["soil_soil.restitution"]["identified"]
-    again = adaptive_stage(raw, None, tmp_path, workers=1)  # every run is in the store now
+    again = adaptive_stage(Study(raw, None, tmp_path), workers=1)  # every run is in the store now
     assert again["parameters"] == res["parameters"] and again["dem_runs"] == res["dem_runs"]
 
 
 def test_budget_stop_says_so(tmp_path):
     raw, _ = adaptive_toy()
-    res = adaptive_stage(raw, None, tmp_path, workers=1, max_points=9, tolerance=1e-6)
+    res = adaptive_stage(Study(raw, None, tmp_path), workers=1, max_points=9, tolerance=1e-6)
     assert res["status"] == "budget" and res["points"] == 9 and "budget" in res["message"]
 
 

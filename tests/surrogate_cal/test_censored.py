@@ -12,6 +12,7 @@ from scipy.stats import truncnorm
 
 from surrogate_cal.loop.censored import conditional_mean, fill_censored, fit_censored, mean_and_se
 from surrogate_cal.surrogates import make_surrogate
+from surrogate_cal.study import Study
 
 
 def test_conditional_mean_is_the_truncated_normal_mean():
@@ -106,14 +107,14 @@ def test_model_fit_with_censored_dem_runs_recovers_the_truth(tmp_path, capsys):
     ms = load_measurements(meas, raw, std_floor=sec.std_floor)
     bound = float(np.percentile([m.value for m in ms], 45))
     raw["experiments"]["analytic"]["censor_above"] = bound
-    fit = fit_model(raw, None, ms, tmp_path / "d", workers=1)
-    assert fit["censored_runs"] > 0 and fit["p_value"] >= 0.01
-    assert any("censored" in w for w in fit["warnings"]) == any(r["censored_runs"] for r in fit["rows"])
+    fit = fit_model(Study(raw, None, tmp_path / "d"), ms, workers=1)
+    assert fit.censored_runs > 0 and fit.p_value >= 0.01
+    assert any("censored" in w for w in fit.warnings) == any(r["censored_runs"] for r in fit.rows)
     with open(os.path.join(DATA, "truth_analytic_none.yaml")) as fh:
         truth = yaml.safe_load(fh)
     name = "soil_soil.static_friction"
     t = truth["set"][name]
-    post = fit["posterior"]["parameters"][name]
+    post = fit.posterior["parameters"][name]
     assert post["low95"] <= t <= post["high95"]
 
 
@@ -123,6 +124,7 @@ def test_synth_refuses_censored_runs_with_the_rows_and_the_fix(tmp_path):
     from core.errors import ConfigError
     from experiments.config import load_config
     from surrogate_cal.loop.synth import synthesize
+    from surrogate_cal.study import Study
 
     from helpers.configs import write_loop_config
     from helpers.paths import DATA
@@ -135,4 +137,4 @@ def test_synth_refuses_censored_runs_with_the_rows_and_the_fix(tmp_path):
     t["rows"] = t["rows"][:2]
     truth.write_text(yaml.safe_dump(t))
     with pytest.raises(ConfigError, match=r"rows \[1, 2\].*censored.*fix: raise the test's limit"):
-        synthesize(raw, truth, tmp_path / "m.csv", workers=1)
+        synthesize(Study(raw), truth, tmp_path / "m.csv", workers=1)

@@ -15,6 +15,7 @@ from surrogate_cal.loop.diagnose import rank, signature_column
 from surrogate_cal.loop.discrepancy import incompatible, trends, unreachable, weighted_slope
 from surrogate_cal.design.doe import Factor
 from surrogate_cal.loop.model_fit import linear_intervals
+from surrogate_cal.loop.results import ModelFit
 
 FACTORS = [Factor("a", 0.0, 2.0), Factor("b", 10.0, 20.0), Factor("c", -1.0, 1.0)]
 
@@ -87,7 +88,7 @@ def test_interval_coverage_by_simulation():
 # ------------------------------------------------------------------ the effect screen
 def _screen_fit(J, r):
     rows = [{"z": -float(v)} for v in r]  # rank reads r = (measured - model) / sigma = -z
-    return {"rows": rows, "_state": {"cal_rows": list(range(len(r))), "J": J, "free": np.ones(J.shape[1], bool)}}
+    return ModelFit(rows=rows, cal_rows=list(range(len(r))), jacobian=J, free=np.ones(J.shape[1], bool))
 
 
 def _sig(g, name="e", switch=False):
@@ -187,8 +188,8 @@ def test_weighted_slope_matches_statsmodels_wls():
 
 
 def _trend_fit(x, resid, sigma, role="calibrate"):
-    return {"rows": [{"test": "repose", "role": role, "conditions": {"experiments.repose.sample.mass": float(m)},
-                      "residual": float(e), "total_sigma": float(s)} for m, e, s in zip(x, resid, sigma)]}
+    return ModelFit(rows=[{"test": "repose", "role": role, "conditions": {"experiments.repose.sample.mass": float(m)},
+                           "residual": float(e), "total_sigma": float(s)} for m, e, s in zip(x, resid, sigma)])
 
 
 def test_trends_false_alarm_rate_at_nominal():
@@ -207,8 +208,8 @@ def test_trends_finds_a_slope_and_keeps_roles_apart():
     found = trends(_trend_fit(x, 10.0 * x + np.array([0.05, -0.05, 0.0, 0.05, -0.05]), s))
     assert len(found) == 1 and found[0]["role"] == "calibrate" and found[0]["slope"] == pytest.approx(10.0, rel=0.05)
     # two calibrate and two validate rows: neither role has 3 distinct values, so no trend is read
-    rows = _trend_fit(x[:2], 10 * x[:2], s[:2])["rows"] + _trend_fit(x[2:4], 10 * x[2:4], s[2:4], "validate")["rows"]
-    assert trends({"rows": rows}) == []
+    rows = _trend_fit(x[:2], 10 * x[:2], s[:2]).rows + _trend_fit(x[2:4], 10 * x[2:4], s[2:4], "validate").rows
+    assert trends(ModelFit(rows=rows)) == []
 
 
 # ------------------------------------------------------------------ incompatible and unreachable
@@ -226,9 +227,8 @@ def _two_test_fit(values, slopes, tests, sigma=1.0, factors=FACTORS[:2]):
     ms = [SimpleNamespace(value=float(v), test=t, line=3 + i) for i, (v, t) in enumerate(zip(values, tests))]
     surs = [_Linear(0.0, b) for b in slopes]
     J = np.array(slopes, float) / sigma
-    return {"rows": [{"total_sigma": sigma} for _ in ms],
-            "_state": {"measurements": ms, "surrogates": surs, "row_set": list(range(len(ms))),
-                       "cal_rows": list(range(len(ms))), "factors": factors, "J": J}}
+    return ModelFit(rows=[{"total_sigma": sigma} for _ in ms], measurements=ms, surrogates=surs,
+                    row_set=list(range(len(ms))), cal_rows=list(range(len(ms))), factors=factors, jacobian=J)
 
 
 def _fewer_starts(monkeypatch):
@@ -268,7 +268,7 @@ def test_incompatible_is_silent_when_no_test_sees_a_direction_the_others_miss(mo
     _fewer_starts(monkeypatch)
     fit = _two_test_fit([3.0, -2.0, 5.0, 1.0], [[8.0, 0.0], [6.0, 0.0], [0.0, 5.0], [0.0, 4.0]], list("AABB"))
     assert incompatible(fit) == []
-    assert discrepancy._rank(fit["_state"]["J"]) == 2
+    assert discrepancy._rank(fit.jacobian) == 2
 
 
 def test_unreachable_names_the_side():

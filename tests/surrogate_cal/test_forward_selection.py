@@ -16,6 +16,7 @@ from scipy.stats import chi2 as chi2_dist
 
 from surrogate_cal.loop.diagnose import Z_NEEDED, rank
 from surrogate_cal.loop.forward import select_effects, to_confirm, verdict_text
+from surrogate_cal.loop.results import ModelFit
 
 
 class World:
@@ -49,10 +50,9 @@ class World:
         free = (sol.x > lo + 1e-9) & (sol.x < hi - 1e-9)
         rows = [{"z": -float(r), "line": 2 + i, "test": "t", "conditions": {"c": float(i)}}
                 for i, r in enumerate(resid)]
-        return {"effects": effects, "chi2": chi2, "fit_dof": dof, "chi2_per_dof": chi2 / dof if dof else np.nan,
-                "p_value": float(chi2_dist.sf(chi2, dof)) if dof > 0 else 1.0, "n_parameters": q,
-                "n_calibrate": n, "rows": rows, "x": sol.x,
-                "_state": {"cal_rows": list(range(n)), "J": A, "free": free}}
+        return ModelFit(effects=effects, chi2=chi2, fit_dof=dof, chi2_per_dof=chi2 / dof if dof else np.nan,
+                        p_value=float(chi2_dist.sf(chi2, dof)) if dof > 0 else 1.0, n_parameters=q,
+                        n_calibrate=n, rows=rows, x_hat=sol.x, cal_rows=list(range(n)), jacobian=A, free=free)
 
     def screen(self, rng):
         def run(fit, names):
@@ -66,9 +66,9 @@ class World:
 
     def refit(self, y):
         def run(fit, e):
-            new = self.fit(y, fit["effects"] + [e["name"]])
-            return {"name": e["name"], "chi2": new["chi2"], "chi2_per_dof": new["chi2_per_dof"],
-                    "p_value": new["p_value"], "aic": new["chi2"] + 2 * new["n_parameters"], "fit": new}
+            new = self.fit(y, fit.effects + [e["name"]])
+            return {"name": e["name"], "chi2": new.chi2, "chi2_per_dof": new.chi2_per_dof,
+                    "p_value": new.p_value, "aic": new.chi2 + 2 * new.n_parameters, "fit": new}
         return run
 
     def build(self, y, rng, pool=None, confirm_top=1, max_added=3):
@@ -116,7 +116,7 @@ def test_a_second_effect_is_added_when_the_first_leaves_the_model_inconsistent()
     y = w.data(rng, np.zeros(2), {"adhesion": _at(w, "adhesion", 12.0), "size_spread": _at(w, "size_spread", 9.0)})
     steps = w.build(y, rng)
     assert sorted(_added(steps)) == ["adhesion", "size_spread"] and steps[-1]["stop"] == "fits"
-    assert steps[1]["model"]["effects"] == [steps[0]["added"]]  # the second step starts from the first refit
+    assert steps[1]["model"].effects == [steps[0]["added"]]  # the second step starts from the first refit
     text = verdict_text(steps, [], 3)
     assert text[0].startswith("Missing effect:")
     assert any(t.startswith(f"On top of {steps[0]['added']}: Missing effect:") for t in text)
@@ -173,7 +173,7 @@ def test_a_pair_the_data_cannot_tell_apart_is_refitted_both_ways():
 def test_separation_expected_z_is_the_difference_of_the_fitted_patterns():
     from surrogate_cal.loop.diagnose import separation
 
-    fit = {"_state": {"cal_rows": [0, 1, 2]}}
+    fit = ModelFit(cal_rows=[0, 1, 2])
     a = {"name": "a", "signature_perp": [2.0, 2.0, 0.0]}
     b = {"name": "b", "signature_perp": [2.0, 2.0, 1.0]}
     s = separation(fit, a, b)

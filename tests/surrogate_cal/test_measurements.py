@@ -7,11 +7,10 @@ import pytest
 
 from core.errors import ConfigError
 from experiments.config import load_config
+from experiments.conditions import alias_help, aliases_for
 from experiments.registry import condition_aliases
 from surrogate_cal.loop.measurements import (
     Measurement,
-    alias_help,
-    aliases_for,
     condition_sets,
     load_measurements,
     to_frame,

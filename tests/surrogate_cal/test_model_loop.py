@@ -14,6 +14,7 @@ from surrogate_cal.cli import main
 
 from helpers.configs import run_json, write_loop_config
 from helpers.reports import assert_report_is_clean
+from surrogate_cal.study import Study
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DATA = os.path.join(ROOT, "tests", "data")
@@ -109,14 +110,14 @@ def test_reuse_base_adds_only_a_design_for_the_new_parameters(tmp_path, capsys, 
     ms = load_measurements(tmp_path / "m.csv", raw, std_floor=sec.std_floor)
     n_sets = len(condition_sets(ms))
     store = ResultsStore(tmp_path / "d" / "results.sqlite")
-    base = fit_model(raw, None, ms, tmp_path / "d", workers=1)
+    base = fit_model(Study(raw, None, tmp_path / "d"), ms, workers=1)
     n0 = sum(store.counts().values())
-    fit = fit_model(raw, None, ms, tmp_path / "d", effects=["cohesion"], workers=1)
+    fit = fit_model(Study(raw, None, tmp_path / "d"), ms, effects=["cohesion"], workers=1)
     new_runs = sum(store.counts().values()) - n0
-    assert new_runs == n_sets * (sec.points_per_parameter + len(sec.verify_seeds) * len(fit["refine_rounds"]))
-    assert fit["points"] == len(base_vals) + sec.points_per_parameter
-    assert base["chi2_per_dof"] >= 5 and fit["chi2_per_dof"] <= 2
-    iv = fit["posterior"]["parameters"]["soil_soil.cohesion"]
+    assert new_runs == n_sets * (sec.points_per_parameter + len(sec.verify_seeds) * len(fit.refine_rounds))
+    assert fit.points == len(base_vals) + sec.points_per_parameter
+    assert base.chi2_per_dof >= 5 and fit.chi2_per_dof <= 2
+    iv = fit.posterior["parameters"]["soil_soil.cohesion"]
     assert iv["low95"] <= 1.0e4 <= iv["high95"]
 
 

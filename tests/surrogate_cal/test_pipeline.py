@@ -14,6 +14,7 @@ from surrogate_cal.chain.pipeline import run_pipeline
 from helpers.configs import FACTORS, toy_pipeline_config
 
 from helpers.reports import assert_report_is_clean
+from surrogate_cal.study import Study
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PAPER = os.path.join(ROOT, "configs", "paper.yaml")
@@ -21,7 +22,7 @@ PAPER = os.path.join(ROOT, "configs", "paper.yaml")
 
 def test_pipeline_on_a_known_truth(tmp_path):
     raw, static_truth = toy_pipeline_config()
-    res = run_pipeline(raw, None, tmp_path, workers=1, starts=20, trials=60)
+    res = run_pipeline(Study(raw, None, tmp_path), workers=1, starts=20, trials=60)
     assert res["sweep"] == {"total": 20, "done": 20, "cached": 0, "failed": 0, "ran": 20}
     ident = res["identifiability"]["toy"]
     assert ident["soil_soil.static_friction"]["identified"]
@@ -39,7 +40,7 @@ def test_pipeline_on_a_known_truth(tmp_path):
     assert len(prov["config_sha256"]) == 64 and prov["designs"]["toy"]["runs_used"] == 20
     assert prov["designs"]["toy"]["seeds"] == [1, 2, 3, 4, 5, 6] and prov["targets"]["toy"]["std"] == 0.2
     # everything is cached on a second run
-    again = run_pipeline(raw, None, tmp_path, workers=1, starts=20, trials=60)
+    again = run_pipeline(Study(raw, None, tmp_path), workers=1, starts=20, trials=60)
     assert again["sweep"]["ran"] == 0 and again["parameters"] == res["parameters"]
 
 
@@ -60,7 +61,7 @@ def test_pipeline_end_to_end_on_the_fast_preset(tmp_path):
     """The real chain on DEM: two 20-run designs, fits, search, 3-seed verification (46 DEM runs:
     about 4 min on 2 cores of a normal machine, 17 min on a slow one; slow, so the default suite
     stays short; `python -m pytest -m slow tests/surrogate_cal/test_pipeline.py`)."""
-    res = run_pipeline(load_config(PAPER), "fast", tmp_path, workers=2, starts=20, trials=100)
+    res = run_pipeline(Study(load_config(PAPER), "fast", tmp_path), workers=2, starts=20, trials=100)
     assert res["sweep"]["failed"] == 0 and res["sweep"]["done"] == 40
     for name in ("repose", "sliding"):
         assert abs(res["targets"][name]["relative_error"]) < 0.1, res["targets"][name]
@@ -79,7 +80,7 @@ def test_pipeline_end_to_end_on_the_fast_preset_repose_design(tmp_path):
     cal = raw["calibration"]
     cal["designs"] = {"repose": cal["designs"]["repose"]}
     cal["targets"] = {p: {"repose": t["repose"]} for p, t in cal["targets"].items()}
-    res = run_pipeline(raw, "fast", tmp_path, workers=2, starts=20, trials=100)
+    res = run_pipeline(Study(raw, "fast", tmp_path), workers=2, starts=20, trials=100)
     assert res["sweep"]["failed"] == 0 and res["sweep"]["done"] == 20
     assert abs(res["targets"]["repose"]["relative_error"]) < 0.1, res["targets"]["repose"]
     for f in ("report.html", "anova_repose.csv", "design_repose.csv", "verification_repose.csv", "summary.json"):
@@ -107,14 +108,14 @@ def test_stage_commands_on_a_stored_sweep(tmp_path, capsys):
 def test_cmaes_search_from_the_config(tmp_path):
     raw, static_truth = toy_pipeline_config()
     raw["calibration"]["search"] = {"sampler": "cmaes", "trials": 80, "starts": 5}
-    res = run_pipeline(raw, None, tmp_path, workers=1)
+    res = run_pipeline(Study(raw, None, tmp_path), workers=1)
     assert res["parameters"]["soil_soil.static_friction"] == pytest.approx(static_truth, abs=0.05)
     summary = json.loads((tmp_path / "summary.json").read_text())
     methods = {s["method"] for s in summary["search"]["toy"]["solutions"]}
     assert methods <= {"slsqp", "optuna-cmaes"}
     raw["calibration"]["search"] = {"sampler": "annealing"}
     with pytest.raises(Exception, match=r"(?s)calibration: 1 problem.*search.sampler.*annealing"):
-        run_pipeline(raw, None, tmp_path / "b", workers=1)
+        run_pipeline(Study(raw, None, tmp_path / "b"), workers=1)
 
 
 def test_joint_search_over_two_designs_sharing_a_target(tmp_path):
@@ -127,7 +128,7 @@ def test_joint_search_over_two_designs_sharing_a_target(tmp_path):
     cal["designs"]["d2"] = {**spec, "factors": ["soil_soil.restitution", "soil_soil.static_friction"]}
     cal["targets"]["paper"] = {"analytic": cal["targets"]["paper"]["toy"]}
     cal["search"] = {"joint": True, "starts": 10, "trials": 40}
-    res = run_pipeline(raw, None, tmp_path, workers=1, surrogate="gp")
+    res = run_pipeline(Study(raw, None, tmp_path), workers=1, surrogate="gp")
     summary = json.loads((tmp_path / "summary.json").read_text())
     joint = summary["search"]["joint"]
     assert set(joint["responses"]) == {"d1", "d2"}

@@ -10,6 +10,7 @@ from scipy import stats
 
 from surrogate_cal.design.doe import Factor
 from surrogate_cal.loop.posterior import log_likelihood, sample
+from surrogate_cal.loop.results import ModelFit
 
 FACTORS = [Factor("a", 0.0, 2.0), Factor("b", 10.0, 20.0)]
 
@@ -29,8 +30,8 @@ class _Linear:
 
 def _fit(values, sigmas, surrogates, row_set, x_hat):
     ms = [SimpleNamespace(value=float(v), sigma=float(s)) for v, s in zip(values, sigmas)]
-    return {"_state": {"factors": FACTORS, "cal_rows": list(range(len(ms))), "measurements": ms,
-                       "surrogates": surrogates, "row_set": list(row_set), "x_hat": np.asarray(x_hat, float)}}
+    return ModelFit(factors=FACTORS, cal_rows=list(range(len(ms))), measurements=ms, surrogates=surrogates,
+                    row_set=list(row_set), x_hat=np.asarray(x_hat, float))
 
 
 def test_likelihood_is_the_correlated_normal_of_each_set():

@@ -18,6 +18,7 @@ from surrogate_cal.runs.store import REUSE_STALE_ENV, ResultsStore
 from surrogate_cal.runs.sweep import run_sweep
 from helpers.configs import analytic_raw, points, toy_sweep_config
 from helpers.paths import ROOT
+from surrogate_cal.study import Study
 
 
 @pytest.fixture(autouse=True)
@@ -140,17 +141,17 @@ def test_fits_leave_stale_runs_out_unless_told(tmp_path, monkeypatch):
 
     raw = load_config(toy_sweep_config(tmp_path))
     out = tmp_path / "out"
-    assert sweep_stage(raw, None, out, workers=1)["done"] == 11
+    assert sweep_stage(Study(raw, None, out), workers=1)["done"] == 11
     _make_stale(out / "results.sqlite", 2)
-    *_, rows, warnings = design_data(raw, None, out, "toy")
+    *_, rows, warnings = design_data(Study(raw, None, out), "toy")
     assert len(rows) == 9 and any("2 stored run(s)" in w and "leaving them out of the fit" in w for w in warnings)
     monkeypatch.setenv(REUSE_STALE_ENV, "1")
-    *_, rows, warnings = design_data(raw, None, out, "toy")
+    *_, rows, warnings = design_data(Study(raw, None, out), "toy")
     assert len(rows) == 11 and any("Reusing them as asked" in w for w in warnings)
     monkeypatch.delenv(REUSE_STALE_ENV)
     _make_stale(out / "results.sqlite", 11)
     with pytest.raises(ConfigError, match="11 stored run.*another engine version.*--reuse-stale-runs"):
-        design_data(raw, None, out, "toy")
+        design_data(Study(raw, None, out), "toy")
 
 
 def test_cli_sweep_reruns_stale_runs_unless_told(tmp_path, capsys, caplog):

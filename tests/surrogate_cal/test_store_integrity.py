@@ -124,16 +124,17 @@ def test_a_run_past_its_wall_time_limit_is_stopped_and_stored_failed(tmp_path):
 
 def test_the_wall_time_limit_comes_from_the_calibration_section(tmp_path):
     from surrogate_cal.chain.pipeline import run_values
+    from surrogate_cal.study import Study
 
     raw = analytic_raw(delay_s=30.0)
     raw["calibration"]["max_run_seconds"] = 0.2
-    vals, summ = run_values(raw, None, ResultsStore(tmp_path / "r.sqlite"), points(2), workers=2)
+    vals, summ = run_values(Study(raw, None, tmp_path), points(2), workers=2)
     assert vals == [None, None] and summ.failed == 2
     raw["calibration"]["max_run_seconds"] = -1
     from core.errors import ConfigError
 
     with pytest.raises(ConfigError, match="max_run_seconds"):
-        run_values(raw, None, ResultsStore(tmp_path / "r.sqlite"), points(2), workers=1)
+        run_values(Study(raw, None, tmp_path), points(2), workers=1)
     with pytest.raises(ConfigError, match="max_run_seconds: 'an hour' is not allowed"):  # a raw value, as validate passes
         run_sweep(raw, points(2), ResultsStore(tmp_path / "r.sqlite"), workers=1, max_run_seconds="an hour")
 

@@ -3,13 +3,14 @@ hand-made fits: each branch of the decision (needed, cannot decide, not needed, 
 
 from surrogate_cal.loop.diagnose import explain
 from surrogate_cal.loop.discrepancy import at_bound
+from surrogate_cal.loop.results import ModelFit
 
 
 def _fit(p_value, chi2=9.9, n_parameters=2, fit_dof=2):
     rows = [{"line": 3 + i, "test": "repose", "conditions": {"experiments.repose.sample.mass": m}}
             for i, m in enumerate((0.2, 0.3))]
-    return {"fit_dof": fit_dof, "p_value": p_value, "chi2": chi2, "n_parameters": n_parameters,
-            "chi2_per_dof": chi2 / max(fit_dof, 1), "rows": rows, "_state": {"cal_rows": [0, 1]}}
+    return ModelFit(fit_dof=fit_dof, p_value=p_value, chi2=chi2, n_parameters=n_parameters, n_calibrate=2,
+                    chi2_per_dof=chi2 / max(fit_dof, 1), rows=rows, cal_rows=[0, 1])
 
 
 def _cand(z, delta_aic, score=8.0, name="cohesion"):
@@ -53,10 +54,9 @@ def test_a_poor_fit_no_candidate_explains():
 def test_at_bound_names_the_parameter_and_the_side():
     from types import SimpleNamespace
 
-    fit = {"intervals": {"a": {"value": 0.7, "range": [0.3, 0.7]}, "b": {"value": 0.3, "range": [0.3, 0.6]},
-                         "c": {"value": 0.45, "range": [0.3, 0.6]}},
-           "_state": {"factors": [SimpleNamespace(name=n) for n in "abc"], "x_hat": [1.0, -1.0, 0.0],
-                      "free": [False, False, True]}}
+    fit = ModelFit(intervals={"a": {"value": 0.7, "range": [0.3, 0.7]}, "b": {"value": 0.3, "range": [0.3, 0.6]},
+                              "c": {"value": 0.45, "range": [0.3, 0.6]}},
+                   factors=[SimpleNamespace(name=n) for n in "abc"], x_hat=[1.0, -1.0, 0.0], free=[False, False, True])
     signs = at_bound(fit)
     assert len(signs) == 2
     assert signs[0].startswith("a = 0.7 sits on the upper bound of its range [0.3, 0.7]")
@@ -65,7 +65,6 @@ def test_at_bound_names_the_parameter_and_the_side():
 
 def test_no_degrees_of_freedom_cannot_test_the_model():
     fit = _fit(1.0, chi2=0.0, fit_dof=0)
-    fit["n_calibrate"] = 2
     v = explain(fit, [_cand(0.0, 2.0, score=0.0)], [])
     assert v["winner"] is None and not v["needed"] and v["undecided"]
     assert v["text"][0].startswith("The data cannot test this model: 2 calibration rows and 2 parameters")
