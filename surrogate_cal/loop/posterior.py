@@ -54,8 +54,8 @@ def _log_likelihood(X: np.ndarray, groups) -> np.ndarray:
         return out
     ll = np.zeros(len(Xi))
     for s, v, w, log_det_sigma in groups:
-        mu = s.predict(Xi)
-        lat2 = s.latent_std(Xi) ** 2
+        mu, lat = s.mean_and_latent_std(Xi)
+        lat2 = lat ** 2
         d = v[None, :] - mu[:, None]  # (n, r)
         a = 1.0 + lat2 * w.sum()
         quad = (d ** 2 * w).sum(axis=1) - lat2 * ((d * w).sum(axis=1)) ** 2 / a

@@ -88,8 +88,13 @@ class Surrogate:
     def latent_std(self, X) -> np.ndarray:
         """Std of the mean response at X (the surrogate's own uncertainty, without the run noise):
         what an acquisition function explores."""
-        _, sd = self.predict(X, return_std=True)
-        return np.sqrt(np.maximum(sd ** 2 - self.noise_std() ** 2, 0.0))
+        return self.mean_and_latent_std(X)[1]
+
+    def mean_and_latent_std(self, X) -> tuple[np.ndarray, np.ndarray]:
+        """(`predict`, `latent_std`) at X from one prediction: the same numbers as the two calls,
+        at the cost of one (the posterior's sampler asks for both at every step)."""
+        mean, sd = self.predict(X, return_std=True)
+        return mean, np.sqrt(np.maximum(sd ** 2 - self.noise_std() ** 2, 0.0))
 
     def describe(self) -> dict[str, Any]:
         """Kind and settings (for reports)."""

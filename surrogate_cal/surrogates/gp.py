@@ -4,6 +4,12 @@ Kernel: constant x anisotropic Matern (one length scale per factor, smoothness `
 noise (the DEM's run-to-run scatter, learnt from the data; replicated centre points pin it down).
 Outputs are normalised; hyperparameters by maximum marginal likelihood with seeded restarts.
 Predictive std includes the learnt noise, so it is the spread of a new DEM run at X.
+
+Predictions are scikit-learn's arithmetic without its per-call input checks (`_posterior`): the
+posterior sampler predicts at every one of its thousands of steps, where those checks cost 3-8x
+the prediction itself on this project's small designs. The fitted model is checked once to give
+bit-identical numbers to ``GaussianProcessRegressor.predict`` (at its training points and at
+random ones); where it does not (another scikit-learn), predictions go through ``predict``.
 """
 
 from __future__ import annotations
@@ -51,15 +57,45 @@ class GP(Surrogate):
         scale = float(np.std(y)) if np.std(y) > 0 else 1.0
         self.length_scales = np.atleast_1d(params["k1__k2__length_scale"]).astype(float)
         self.noise_sd = float(np.sqrt(params["k2__noise_level"])) * scale
+        self._direct = False
+        probe = np.vstack([X, np.random.default_rng(0).uniform(-1.0, 1.0, (8, X.shape[1]))])
+        ref_mean, ref_std = self.model.predict(probe, return_std=True)
+        try:
+            mean, std = self._posterior(probe)
+            self._direct = (np.array_equal(mean, ref_mean) and np.array_equal(std, ref_std)
+                            and np.array_equal(self._posterior(probe, std=False)[0], self.model.predict(probe)))
+        except (AttributeError, ValueError, TypeError):  # attributes of another scikit-learn version
+            self._direct = False
+
+    def _posterior(self, X, std: bool = True):
+        """(mean, std or None) as ``GaussianProcessRegressor.predict`` computes them (Algorithm
+        2.1 of Rasmussen & Williams with normalised outputs), without its input validation."""
+        from scipy.linalg import solve_triangular
+
+        m = self.model
+        K_trans = m.kernel_(X, m.X_train_)
+        mean = m._y_train_std * (K_trans @ m.alpha_) + m._y_train_mean
+        if not std:
+            return mean, None
+        V = solve_triangular(m.L_, K_trans.T, lower=True, check_finite=False)
+        var = m.kernel_.diag(X).copy()
+        var -= np.einsum("ij,ji->i", V.T, V)
+        var[var < 0] = 0.0
+        var = np.outer(var, m._y_train_std ** 2).reshape(*var.shape, -1)
+        if var.shape[1] == 1:
+            var = np.squeeze(var, axis=1)
+        return mean, np.sqrt(var)
 
     def noise_std(self):
         return self.noise_sd
 
     def _mean(self, X):
+        if getattr(self, "_direct", False):
+            return np.asarray(self._posterior(X, std=False)[0], float)
         return np.asarray(self.model.predict(X), float)
 
     def _predict(self, X):
-        mean, std = self.model.predict(X, return_std=True)
+        mean, std = self._posterior(X) if getattr(self, "_direct", False) else self.model.predict(X, return_std=True)
         return np.asarray(mean, float), np.asarray(std, float)
 
     def describe(self):

@@ -27,6 +27,9 @@ class _Linear:
     def latent_std(self, X):
         return np.full(len(np.atleast_2d(X)), self.latent)
 
+    def mean_and_latent_std(self, X):
+        return self.predict(X), self.latent_std(X)
+
 
 def _fit(values, sigmas, surrogates, row_set, x_hat):
     ms = [SimpleNamespace(value=float(v), sigma=float(s)) for v, s in zip(values, sigmas)]
