@@ -493,6 +493,33 @@ class _UniqueKeyLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
+class Replace(dict):
+    """A mapping tagged ``!replace`` in a YAML file: where a config ``extends:`` another, it takes the
+    inherited mapping's place instead of being merged into it (`experiments.config.load_config`)."""
+
+
+def _construct_replace(loader: _UniqueKeyLoader, node: yaml.Node) -> Any:
+    if isinstance(node, yaml.MappingNode):
+        return Replace(loader.construct_mapping(node, deep=True))
+    if isinstance(node, yaml.SequenceNode):  # a list replaces the inherited one anyway
+        return loader.construct_sequence(node, deep=True)
+    raise yaml.constructor.ConstructorError(
+        None, None, "!replace applies to a mapping (or a list); a single value replaces the inherited one "
+                    "without it", node.start_mark)
+
+
+_UniqueKeyLoader.add_constructor("!replace", _construct_replace)
+
+
+def plain(data: Any) -> Any:
+    """``data`` with every `Replace` turned back into a plain dict (after the merge that reads them)."""
+    if isinstance(data, dict):
+        return {k: plain(v) for k, v in data.items()}
+    if isinstance(data, list):
+        return [plain(v) for v in data]
+    return data
+
+
 def read_text(path: Path, what: str, encoding: str = "utf-8", fix: str = "") -> str:
     """A text file's contents; ConfigError naming the file (``what`` it is) when it is missing or
     unreadable (``fix``: the advice for an unreadable one, after "; fix: ")."""

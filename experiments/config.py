@@ -38,7 +38,19 @@ from pydantic import Field, field_validator, model_validator
 from dem import coefficients as _coefficients
 from dem import plausible
 from core.errors import ConfigError
-from core.validation import Fraction, Int, Model, Real, Vec3, check_fractions, fail, read_yaml, validate_model
+from core.validation import (
+    Fraction,
+    Int,
+    Model,
+    Real,
+    Replace,
+    Vec3,
+    check_fractions,
+    fail,
+    plain,
+    read_yaml,
+    validate_model,
+)
 from dem.scene import (
     BUILTIN_TEMPLATES,
     ContactSpec,
@@ -271,7 +283,9 @@ def load_config(path: str | os.PathLike, _chain: tuple = ()) -> dict:
 
     ``extends: OTHER.yaml`` (a path relative to the file) starts from that config and merges this
     file's sections into it, mapping by mapping (a list or a value replaces the base's), so a
-    small config can change a few settings of ``configs/paper.yaml``."""
+    small config can change a few settings of ``configs/paper.yaml``. A mapping tagged
+    ``!replace`` takes the inherited mapping's place whole instead of being merged into it, e.g.
+    ``soil: {material: soil, mixture: !replace {ball: 1.0}}`` for a soil of one template only."""
     data, p = read_yaml(path, "config")
     if not isinstance(data, Mapping):
         raise ConfigError(f"config file {p}: expected a mapping of sections, got {type(data).__name__}")
@@ -288,14 +302,19 @@ def load_config(path: str | os.PathLike, _chain: tuple = ()) -> dict:
         parent = load_config(bpath, _chain + (str(p.resolve()),))
         parent.pop("_source", None)
         data = _merge(parent, data)
+    if not _chain:  # the file asked for: every !replace has been applied
+        data = plain(data)
     data.setdefault("_source", str(p))
     return data
 
 
 def _merge(base: dict, over: Mapping) -> dict:
+    """``over`` merged into ``base``, mapping by mapping; a `Replace` mapping (``!replace``), a list
+    or a value takes the base's place."""
     out = dict(base)
     for k, v in over.items():
-        out[k] = _merge(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) else v
+        merge = isinstance(v, Mapping) and not isinstance(v, Replace) and isinstance(out.get(k), Mapping)
+        out[k] = _merge(out[k], v) if merge else v
     return out
 
 
@@ -394,6 +413,13 @@ def resolve(raw: Mapping, experiment: str, preset: str | None = None, overrides=
         if not isinstance(entries, Mapping):
             raise ConfigError(f"{source}: presets.{chosen} must map dotted names to values")
         for name, value in entries.items():
+            parts = str(name).split(".")
+            if parts[0] in ("templates", "materials") and len(parts) > 2 and parts[1] not in (data.get(parts[0]) or {}):
+                have = ", ".join(data.get(parts[0]) or {}) or "none"
+                raise ConfigError(
+                    f"{source}: presets.{chosen}: {name}: this config has no {parts[0][:-1]} {parts[1]!r} ({parts[0]}: "
+                    f"{have}); fix: drop the entry from the preset (an inherited preset is replaced whole by "
+                    f"presets: {{{chosen}: !replace {{...}}}}) or define {parts[0]}.{parts[1]}")
             try:
                 set_value(data, str(name), value)
             except ConfigError as exc:

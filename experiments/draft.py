@@ -328,6 +328,7 @@ class Draft:
 
     name = "draft"
     quantity = "draft_force"
+    quantity_aliases = ("force", "force_n", "draft")  # what labs write in a measurements CSV
     unit = "N"
     Settings = DraftSettings
     # lab-unit names of its conditions, for measurements CSVs (surrogate_cal.loop.measurements)

@@ -3,7 +3,9 @@
 An experiment is a class with a ``name``, the ``quantity`` and ``unit`` it measures, a pydantic
 ``Settings`` schema for its config section, and ``run(cfg, seed, out, progress)`` returning an
 `ExperimentResult`; optionally ``aliases``, the short lab-unit names of its conditions that a
-measurements CSV may use as columns (`ConditionAlias`: ``mass_g`` for ``sample.mass`` in g).
+measurements CSV may use as columns (`ConditionAlias`: ``mass_g`` for ``sample.mass`` in g), and
+``quantity_aliases``, other names a lab writes for its quantity (``angle_deg`` for
+``angle_of_repose``; `quantity_of` reads them).
 Register it with ``@register``; `get_experiment` finds it by name. Adding a test is one module and
 a registration (`experiments/__init__.py` imports the builtin ones).
 """
@@ -81,6 +83,13 @@ def register(cls: type) -> type:
                                 f"{b.meaning!r}); a shared alias needs the same factor, unit and meaning")
     _REGISTRY[name] = cls
     return cls
+
+
+def quantity_of(test: str, name: str) -> str | None:
+    """The quantity of ``test`` that ``name`` means (its own name or one of its
+    ``quantity_aliases``), None if neither."""
+    cls = get_experiment(test)
+    return cls.quantity if name == cls.quantity or name in getattr(cls, "quantity_aliases", ()) else None
 
 
 def experiment_names() -> list[str]:

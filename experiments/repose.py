@@ -141,6 +141,7 @@ class Repose:
 
     name = "repose"
     quantity = "angle_of_repose"
+    quantity_aliases = ("angle", "angle_deg", "repose_angle")  # what labs write in a measurements CSV
     unit = "deg"
     Settings = ReposeSettings
     # lab-unit names of its conditions, for measurements CSVs (surrogate_cal.loop.measurements)

@@ -175,6 +175,7 @@ class Sliding:
 
     name = "sliding"
     quantity = "sliding_angle"
+    quantity_aliases = ("angle", "angle_deg")  # what labs write in a measurements CSV
     unit = "deg"
     Settings = SlidingSettings
     # lab-unit names of its conditions, for measurements CSVs (surrogate_cal.loop.measurements)

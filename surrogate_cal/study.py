@@ -49,11 +49,12 @@ class Study:
             object.__setattr__(self, "store_at", Path(self.store_at))
 
     @classmethod
-    def load(cls, config: str | os.PathLike, preset: str | None = None, out: str | os.PathLike = "out") -> "Study":
+    def load(cls, config: str | os.PathLike, preset: str | None = None, out: str | os.PathLike = "out",
+             store_at: str | os.PathLike | None = None) -> "Study":
         """Read ``config`` (YAML, with its ``extends:`` chain) and make a study of it."""
         from experiments.config import load_config
 
-        return cls(load_config(config), preset, Path(out))
+        return cls(load_config(config), preset, Path(out), store_at)
 
     @property
     def source(self) -> str:
@@ -82,6 +83,20 @@ class Study:
         from surrogate_cal.loop.model_fit import model_section
 
         return model_section(self.raw)
+
+    @property
+    def designs(self) -> dict:
+        """The calibration designs (name -> DesignSpec), for the commands of the calibration chain;
+        ConfigError when the config has none (the model loop needs none)."""
+        from core.errors import ConfigError
+
+        designs = self.calibration.designs
+        if not designs:
+            raise ConfigError(
+                f"{self.source}: calibration.designs: none given; the calibration chain (sweep, run, fit, search, "
+                "verify, compare, adaptive) needs at least one; fix: add one (see configs/paper.yaml), or use a "
+                "command of the model section (diagnose, run --measurements, validate)")
+        return designs
 
     @property
     def store_path(self) -> Path:

@@ -89,17 +89,18 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
     cal, raw = study.calibration, study.raw
     ad = cal.adaptive
     chosen_preset = study.chosen_preset
-    names = ad.designs or [n for n in cal.designs if target_for(cal, chosen_preset, n) is not None]
-    unknown = [n for n in names if n not in cal.designs]
+    designs = study.designs
+    names = ad.designs or [n for n in designs if target_for(cal, chosen_preset, n) is not None]
+    unknown = [n for n in names if n not in designs]
     if unknown:
-        raise ConfigError(f"calibration.adaptive.designs: {unknown} are not designs; allowed: {', '.join(cal.designs)}")
+        raise ConfigError(f"calibration.adaptive.designs: {unknown} are not designs; allowed: {', '.join(designs)}")
     targets = {n: target_for(cal, chosen_preset, n) for n in names}
     missing = [n for n, t in targets.items() if t is None]
     if missing or not names:
         raise ConfigError(f"calibration.targets.{chosen_preset}: no target for {missing or 'any design'}; "
                           "fix: give each adaptive design a target (by design or experiment name)")
     ranges = raw.get("parameters") or {}
-    union = list(dict.fromkeys(f for n in names for f in cal.designs[n].factors))
+    union = list(dict.fromkeys(f for n in names for f in designs[n].factors))
     factors = make_factors({f: (ranges[f]["low"], ranges[f]["high"]) for f in union})
     k = len(factors)
     tg = {n: (t.value, t.std) for n, t in targets.items()}
@@ -113,7 +114,7 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
         """DEM values (n, responses) at coded X (row i with seeds[i]) for every response, all in
         one parallel sweep; NaN where a run failed."""
         A = to_actual(np.atleast_2d(X), factors)
-        pts = [Point.make(cal.designs[n].experiment, dict(zip(union, map(float, a))), int(sd))
+        pts = [Point.make(designs[n].experiment, dict(zip(union, map(float, a))), int(sd))
                for n in names for a, sd in zip(A, seeds)]
         return run_grid(study, pts, (len(names), len(A)), workers, progress, label).T
 

@@ -83,7 +83,9 @@ class CalibrationConfig(Model):
     max_run_seconds: Optional[Real] = Field(
         None, gt=0, description="wall-time limit of one DEM run (s): a run past it is stopped and stored as failed "
                                 "(RunTimeLimitError); null = no limit")
-    designs: dict[str, DesignSpec] = Field(min_length=1, description="design name -> spec")
+    designs: dict[str, DesignSpec] = Field(
+        default_factory=dict, description="design name -> spec (the chain's commands need at least one; the model "
+                                          "loop uses none)")
     targets: dict[str, dict[str, Target]] = Field(
         default_factory=dict, description="preset -> design name -> target"
     )

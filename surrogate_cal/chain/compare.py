@@ -90,7 +90,7 @@ def validation_points(study: Study, name: str):
     cal = study.calibration
     if cal.validation is None:
         return None, []
-    spec = cal.designs[name]
+    spec = study.designs[name]
     vd = build_design(study.raw, spec.model_copy(update={"design": cal.validation.design}))
     return vd, [Point.make(spec.experiment, dict(zip(spec.factors, map(float, row))), cal.validation.seed)
                 for row in vd.actual]
@@ -111,7 +111,7 @@ def compare_stage(study: Study, workers: int | None = None, progress=None,
     cfg["starts"] = cfg["starts"] if starts is None else starts
     cfg["trials"] = cfg["trials"] if trials is None else trials
     rows, designs = [], {}
-    for name, dspec in cal.designs.items():
+    for name, dspec in study.designs.items():
         spec, design, X, y, runs, warnings = design_data(study, name)
         vdesign, vpoints = validation_points(study, name)
         Xv = yv = None

@@ -27,16 +27,16 @@ def sweep_stage(study: Study, designs=None, workers: int | None = None, schedule
     ``reuse_stale_runs``: reuse stored runs another engine version made (`run_sweep`).
     """
     cal, raw = study.calibration, study.raw
-    names = list(cal.designs) if not designs else list(designs)
-    unknown = [n for n in names if n not in cal.designs]
+    names = list(study.designs) if not designs else list(designs)
+    unknown = [n for n in names if n not in study.designs]
     if unknown:
         from core.errors import ConfigError
 
-        raise ConfigError(f"--design {unknown}: not in calibration.designs; allowed: {', '.join(cal.designs)}")
+        raise ConfigError(f"--design {unknown}: not in calibration.designs; allowed: {', '.join(study.designs)}")
     store = study.store
     per: dict[str, SweepSummary] = {}
     for name in names:
-        _, points = design_points(raw, cal.designs[name])
+        _, points = design_points(raw, study.designs[name])
         cb = None if progress is None else (lambda s, rem, eta, _n=name: progress(_n, s, rem, eta))
         per[name] = run_sweep(raw, points, store, preset=study.preset, workers=workers or cal.workers,
                               scheduler=scheduler or cal.scheduler, retry_failed=retry_failed, progress=cb,
@@ -52,7 +52,7 @@ def design_data(study: Study, name: str):
     from surrogate_cal.design.doe import to_coded
     from surrogate_cal.runs.sweep import plan
 
-    spec = study.calibration.designs[name]
+    spec = study.designs[name]
     design, points = design_points(study.raw, spec)
     planned = plan(study.raw, points, study.preset)
     store = study.store
@@ -95,7 +95,7 @@ def fit_stage(study: Study, backward: bool = False, surrogate: str | None = None
     sname, sspec = surrogate_spec(cal, surrogate)
     out = study.out
     fits = {}
-    for name in cal.designs:
+    for name in study.designs:
         spec, design, X, y, rows, warnings = design_data(study, name)
         fit = fit_rsm(X, y, spec.factors, backward=backward)
         low = [f.low for f in design.factors]

@@ -25,10 +25,14 @@ STORE_COMMANDS = ("sweep", "run", "fit", "search", "verify", "compare", "adaptiv
                   "synth")
 
 
-def _reuse_flag(parser) -> None:
+def _store_flags(parser) -> None:
     parser.add_argument("--reuse-stale-runs", action="store_true",
                         help="reuse stored runs that another engine version made (default: run them again, "
                              "and leave them out of fits, with a warning)")
+    parser.add_argument("--store", default=None, metavar="FILE",
+                        help="results store file (default: the output folder's, calibration.store); one store "
+                             "shared by several --out folders lets data sets of one apparatus reuse each other's "
+                             "runs while each keeps its own reports")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -175,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
         g.add_argument("--json", action="store_true", help="print one JSON object")
         g.set_defaults(func=func)
     for name in STORE_COMMANDS:
-        _reuse_flag(sub.choices[name])
+        _store_flags(sub.choices[name])
     return p
 
 

@@ -159,7 +159,7 @@ def cmd_synth(args) -> int:
     from surrogate_cal.study import Study
 
     with progress_bars() as prog:
-        res = synthesize(Study.load(args.config), args.truth, args.out, workers=args.workers,
+        res = synthesize(Study.load(args.config, store_at=args.store), args.truth, args.out, workers=args.workers,
                          progress=sweep_bars(prog))
     print(json.dumps(res) if args.json else f"synth: {res['rows']} measurements from {res['dem_runs']} DEM runs -> {res['file']}")
     return 0

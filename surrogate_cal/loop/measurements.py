@@ -17,8 +17,11 @@ Required columns:
 ``test``
     a registered virtual test (`experiments.registry.experiment_names`), e.g. ``repose``, ``sliding``.
 ``quantity``
-    what the test measures, the test's ``quantity``: ``angle_of_repose`` (repose),
-    ``sliding_angle`` (sliding), ``response`` (analytic).
+    what the test measures, the test's ``quantity``: ``angle_of_repose`` (repose; also written
+    ``angle``, ``angle_deg``, ``repose_angle``), ``sliding_angle`` (sliding; ``angle``,
+    ``angle_deg``), ``draft_force`` (draft; ``force``, ``force_n``, ``draft``), ``response``
+    (analytic). A test declares these other names (``quantity_aliases``); the row keeps the
+    test's own name.
 ``value``
     the mean of the repeat readings, in the quantity's unit (the test's ``unit``: degrees for the
     two angles).
@@ -126,7 +129,7 @@ from core.errors import ConfigError
 from core.validation import read_text
 from experiments.config import parameter_names, resolve
 from experiments.conditions import alias_status, aliases_for, has_setting, setting_paths
-from experiments.registry import condition_aliases, experiment_names, get_experiment
+from experiments.registry import condition_aliases, experiment_names, get_experiment, quantity_of
 
 REQUIRED = ("test", "quantity", "value", "std", "n")
 ROLES = ("calibrate", "validate")
@@ -415,7 +418,10 @@ def load_measurements(path: str | os.PathLike, raw: Mapping, std_floor: float = 
             exp = get_experiment(test)
             quantities = {exp.quantity: exp.unit}
             unit = exp.unit
-            allowed_q = ", ".join(f"{q} ({u})" for q, u in quantities.items())
+            named = getattr(exp, "quantity_aliases", ())
+            allowed_q = ", ".join(f"{q} ({u})" for q, u in quantities.items()) + \
+                (f" (also written {', '.join(named)})" if named else "")
+            quantity = quantity_of(test, quantity) or quantity  # an alias reads as the quantity it names
             if not quantity:
                 problems.add(line, "quantity", "missing", allowed=f"for {test}: {allowed_q}",
                              fix=f"write {exp.quantity}")

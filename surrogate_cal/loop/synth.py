@@ -52,7 +52,8 @@ class Truth(Model):
 
 def synthesize(study: "Study", truth_path, out_csv, workers=None, progress=None) -> dict:
     """Write the measurements CSV ``out_csv`` of the truth file (module docstring) from DEM runs of
-    the study's config at the truth's preset; the runs go to a store beside the CSV."""
+    the study's config at the truth's preset; the runs go to the study's ``store_at``, else to a
+    store beside the CSV."""
     from dataclasses import replace
 
     from experiments import get_experiment
@@ -78,7 +79,7 @@ def synthesize(study: "Study", truth_path, out_csv, workers=None, progress=None)
         probe = Path(tmp) / "rows.csv"
         write_measurements(probe, rows)
         parsed = load_measurements(probe, raw, preset=preset)
-    runs = replace(study, preset=preset, store_at=Path(str(out_csv) + ".store.sqlite"))
+    runs = replace(study, preset=preset, store_at=study.store_at or Path(str(out_csv) + ".store.sqlite"))
     store = runs.store
     pts, spans = [], []
     for r, m in zip(truth.rows, parsed):

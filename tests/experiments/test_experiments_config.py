@@ -1,6 +1,7 @@
 """Experiment configs: presets, dotted names, overrides and their errors (no DEM runs)."""
 
 import json
+import os
 
 import pytest
 
@@ -158,6 +159,30 @@ def test_extends_merges_a_small_config_over_its_base(tmp_path):
     assert raw["default_preset"] == "fast" and raw["model"]["factors"] == ["soil_soil.static_friction"]
     cfg = resolve(raw, "repose")
     assert cfg.common.interactions["soil_soil"].cohesion == 5000.0
+
+
+def test_replace_tag_swaps_an_inherited_mapping_for_one_of_single_spheres(tmp_path):
+    # a soil of one sphere template extending the paper's three clumps: !replace drops theirs, where a
+    # plain merge would keep them beside the new one (fractions summing to 2)
+    child = tmp_path / "balls.yaml"
+    child.write_text(f"extends: {os.path.abspath(PAPER)}\n"
+                     "templates: !replace\n  ball: {spheres: [[0, 0, 0, 0.003]]}\n"
+                     "soil: {material: soil, mixture: !replace {ball: 1.0}}\n")
+    raw = load_config(child)
+    assert raw["templates"] == {"ball": {"spheres": [[0, 0, 0, 0.003]]}} and raw["soil"]["mixture"] == {"ball": 1.0}
+    assert type(raw["soil"]["mixture"]) is dict  # the marker is gone once merged (plain YAML/JSON data)
+    assert [name for name, _, _ in resolve(raw, "repose").common.soil_mix()] == ["ball"]
+    # the fast preset scales the paper's templates, which this config no longer has: named, with the fix
+    with pytest.raises(ConfigError, match=r"presets.fast: templates.dual_sphere.scale: this config has no template "
+                                          r"'dual_sphere' \(templates: ball\).*!replace"):
+        resolve(raw, "repose", preset="fast")
+    child.write_text(child.read_text() + "presets:\n  fast: !replace {materials.soil.shear_modulus: 3.0e6, "
+                                         "templates.ball.scale: 1.25}\n")
+    mix = resolve(load_config(child), "sliding", preset="fast").common.soil_mix()
+    assert [(n, t.scale, f) for n, t, f in mix] == [("ball", 1.25, 1.0)]
+    child.write_text(f"extends: {os.path.abspath(PAPER)}\nseed: !replace 3\n")
+    with pytest.raises(ConfigError, match="!replace applies to a mapping"):
+        load_config(child)
 
 
 def test_extends_errors_name_the_problem(tmp_path):

@@ -64,6 +64,16 @@ def test_valid_file_conditions_in_si(tmp_path, raw):
         r200.value = 1.0  # frozen
 
 
+def test_a_quantity_may_be_written_as_the_test_declares(tmp_path, raw):
+    text = ("test,quantity,value,std,n,mass_g\nrepose,angle_deg,32.4,1.1,4,200\nsliding,angle,15.3,0.4,5,100\n"
+            "repose,repose_angle,31.0,1.0,3,100\n")
+    ms = load_measurements(_write(tmp_path, text), raw)
+    assert [m.quantity for m in ms] == ["angle_of_repose", "sliding_angle", "angle_of_repose"]
+    with pytest.raises(ConfigError, match=r"b.csv:2: column quantity: not a quantity the repose test measures.*"
+                                          r"also written angle, angle_deg, repose_angle"):
+        load_measurements(_write(tmp_path, "test,quantity,value,std,n\nrepose,slope,32.4,1.1,4\n", "b.csv"), raw)
+
+
 def test_sigma_with_and_without_floors(tmp_path, raw):
     path = _write(tmp_path, GOOD)
     with pytest.raises(ConfigError, match=r":8: column std: the uncertainty of the mean is 0"):
