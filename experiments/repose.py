@@ -17,7 +17,13 @@ Procedure
    ``measure.n_directions`` (>= 4) vertical half-planes through the funnel axis, 360/n degrees apart,
    a least-squares line through the flank between ``fit_lo`` and ``fit_hi`` of the pile height; the
    angle is the mean over the directions (the paper's 4 readings 90 deg apart). Spheres above the
-   funnel outlet (still in the funnel) are not part of the pile; a warning reports them.
+   funnel outlet (still in the funnel) are not part of the pile; a warning reports them. Two other
+   read-outs are reported beside it where they apply (``readouts_deg`` in the result details):
+   ``fixed_base``, atan(H / R_base) with H the tallest sphere top on the base disc (the fixed-base
+   method's own read-out; it resolves about one diameter of apex height, d / R_base in radians), and
+   ``cone``, one line through a height map of the whole free surface (`cone_fit`). ``measure.readout``
+   picks the value; with ``flank`` on a fixed base, a heap too low for a flank (2-4 diameters) is
+   read by ``fixed_base`` with a warning instead of failing.
 5. Outputs: ``repose_side_view.png`` (the pile in the planes of direction 0 and 180 deg with the
    fitted lines, like the paper's Fig. 5a), ``repose_profiles.csv`` (every direction's surface
    profile), ``repose_final.pvd`` with the VTK files of the final state, and ``result.json``.
@@ -28,7 +34,7 @@ from __future__ import annotations
 import csv
 import time
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, Literal, Optional
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -40,7 +46,7 @@ from core.validation import Int, Model, Real, Vec2, fail
 from dem.walls import primitives as P
 
 from .config import ResolvedConfig
-from .measure.repose import measure_repose, plot_repose
+from .measure.repose import cone_fit, fixed_base_angle, measure_repose, plot_repose
 from .registry import ConditionAlias, ExperimentResult, register
 from .setup import (
     SettleSettings,
@@ -109,6 +115,11 @@ class Fill(Model):
 
 
 class ReposeMeasure(Model):
+    readout: Literal["flank", "fixed_base", "cone"] = Field(
+        "flank", description="the read-out that is the test's value: flank (a line through the flank in each "
+        "vertical half-plane, the paper's), fixed_base (atan(H / R_base), the fixed-base method's own; needs "
+        "base), cone (one line through the whole free surface, every azimuth); each that applies is reported. "
+        "With flank on a fixed base, a heap too low for a flank reads by fixed_base, with a warning")
     n_directions: Int = Field(4, ge=4, description="vertical half-planes read (>= 4, 360/n deg apart)")
     first_direction_deg: Real = Field(0.0, description="azimuth of the first half-plane (deg, 0 = +x)")
     fit_lo: Real = Field(0.2, ge=0, lt=1, description="lower end of the flank fit, fraction of pile height")
@@ -132,6 +143,14 @@ class ReposeSettings(OutputSettings):
     fill: Fill = Field(default_factory=Fill)
     settle: SettleSettings = Field(default_factory=SettleSettings)
     measure: ReposeMeasure = Field(default_factory=ReposeMeasure)
+
+    @model_validator(mode="after")
+    def _readout_needs_its_apparatus(self) -> ReposeSettings:
+        if self.measure.readout == "fixed_base" and self.base is None:
+            fail("the fixed_base read-out needs a fixed base", got=self.measure.readout,
+                 allowed="flank or cone on a plate; fixed_base with experiments.repose.base.radius",
+                 fix="set base: {radius: ...} or choose readout: flank", sub="measure.readout")
+        return self
 
 
 
@@ -197,6 +216,7 @@ class Repose:
         sph = sim.sphere_table()
         pos = np.column_stack([sph["x"], sph["y"], sph["z"]])
         m = s.measure
+        meas, flank_error = None, None
         try:
             meas = measure_repose(
                 pos, sph["radius"], axis_point=(0.0, 0.0), floor_z=0.0, n_directions=m.n_directions,
@@ -204,17 +224,29 @@ class Repose:
                 bin_width=m.bin_width, fit_lo=m.fit_lo, fit_hi=m.fit_hi, base_z_max=s.funnel.outlet_height,
             )
         except ValueError as exc:
+            flank_error = str(exc)
+        readouts, why_not = _readouts(s, pos, sph["radius"], meas, flank_error)
+        warnings = list(cfg.warnings)
+        value_by = m.readout
+        if readouts.get(value_by) is None and m.readout == "flank" and readouts.get("fixed_base") is not None:
+            value_by = "fixed_base"  # a heap on a fixed base too low for a flank: the method's own read-out
+            warnings.append(f"the flank cannot be read ({flank_error}); the value is the fixed-base angle "
+                            f"atan(H / R_base) = {readouts['fixed_base']:.2f} deg instead (measure.readout: "
+                            "fixed_base makes that the rule)")
+        if readouts.get(value_by) is None:
             in_funnel = int(np.sum(pos[:, 2] > s.funnel.outlet_height))
             hint = (f" {in_funnel} of {len(pos)} spheres are still in the funnel: the outlet jammed; widen "
                     f"experiments.repose.funnel.outlet_diameter (now {s.funnel.outlet_diameter:g} m)"
                     if in_funnel > 0.2 * len(pos) else
                     " Pour more soil (experiments.repose.sample.mass) or check the funnel and plate sizes.")
-            raise MeasurementError(f"repose (seed {seed}): the pile cannot be read: {exc}.{hint}") from None
+            raise MeasurementError(f"repose (seed {seed}): the pile cannot be read: {why_not[value_by]}.{hint}") from None
         # (the measurement's own note on spheres above the outlet is replaced by the clearer one below)
-        warnings = list(cfg.warnings) + [w for w in meas.warnings if "above base_z_max" not in w]
+        if meas is not None:
+            warnings += [w for w in meas.warnings if "above base_z_max" not in w]
         warnings += settle_warning("pile", s.settle, settle)
-        if meas.n_excluded_above:
-            warnings.append(f"{meas.n_excluded_above} spheres stayed in the funnel (the outlet jammed or the run "
+        n_in_funnel = int(np.sum(pos[:, 2] > s.funnel.outlet_height))
+        if n_in_funnel:
+            warnings.append(f"{n_in_funnel} spheres stayed in the funnel (the outlet jammed or the run "
                             f"ended before it emptied)")
         inserted = sim.inserted_mass
         mass_on_plate = float(np.sum(sim.bmass[sim.balive]))
@@ -226,25 +258,54 @@ class Repose:
         if out is not None:
             out = Path(out)
             out.mkdir(parents=True, exist_ok=True)
-            files["side_view_png"] = str(plot_repose(meas, pos, sph["radius"], out / "repose_side_view.png"))
-            files["profiles_csv"] = str(_write_profiles(meas, out / "repose_profiles.csv"))
+            if meas is not None:
+                files["side_view_png"] = str(plot_repose(meas, pos, sph["radius"], out / "repose_side_view.png"))
+                files["profiles_csv"] = str(_write_profiles(meas, out / "repose_profiles.csv"))
             files["spheres_csv"] = str(_write_spheres(sph, out / "repose_final_spheres.csv"))
             if s.vtk:
                 files.update(write_state_vtk(sim, out, "repose_final"))
+        top = float(np.max(pos[:, 2] + sph["radius"])) if len(pos) else 0.0
         details = {
-            "angles_deg": list(meas.angles_deg),
-            "directions_deg": list(meas.directions_deg),
-            "angle_std_deg": meas.angle_std_deg,
-            "pile_height_m": meas.pile_height_m,
-            "n_spheres_on_pile": meas.n_spheres,
+            "angles_deg": list(meas.angles_deg) if meas is not None else [],
+            "directions_deg": list(meas.directions_deg) if meas is not None else [],
+            "angle_std_deg": meas.angle_std_deg if meas is not None else None,
+            "pile_height_m": meas.pile_height_m if meas is not None else top,
+            "n_spheres_on_pile": meas.n_spheres if meas is not None else int(len(pos) - n_in_funnel),
             "mass_inserted_kg": inserted,
             "mass_remaining_kg": mass_on_plate,
             "settled": settle.settled,
             "settle_time_s": settle.time,
             "ke_per_particle_J": settle.ke_per_particle,
-            "measurement": meas.to_dict(),
+            "readout": value_by,
+            "readouts_deg": readouts,
+            "readouts_not_defined": why_not,
+            "measurement": meas.to_dict() if meas is not None else None,
         }
-        return finish(self, cfg, seed, t_start, meas.angle_deg, sim, details, warnings, files, out)
+        return finish(self, cfg, seed, t_start, readouts[value_by], sim, details, warnings, files, out)
+
+
+def _readouts(s: "ReposeSettings", pos, radii, meas, flank_error) -> tuple[dict, dict]:
+    """Every read-out of the settled heap that is defined for it ({name: angle in deg or None}) and,
+    for each that is not, why ({name: reason}): flank (from ``meas``), fixed_base (with a base),
+    cone (the whole surface, bounded by the base's rim where there is one)."""
+    m = s.measure
+    values, why = {"flank": None if meas is None else meas.angle_deg}, {}
+    if meas is None:
+        why["flank"] = flank_error
+    if s.base is not None:
+        try:
+            values["fixed_base"], _ = fixed_base_angle(pos, radii, s.base.radius, base_z_max=s.funnel.outlet_height)
+        except ValueError as exc:
+            values["fixed_base"], why["fixed_base"] = None, str(exc)
+    else:
+        values["fixed_base"], why["fixed_base"] = None, "no fixed base (the heap forms on a plate)"
+    try:
+        values["cone"] = cone_fit(pos, radii, cell=m.bin_width, fit_lo=m.fit_lo, fit_hi=m.fit_hi,
+                                  base_z_max=s.funnel.outlet_height,
+                                  r_limit=None if s.base is None else s.base.radius).angle_deg
+    except ValueError as exc:
+        values["cone"], why["cone"] = None, str(exc)
+    return values, why
 
 
 def _write_spheres(sph: dict, path: Path) -> Path:

@@ -186,17 +186,7 @@ def _refine(bins, rc, surf, sel, slope, icpt, h_lo, h_hi, n_iter: int = 3):
     return sel, slope, icpt
 
 
-def measure_repose(positions, radii, *, axis_point=(0.0, 0.0), floor_z: float = 0.0,
-                   n_directions: int = 4, first_direction_deg: float = 0.0,
-                   plane_half_width: float | None = None, bin_width: float | None = None,
-                   fit_lo: float = 0.2, fit_hi: float = 0.8,
-                   base_z_max: float | None = None) -> ReposeMeasurement:
-    """Angle of repose of a settled pile of spheres (procedure: module docstring).
-
-    positions: (n, 3) sphere centres, m; radii: (n,) m. ``axis_point``: (x, y) of the pile axis
-    (the funnel axis). ``floor_z``: height of the plate surface. ``base_z_max``: spheres with centre
-    above it are not on the pile (None: keep all). Returns a `ReposeMeasurement`.
-    """
+def _checked(positions, radii) -> tuple[np.ndarray, np.ndarray]:
     pos = np.asarray(positions, dtype=float)
     rad = np.asarray(radii, dtype=float)
     if pos.ndim != 2 or pos.shape[1] != 3:
@@ -207,15 +197,14 @@ def measure_repose(positions, radii, *, axis_point=(0.0, 0.0), floor_z: float = 
         raise ValueError("positions and radii must be finite")
     if np.any(rad <= 0):
         raise ValueError("radii must be positive")
-    n_directions = int(n_directions)
-    if n_directions < 4:
-        raise ValueError(f"n_directions must be >= 4 (the lab reads 4 directions 90 deg apart); got {n_directions}")
-    if not (0.0 <= fit_lo < fit_hi <= 1.0):
-        raise ValueError(f"need 0 <= fit_lo < fit_hi <= 1; got fit_lo={fit_lo}, fit_hi={fit_hi}")
-    ax, ay = (float(v) for v in axis_point)
+    return pos, rad
 
+
+def _on_pile(pos: np.ndarray, rad: np.ndarray, floor_z: float, base_z_max: float | None):
+    """The spheres on the pile (module docstring, step 1): (positions, radii, count left out above
+    ``base_z_max``, count wholly below the floor, warnings); ValueError when none is left."""
     keep = rad > 0
-    n_above = n_below = 0
+    n_above = 0
     if base_z_max is not None:
         above = pos[:, 2] > base_z_max
         n_above = int(above.sum())
@@ -228,9 +217,30 @@ def measure_repose(positions, radii, *, axis_point=(0.0, 0.0), floor_z: float = 
         warnings.append(f"{n_above} spheres with centre above base_z_max={base_z_max:g} m left out (not on the pile)")
     if n_below:
         warnings.append(f"{n_below} spheres wholly below the floor z={floor_z:g} m left out (fell off the plate)")
-    p, r = pos[keep], rad[keep]
-    if len(r) == 0:
+    if not keep.any():
         raise ValueError("no spheres on the pile (all excluded by base_z_max / floor_z, or none given)")
+    return pos[keep], rad[keep], n_above, n_below, warnings
+
+
+def measure_repose(positions, radii, *, axis_point=(0.0, 0.0), floor_z: float = 0.0,
+                   n_directions: int = 4, first_direction_deg: float = 0.0,
+                   plane_half_width: float | None = None, bin_width: float | None = None,
+                   fit_lo: float = 0.2, fit_hi: float = 0.8,
+                   base_z_max: float | None = None) -> ReposeMeasurement:
+    """Angle of repose of a settled pile of spheres (procedure: module docstring).
+
+    positions: (n, 3) sphere centres, m; radii: (n,) m. ``axis_point``: (x, y) of the pile axis
+    (the funnel axis). ``floor_z``: height of the plate surface. ``base_z_max``: spheres with centre
+    above it are not on the pile (None: keep all). Returns a `ReposeMeasurement`.
+    """
+    pos, rad = _checked(positions, radii)
+    n_directions = int(n_directions)
+    if n_directions < 4:
+        raise ValueError(f"n_directions must be >= 4 (the lab reads 4 directions 90 deg apart); got {n_directions}")
+    if not (0.0 <= fit_lo < fit_hi <= 1.0):
+        raise ValueError(f"need 0 <= fit_lo < fit_hi <= 1; got fit_lo={fit_lo}, fit_hi={fit_hi}")
+    ax, ay = (float(v) for v in axis_point)
+    p, r, n_above, n_below, warnings = _on_pile(pos, rad, floor_z, base_z_max)
     d_med = 2.0 * float(np.median(r))
     bw = d_med if bin_width is None else float(bin_width)
     hw = 2.0 * d_med if plane_half_width is None else float(plane_half_width)
@@ -292,6 +302,90 @@ def measure_repose(positions, radii, *, axis_point=(0.0, 0.0), floor_z: float = 
     return ReposeMeasurement(mean, std, tuple(results), height, int(len(r)), n_above, n_below,
                              (ax, ay), float(floor_z), bw, hw, float(fit_lo), float(fit_hi),
                              None if base_z_max is None else float(base_z_max), tuple(warnings))
+
+
+def fixed_base_angle(positions, radii, base_radius: float, *, axis_point=(0.0, 0.0), floor_z: float = 0.0,
+                     base_z_max: float | None = None) -> tuple[float, float]:
+    """The fixed-base method's read-out: ``atan(H / R_base)`` in degrees, with ``H`` the heap height
+    above the base, taken as the tallest sphere top (``max(z + r)``) over the spheres on the pile whose
+    centre lies above the disc (within ``base_radius`` of the axis), and ``R_base`` the disc radius.
+    Defined for any heap on the disc, however low (2-4 diameters, where a flank has too few bins).
+    Returns (angle_deg, H in m); ValueError when no sphere lies on the disc."""
+    pos, rad = _checked(positions, radii)
+    if not base_radius > 0:
+        raise ValueError(f"base_radius must be positive; got {base_radius}")
+    p, r, *_ = _on_pile(pos, rad, floor_z, base_z_max)
+    ax, ay = (float(v) for v in axis_point)
+    on = np.hypot(p[:, 0] - ax, p[:, 1] - ay) <= base_radius
+    if not on.any():
+        raise ValueError(f"no sphere lies on the base disc (radius {base_radius:g} m)")
+    height = float(np.max(p[on, 2] + r[on])) - floor_z
+    return math.degrees(math.atan2(height, base_radius)), height
+
+
+MIN_CONE_CELLS = 6
+
+
+@dataclass(frozen=True)
+class ConeFit:
+    """The whole-surface cone fit (`cone_fit`): angle, the line ``z = slope * rho + intercept`` of
+    the surface cells, how many cells it used and over which distances from the axis."""
+
+    angle_deg: float
+    slope: float
+    intercept: float
+    n_cells: int
+    r_min: float
+    r_max: float
+    pile_height_m: float
+
+
+def cone_fit(positions, radii, *, axis_point=(0.0, 0.0), floor_z: float = 0.0, cell: float | None = None,
+             fit_lo: float = 0.2, fit_hi: float = 0.8, base_z_max: float | None = None,
+             r_limit: float | None = None) -> ConeFit:
+    """Angle of repose from the whole free surface at once, over every azimuth: a lower-noise
+    alternative to the per-direction flank fits.
+
+    The plane is cut into square cells of side ``cell`` (default one median sphere diameter); a
+    cell's surface height is the largest ``z + r`` of its spheres on the pile (a height map, as a
+    laser scan of the heap would give), at the cell centre's distance ``rho`` from the axis. Cells
+    beyond ``r_limit`` (a fixed base's rim) are left out. A line ``z = slope * rho + intercept``
+    is fitted by least squares to the cells between ``fit_lo`` and ``fit_hi`` of the pile height,
+    then re-selected by radius where that line lies between the two heights and refitted (as the
+    flank fit does, so the noise of a cell's own height does not truncate the window); the angle is
+    ``atan(-slope)``. ValueError with fewer than `MIN_CONE_CELLS` cells."""
+    pos, rad = _checked(positions, radii)
+    if not (0.0 <= fit_lo < fit_hi <= 1.0):
+        raise ValueError(f"need 0 <= fit_lo < fit_hi <= 1; got fit_lo={fit_lo}, fit_hi={fit_hi}")
+    p, r, *_ = _on_pile(pos, rad, floor_z, base_z_max)
+    ax, ay = (float(v) for v in axis_point)
+    size = 2.0 * float(np.median(r)) if cell is None else float(cell)
+    if not size > 0:
+        raise ValueError(f"cell must be positive; got {size}")
+    top = p[:, 2] + r
+    height = float(top.max()) - floor_z
+    ij = np.floor((p[:, :2] - (ax, ay)) / size).astype(np.int64)
+    keys, inverse = np.unique(ij, axis=0, return_inverse=True)
+    surf = np.full(len(keys), -np.inf)
+    np.maximum.at(surf, inverse.ravel(), top)
+    rho = np.hypot(*(((keys + 0.5) * size).T))
+    inside = np.ones(len(keys), bool) if r_limit is None else rho <= r_limit
+    h_lo, h_hi = floor_z + fit_lo * height, floor_z + fit_hi * height
+    sel = inside & (surf >= h_lo) & (surf <= h_hi)
+    if sel.sum() < MIN_CONE_CELLS or np.ptp(rho[sel]) <= 0:
+        raise ValueError(f"only {int(sel.sum())} surface cells between {fit_lo:g} H and {fit_hi:g} H (H = "
+                         f"{height * 1e3:.3g} mm); need {MIN_CONE_CELLS}")
+    slope, icpt = (float(v) for v in np.polyfit(rho[sel], surf[sel], 1))
+    for _ in range(3):
+        if not slope < 0:
+            break
+        new = inside & (rho >= (h_hi - icpt) / slope) & (rho <= (h_lo - icpt) / slope)
+        if new.sum() < MIN_CONE_CELLS or np.array_equal(new, sel):
+            break
+        sel = new
+        slope, icpt = (float(v) for v in np.polyfit(rho[sel], surf[sel], 1))
+    return ConeFit(math.degrees(math.atan(-slope)), slope, icpt, int(sel.sum()), float(rho[sel].min()),
+                   float(rho[sel].max()), height)
 
 
 def _slice_mask(m: ReposeMeasurement, pos: np.ndarray, rad: np.ndarray, d: DirectionResult) -> np.ndarray:

@@ -135,3 +135,22 @@ def test_deposit_larger_than_the_plate_is_refused():
 
     with pytest.raises(ConfigError, match=r"experiments.sliding.deposit.size.*larger than the plate"):
         run_experiment(PAPER, "sliding", "fast", (("experiments.sliding.deposit.size", [0.5, 0.05]),), 1)
+
+
+def test_a_fixed_base_heap_two_to_four_diameters_high_reads_by_the_fixed_base_angle():
+    # 15 g poured onto a 30 mm disc: the heap is too low for a flank (< 3 diameters) and the run reads
+    # the fixed-base method's own angle atan(H / R_base), with a warning, instead of failing
+    sets = (("experiments.repose.sample.mass", 0.015), ("experiments.repose.base", {"radius": 0.015}))
+    res = run_experiment(PAPER, "repose", "fast", sets, 1)
+    d = res.details
+    assert d["readout"] == "fixed_base" and d["readouts_deg"]["flank"] is None
+    assert "below 3 sphere diameters" in d["readouts_not_defined"]["flank"]
+    height = d["pile_height_m"]
+    assert res.value == pytest.approx(np.degrees(np.arctan2(height, 0.015)), rel=1e-12)
+    assert 10.0 < res.value < 60.0 and any("the value is the fixed-base angle" in w for w in res.warnings)
+    # asked for the flank on a plate, a heap this small still fails as before (above); asked for the
+    # fixed-base read-out without a base, the config is refused
+    from core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"measure.readout.*needs a fixed base.*fix: set base"):
+        run_experiment(PAPER, "repose", "fast", (("experiments.repose.measure.readout", "fixed_base"),), 1)

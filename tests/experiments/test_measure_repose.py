@@ -189,3 +189,89 @@ def test_more_directions_read_the_same_angle_on_a_sparse_pile():
     for n, e in err.items():
         assert abs(np.mean(e)) < 1.0, (n, e)
     assert np.std(err[16]) < np.std(err[4]), err
+
+
+# ------------------------------------------------------------------ the fixed-base and cone read-outs
+def test_fixed_base_angle_is_the_tallest_top_on_the_disc_over_its_radius():
+    from experiments.measure.repose import fixed_base_angle
+
+    R_base, angle = 0.05, 35.0
+    pos, rad = cone_pile(angle, base_radius=R_base, seed=0)
+    apex = R_base * math.tan(math.radians(angle))
+    pos = np.vstack([pos, [0.001, 0.0, apex - R],  # a sphere whose top is the ideal apex
+                     [R_base + 2 * R, 0.0, apex + 0.01],  # off the disc (on its way down): not the heap
+                     [0.0, 0.0, apex + 0.03]])  # above base_z_max (still in the funnel)
+    rad = np.full(len(pos), R)
+    deg, height = fixed_base_angle(pos, rad, R_base, base_z_max=apex + 0.02)
+    assert height == pytest.approx(apex, abs=1e-12)
+    assert deg == pytest.approx(angle, abs=1e-9)  # atan(H / R_base)
+
+
+@pytest.mark.parametrize("angle", [25.0, 35.0, 42.0])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fixed_base_angle_on_rough_cones_is_within_a_diameter_of_apex_height(angle, seed):
+    # the heap's tallest top is a sphere near the apex, not the ideal tip: on these rough cones it lay
+    # 0.9 d below to 0.5 d above it (6 seeds x 3 angles), so the angle resolves d / R_base (here 4.6 deg)
+    from experiments.measure.repose import fixed_base_angle
+
+    R_base = 0.05
+    pos, rad = cone_pile(angle, base_radius=R_base, seed=seed)
+    deg, height = fixed_base_angle(pos, rad, R_base)
+    true_h = R_base * math.tan(math.radians(angle))
+    assert height == pytest.approx(np.max(pos[:, 2] + rad)) and abs(height - true_h) < 2 * R
+    lo, hi = (math.degrees(math.atan2(true_h + dh, R_base)) for dh in (-2 * R, 2 * R))
+    assert lo < deg < hi
+
+
+def test_fixed_base_angle_reads_a_heap_two_to_four_diameters_high_where_the_flank_cannot():
+    from experiments.measure.repose import fixed_base_angle
+
+    R_base = 0.015  # a 30 mm disc, spheres of 4 mm: a 28 deg heap is 2 diameters high
+    pos, rad = cone_pile(28.0, base_radius=R_base, seed=4)
+    assert np.max(pos[:, 2] + rad) < 4 * 2 * R
+    with pytest.raises(ValueError, match="below 3 sphere diameters"):
+        measure_repose(pos, rad)
+    deg, height = fixed_base_angle(pos, rad, R_base)
+    true_h = R_base * math.tan(math.radians(28.0))
+    lo, hi = (math.degrees(math.atan2(true_h + dh, R_base)) for dh in (-2 * R, 2 * R))
+    assert lo < deg < hi and 0 < height < 4 * 2 * R
+    with pytest.raises(ValueError, match="no sphere lies on the base disc"):
+        fixed_base_angle(pos + (1.0, 0.0, 0.0), rad, R_base)
+
+
+@pytest.mark.parametrize("angle", [30.0, 40.0])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_cone_fit_reads_the_angle_from_every_azimuth(angle, seed):
+    from experiments.measure.repose import cone_fit
+
+    pos, rad = cone_pile(angle, seed=seed)
+    c = cone_fit(pos, rad)
+    assert abs(c.angle_deg - angle) < 0.5 and c.n_cells > 100
+    assert c.pile_height_m == pytest.approx(0.1 * math.tan(math.radians(angle)), abs=3 * R)
+    flank = measure_repose(pos, rad).angle_deg
+    assert abs(c.angle_deg - flank) < 1.0  # the same surface read two ways
+    # an off-axis pile read about its own axis, and a fixed base's rim that bounds the cells
+    off = cone_fit(pos + (0.2, -0.1, 0.0), rad, axis_point=(0.2, -0.1), r_limit=0.1)
+    assert abs(off.angle_deg - c.angle_deg) < 0.3 and off.r_max <= 0.1
+
+
+def test_cone_fit_scatter_is_below_the_four_direction_flank_scatter():
+    # over seeds of one cone: the whole surface averages more of its roughness than four slices do
+    from experiments.measure.repose import cone_fit
+
+    cone, flank = [], []
+    for seed in range(8):
+        pos, rad = cone_pile(35.0, base_radius=0.06, seed=seed, rough=1.0)
+        cone.append(cone_fit(pos, rad).angle_deg)
+        flank.append(measure_repose(pos, rad).angle_deg)
+    assert np.std(cone, ddof=1) < np.std(flank, ddof=1)
+    assert abs(np.mean(cone) - 35.0) < 0.5
+
+
+def test_cone_fit_refuses_a_surface_with_too_few_cells():
+    from experiments.measure.repose import cone_fit
+
+    pos, rad = cone_pile(30.0, base_radius=0.015, seed=0)  # a heap of a few spheres
+    assert 0 < len(rad) < 60
+    with pytest.raises(ValueError, match="surface cells between"):
+        cone_fit(pos, rad)
