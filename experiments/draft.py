@@ -237,7 +237,7 @@ def make_bed(cfg: ResolvedConfig, seed: int, threads=None, progress=None) -> dic
     sim.add_insertion(soil_insertion(cfg, "pour", region, mass, rate, f.interval, (0.0, 0.0, -f.speed),
                                      template_scale=scale))
     t0 = time.perf_counter()
-    outcome = run_until_settled(sim, f.settle, progress, "fill the bin")
+    outcome = run_until_settled(sim, f.settle, progress, "fill the bin", where="experiments.draft.fill.settle")
     poured = sim.inserted_mass
     removed = sim.remove_bodies(sim.xb[:, 2] > b.soil_depth)
     if f.resettle_time > 0:

@@ -143,6 +143,9 @@ class ReposeSettings(OutputSettings):
     fill: Fill = Field(default_factory=Fill)
     settle: SettleSettings = Field(default_factory=SettleSettings)
     measure: ReposeMeasure = Field(default_factory=ReposeMeasure)
+    domain_margin: Annotated[Real, pl.LENGTH_LAB] = Field(
+        0.02, gt=0, description="how far the domain reaches beyond the plate or base, and below it (m); a particle "
+                                "that leaves the domain is removed (a deep margin keeps those falling off a fixed base)")
 
     @model_validator(mode="after")
     def _readout_needs_its_apparatus(self) -> ReposeSettings:
@@ -176,12 +179,13 @@ class Repose:
         z_top = f.outlet_height + f.height
         r_top = 0.5 * f.top_diameter
         # particles whose centre leaves the domain are removed: those that roll off the plate
+        margin = s.domain_margin
         if s.base is not None:
-            hx = hy = max(s.base.radius, r_top) + 0.02
+            hx = hy = max(s.base.radius, r_top) + margin
         else:
-            hx = max(0.5 * s.plate.size[0], r_top) + 0.02
-            hy = max(0.5 * s.plate.size[1], r_top) + 0.02
-        lower = (-hx, -hy, -0.02)
+            hx = max(0.5 * s.plate.size[0], r_top) + margin
+            hy = max(0.5 * s.plate.size[1], r_top) + margin
+        lower = (-hx, -hy, -margin)
         z_region = s.fill.region_bottom if s.fill.region_bottom is not None else z_top + 0.002
         upper = (hx, hy, max(z_top, z_region + s.fill.region_height) + 0.03)
         sim = lab_simulation(cfg, (lower, upper), seed, threads)
@@ -206,13 +210,24 @@ class Repose:
                                          (0.0, 0.0, -s.fill.speed)))
         return sim
 
+    @staticmethod
+    def _on_base(s: "ReposeSettings"):
+        """The settling region ``on_base``: body centres above the plate or the fixed-base disc and below
+        the funnel outlet."""
+        def mask(x):
+            inside = (np.hypot(x[:, 0], x[:, 1]) <= s.base.radius if s.base is not None else
+                      (np.abs(x[:, 0]) <= 0.5 * s.plate.size[0]) & (np.abs(x[:, 1]) <= 0.5 * s.plate.size[1]))
+            return inside & (x[:, 2] >= 0.0) & (x[:, 2] <= s.funnel.outlet_height)
+        return mask
+
     def run(self, cfg: ResolvedConfig, seed: int, out: Path | None = None, progress=None,
             threads: int | None = None) -> ExperimentResult:
         t_start = time.perf_counter()
         s: ReposeSettings = cfg.settings
         sim = self.build(cfg, seed, threads)
         recorder = movie_recorder(s, out)
-        settle = run_until_settled(sim, s.settle, progress, "pour and settle", recorder)
+        settle = run_until_settled(sim, s.settle, progress, "pour and settle", recorder, {"on_base": self._on_base(s)},
+                                   "experiments.repose.settle")
         sph = sim.sphere_table()
         pos = np.column_stack([sph["x"], sph["y"], sph["z"]])
         m = s.measure

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, Literal, Optional
 
 import numpy as np
 
@@ -16,6 +16,7 @@ from dem.insertion import Insertion
 from dem.materials import Material
 from dem.output import vtk
 from dem.output.writer import write_vtk_frame
+from core.errors import ConfigError
 from core.validation import Bool, Model, Real
 from dem.simulation import Safety, Simulation, TimeStep
 from dem.mass_properties import mass_properties
@@ -25,10 +26,18 @@ from .config import ResolvedConfig
 
 
 class SettleSettings(Model):
-    """When a granular assembly counts as settled: the kinetic energy per particle (translational +
-    rotational, J) is below ``ke_per_particle`` at a check, or ``max_time`` has passed."""
+    """When a granular assembly counts as settled: the kinetic energy per particle (``energy``:
+    translational + rotational, or one of them; J) of the particles in ``region`` is below
+    ``ke_per_particle`` at a check, or ``max_time`` has passed. ``region: all`` counts every
+    particle in the domain; ``on_base`` only those resting on the test's base (repose: above the
+    plate or the fixed-base disc, below the funnel outlet; sliding: above the plate), the rule of a lab
+    whose spheres falling past a fixed base's rim would otherwise keep the energy high."""
 
     ke_per_particle: Real = Field(1e-8, gt=0, description="kinetic energy per particle threshold (J)")
+    region: Literal["all", "on_base"] = Field(
+        "all", description="which particles the rule looks at: all, or on_base (those on the test's base)")
+    energy: Literal["total", "translational", "rotational"] = Field(
+        "total", description="which kinetic energy is compared: total, translational or rotational")
     check_interval: Real = Field(0.05, gt=0, description="time between checks (s)")
     min_time: Annotated[Real, pl.TIME_LAB] = Field(0.1, ge=0, description="shortest settling time after the last insertion (s)")
     max_time: Annotated[Real, pl.TIME_LAB] = Field(3.0, gt=0, description="longest settling time (s); a warning if reached")
@@ -119,12 +128,23 @@ def soil_insertion(cfg: ResolvedConfig, name: str, region, mass: float | None, r
     )
 
 
-def per_particle_ke(sim: Simulation) -> float:
-    n = sim.n_alive
-    if n == 0:
+def per_particle_ke(sim: Simulation, settle: SettleSettings | None = None, regions: dict | None = None) -> float:
+    """Kinetic energy per particle (J) as ``settle`` counts it (default: total, every live particle).
+    ``regions``: name -> mask of the live bodies' centres (n, 3) -> bool (n,), the test's named regions."""
+    if settle is None or (settle.region == "all" and settle.energy == "total"):
+        n = sim.n_alive
+        if n == 0:
+            return 0.0
+        t, r = sim.kinetic_energy()
+        return (t + r) / n
+    a = np.nonzero(sim.balive)[0]
+    if settle.region != "all":
+        a = a[np.asarray(regions[settle.region](sim.xb[a]), bool)]
+    if len(a) == 0:
         return 0.0
-    t, r = sim.kinetic_energy()
-    return (t + r) / n
+    t = 0.5 * float(np.sum(sim.bmass[a] * np.sum(sim.vb[a] ** 2, axis=1)))
+    r = 0.5 * float(np.sum(np.sum(sim.wb[a] * sim.lb[a], axis=1)))
+    return {"total": t + r, "translational": t, "rotational": r}[settle.energy] / len(a)
 
 
 @dataclass(frozen=True)
@@ -188,16 +208,22 @@ def advance(sim: Simulation, duration: float, recorder: Recorder | None = None) 
 
 
 def run_until_settled(sim: Simulation, settle: SettleSettings, progress=None, phase: str = "settle",
-                      recorder: Recorder | None = None) -> SettleOutcome:
-    """Run until every insertion is done and the kinetic energy per particle has fallen below the
-    threshold (checked every ``check_interval``, at least ``min_time`` after the last insertion),
-    or ``max_time`` after the start of this phase."""
+                      recorder: Recorder | None = None, regions: dict | None = None,
+                      where: str = "experiments.<test>.settle") -> SettleOutcome:
+    """Run until every insertion is done and the kinetic energy per particle (of the particles and
+    the energy ``settle`` names, `per_particle_ke`) has fallen below the threshold (checked every
+    ``check_interval``, at least ``min_time`` after the last insertion), or ``max_time`` after the
+    start of this phase. ``regions``: the test's named regions (name -> mask of body centres)."""
+    regions = regions or {}
+    if settle.region != "all" and settle.region not in regions:
+        raise ConfigError(f"{where}.region: {settle.region!r} is not defined for this test; allowed: "
+                          f"{', '.join(['all', *regions])}; fix: region: all")
     t0 = sim.time
     t_done = None
     checks = []
     while True:
         advance(sim, settle.check_interval, recorder)
-        ke = per_particle_ke(sim)
+        ke = per_particle_ke(sim, settle, regions)
         checks.append((sim.time, ke))
         if t_done is None and sim.insertions_done:
             t_done = sim.time

@@ -212,7 +212,10 @@ class Sliding:
         s: SlidingSettings = cfg.settings
         sim = self.build(cfg, seed, threads)
         recorder = movie_recorder(s, out)
-        settle = run_until_settled(sim, s.settle, progress, "deposit and settle", recorder)
+        L, W = s.plate.length, s.plate.width
+        on_base = {"on_base": lambda x: (np.abs(x[:, 0]) <= 0.5 * L) & (np.abs(x[:, 1]) <= 0.5 * W) & (x[:, 2] >= 0.0)}
+        settle = run_until_settled(sim, s.settle, progress, "deposit and settle", recorder, on_base,
+                                   "experiments.sliding.settle")
         warnings = list(cfg.warnings)
         warnings += settle_warning("soil", s.settle, settle)
         inserted = sim.inserted_mass

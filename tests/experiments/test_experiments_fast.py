@@ -154,3 +154,22 @@ def test_a_fixed_base_heap_two_to_four_diameters_high_reads_by_the_fixed_base_an
 
     with pytest.raises(ConfigError, match=r"measure.readout.*needs a fixed base.*fix: set base"):
         run_experiment(PAPER, "repose", "fast", (("experiments.repose.measure.readout", "fixed_base"),), 1)
+
+
+def test_a_fixed_base_heap_without_a_floor_settles_by_the_particles_on_the_base():
+    # a domain reaching 1 m below a 40 mm disc: what falls past the rim stays in the run for ~0.45 s of
+    # free fall; counting every particle the run waits for them, counting those on the base it does not
+    sets = (("experiments.repose.sample.mass", 0.03), ("experiments.repose.base", {"radius": 0.02}),
+            ("experiments.repose.domain_margin", 1.0))
+    every = run_experiment(PAPER, "repose", "fast", sets + (("experiments.repose.settle.region", "all"),), 1)
+    on_base = run_experiment(PAPER, "repose", "fast", sets + (("experiments.repose.settle.region", "on_base"),), 1)
+    assert every.details["settled"] and on_base.details["settled"]
+    assert on_base.details["settle_time_s"] < every.details["settle_time_s"] - 0.2
+    assert any("wholly below the floor" in w for w in on_base.warnings)  # still falling when it was read
+    assert abs(on_base.value - every.value) < 2.0  # the heap on the base was already at rest
+    from core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"experiments.draft.fill.settle.region: 'on_base' is not defined"):
+        from experiments.setup import SettleSettings, run_until_settled
+
+        run_until_settled(None, SettleSettings(region="on_base"), where="experiments.draft.fill.settle")
