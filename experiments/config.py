@@ -30,7 +30,7 @@ import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any, Literal, Optional
 
 import yaml
 from pydantic import Field, field_validator, model_validator
@@ -80,6 +80,10 @@ class ParameterRange(Model):
     low: Real = Field(description="lower end of the range")
     high: Real = Field(description="upper end of the range, > low")
     label: Optional[str] = Field(None, description="a readable name for plots and tables")
+    drives: Optional[list[str]] = Field(
+        None, min_length=1, description="the settings this one parameter sets together (parameter names or dotted "
+        "paths), e.g. [soil_soil.cohesion, soil_steel.cohesion] for one cohesion energy density on every contact; "
+        "null = the parameter's own name is the setting")
 
     @model_validator(mode="after")
     def _ordered(self) -> ParameterRange:
@@ -98,12 +102,17 @@ SIZE_CLASSES = 5  # classes of the size-spread effect (SoilSpec.size_spread)
 
 
 class SoilSpec(Model):
-    """The granular material under test: its material and particle mix (mass fractions)."""
+    """The granular material under test: its material and particle mix (mass fractions, or number
+    fractions with ``fractions: number``)."""
 
     material: str = Field(description="material name of the particles")
     mixture: dict[str, Fraction] = Field(
-        min_length=1, description="template name -> mass fraction (-), summing to 1"
+        min_length=1, description="template name -> fraction (-), summing to 1: of the mass, or of the number of "
+                                  "particles with fractions: number"
     )
+    fractions: Literal["mass", "number"] = Field(
+        "mass", description="what the mixture's fractions count: mass (default) or number of particles (converted "
+                            "to mass fractions with each template's mass at the soil's density)")
 
     size_spread: Real = Field(
         0.0, ge=0, lt=0.5,
@@ -152,7 +161,7 @@ class CommonConfig(Model):
         n equal parts of [1 - w, 1 + w], equal mass each."""
         w = self.soil.size_spread
         out = []
-        for name, f in self.soil.mixture.items():
+        for name, f in self._mass_fractions().items():
             spec = self.template_spec(name)
             if w == 0:
                 out.append((name, spec, float(f)))
@@ -162,6 +171,20 @@ class CommonConfig(Model):
                 s = 1.0 + w * (2 * k + 1 - n) / n
                 out.append((f"{name}@{s:.4f}", spec.model_copy(update={"scale": spec.scale * s}), float(f) / n))
         return out
+
+    def _mass_fractions(self) -> dict[str, float]:
+        """The mixture as mass fractions: as given, or from number fractions n_k as n_k m_k / sum
+        (m_k: the template's mass at the soil's density, at its scale)."""
+        if self.soil.fractions == "mass":
+            return dict(self.soil.mixture)
+        from dem.build import template_from_spec
+        from dem.mass_properties import mass_properties
+
+        rho = self.materials[self.soil.material].density
+        mass = {n: f * mass_properties(template_from_spec(n, self.template_spec(n)), rho).mass
+                for n, f in self.soil.mixture.items()}
+        total = sum(mass.values())
+        return {n: m / total for n, m in mass.items()}
 
     def template_spec(self, name: str) -> TemplateSpec:
         return template_named(self.templates, name)
@@ -221,9 +244,22 @@ def resolve_name(raw: Mapping, name: str) -> tuple[str, ...]:
     return tuple(keys)
 
 
+def driven(raw: Mapping, name: str) -> list[str] | None:
+    """The settings a tied parameter sets (``parameters.<name>.drives``), None for any other name."""
+    spec = (raw.get("parameters") or {}).get(name)
+    drives = spec.get("drives") if isinstance(spec, Mapping) else None
+    return list(drives) if drives else None
+
+
 def set_value(raw: dict, name: str, value: Any) -> None:
     """Set a dotted name (parameter name or config path) in the raw config dict, in place; missing
-    sections on the way are created (the schema rejects names it does not know)."""
+    sections on the way are created (the schema rejects names it does not know). A tied parameter
+    (``drives``) sets each of its settings to the value."""
+    tied = driven(raw, name)
+    if tied is not None:
+        for target in tied:
+            set_value(raw, target, value)
+        return
     path = resolve_name(raw, name)
     node = raw
     for part in path[:-1]:
@@ -235,7 +271,11 @@ def set_value(raw: dict, name: str, value: Any) -> None:
 
 def validated_value(common: "CommonConfig", data: Mapping, name: str) -> Any:
     """The value of a dotted shared setting after validation (defaults included), e.g.
-    ``soil.size_spread`` = 0.0 when the file does not set it."""
+    ``soil.size_spread`` = 0.0 when the file does not set it; a tied parameter's is its first
+    setting's."""
+    tied = driven(data, name)
+    if tied is not None:
+        return validated_value(common, data, tied[0])
     path = resolve_name(data, name)
     if path and path[0] == "experiments":
         raise ConfigError(f"{name}: an experiment's setting is a condition, not a parameter")
@@ -248,6 +288,9 @@ def validated_value(common: "CommonConfig", data: Mapping, name: str) -> Any:
 
 
 def get_value(raw: Mapping, name: str) -> Any:
+    tied = driven(raw, name)
+    if tied is not None:
+        return get_value(raw, tied[0])
     path = resolve_name(raw, name)
     node: Any = raw
     for part in path:
@@ -437,6 +480,7 @@ def resolve(raw: Mapping, experiment: str, preset: str | None = None, overrides=
     if settings_model is not None:
         settings = validate_model(settings_model, exps[experiment] or {}, f"{source}: experiments.{experiment}")
     _check_names(common, source)
+    _check_ties(common, data, source)
     checked = [(common, "")] + ([] if settings is None else [(settings, f"experiments.{experiment}")])
     plausible.check(checked, common.allow_implausible, source)
     warnings = []
@@ -454,6 +498,36 @@ def resolve(raw: Mapping, experiment: str, preset: str | None = None, overrides=
         if not (rng.low <= v <= rng.high):
             warnings.append(f"{name} = {v:g} lies outside its calibration range [{rng.low:g}, {rng.high:g}]")
     return ResolvedConfig(experiment, chosen, common, settings, data, tuple(overrides), source, tuple(warnings))
+
+
+def _check_ties(common: CommonConfig, data: Mapping, source: str) -> None:
+    """Every setting a tied parameter drives is a name of this config, not itself tied, and its
+    settings agree (they are set together)."""
+    for name, rng in common.parameters.items():
+        for target in rng.drives or ():
+            where = f"{source}: parameters.{name}.drives"
+            if driven(data, target) is not None:
+                raise ConfigError(f"{where}: {target!r} is itself a tied parameter; allowed: settings (parameter "
+                                  "names or dotted paths); fix: list its settings instead")
+            try:
+                resolve_name(data, target)
+            except ConfigError as exc:
+                raise ConfigError(f"{where}: {exc}") from None
+        got = {t: _current(common, data, t) for t in rng.drives or ()}
+        if len({repr(v) for v in got.values()}) > 1:
+            raise ConfigError(f"{source}: parameters.{name}: its settings differ ({got}); allowed: one value for "
+                              f"all (the parameter sets them together); fix: give them the same value or set {name}")
+
+
+def _current(common: CommonConfig, data: Mapping, name: str) -> Any:
+    """A setting's value after validation (its default where the file gives none), else as written."""
+    try:
+        return validated_value(common, data, name)
+    except (ConfigError, AttributeError, KeyError, TypeError):
+        try:
+            return get_value(data, name)
+        except (ConfigError, KeyError, TypeError):
+            return None
 
 
 def _check_names(common: CommonConfig, source: str) -> None:

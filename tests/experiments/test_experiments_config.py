@@ -204,3 +204,43 @@ def test_parameter_units_come_from_the_schema():
 
     assert parameter_unit("soil_soil.cohesion") == "J/m3" and parameter_unit("soil_steel.surface_energy") == "J/m2"
     assert parameter_unit("soil_soil.static_friction") == "" and parameter_unit("soil.size_spread") == ""
+
+
+def test_number_fractions_are_converted_to_mass_fractions_by_template_mass(raw):
+    from dem.build import template_from_spec
+    from dem.mass_properties import mass_properties
+    from experiments.config import set_value
+    from experiments.setup import soil_particles
+
+    set_value(raw, "soil.mixture", {"dual_sphere": 0.5, "straight_four": 0.5})
+    set_value(raw, "soil.fractions", "number")
+    cfg = resolve(raw, "repose")
+    c = cfg.common
+    m = {n: mass_properties(template_from_spec(n, c.template_spec(n)), c.materials["soil"].density).mass
+         for n in ("dual_sphere", "straight_four")}
+    fr = {n: f for n, _, f in c.soil_mix()}
+    assert fr["dual_sphere"] == pytest.approx(m["dual_sphere"] / (m["dual_sphere"] + m["straight_four"]), rel=1e-12)
+    assert sum(fr.values()) == pytest.approx(1.0, abs=1e-12)
+    # equal numbers of particles: the mean particle mass is the plain mean of the two masses
+    assert soil_particles(cfg).mean_mass == pytest.approx(0.5 * (m["dual_sphere"] + m["straight_four"]), rel=1e-12)
+
+
+def test_a_tied_parameter_sets_every_setting_it_drives(raw):
+    from experiments.config import set_value
+
+    raw["parameters"]["cohesion_all"] = {"low": 0.0, "high": 5e4,
+                                         "drives": ["soil_soil.cohesion", "soil_steel.cohesion"]}
+    cfg = resolve(raw, "sliding", overrides=(("cohesion_all", 2.5e4),))
+    assert cfg.common.interactions["soil_soil"].cohesion == 2.5e4 == cfg.common.interactions["soil_steel"].cohesion
+    assert cfg.parameters()["cohesion_all"] == 2.5e4
+    keys = cfg.key_parameters()  # the store key lists the settings the run was made with
+    assert keys["soil_soil.cohesion"] == keys["soil_steel.cohesion"] == 2.5e4
+    same = resolve(raw, "sliding", overrides=(("soil_soil.cohesion", 2.5e4), ("soil_steel.cohesion", 2.5e4)))
+    assert same.config_hash == cfg.config_hash  # the same run as stating both settings
+    tie = {"low": 0, "high": 1, "drives": ["soil_soil.cohesion", "soil_steel.glue"]}
+    bad = dict(raw, parameters={**raw["parameters"], "k": tie})
+    with pytest.raises(ConfigError, match=r"parameters.k.drives: soil_steel.glue: unknown name"):
+        resolve(bad, "sliding")
+    set_value(raw, "soil_soil.cohesion", 100.0)
+    with pytest.raises(ConfigError, match=r"parameters.cohesion_all: its settings differ.*fix: give them the same value"):
+        resolve(raw, "sliding")
