@@ -20,7 +20,7 @@ Procedure
    funnel outlet (still in the funnel) are not part of the pile; a warning reports them. Two other
    read-outs are reported beside it where they apply (``readouts_deg`` in the result details):
    ``fixed_base``, atan(H / R_base) with H the tallest sphere top on the base disc (the fixed-base
-   method's own read-out; it resolves about one diameter of apex height, d / R_base in radians), and
+   method's own read-out; it resolves about one diameter of apex height: up to cos^2 d / R_base rad), and
    ``cone``, one line through a height map of the whole free surface (`cone_fit`). ``measure.readout``
    picks the value; with ``flank`` on a fixed base, a heap too low for a flank (2-4 diameters) is
    read by ``fixed_base`` with a warning instead of failing.

@@ -211,7 +211,7 @@ def test_fixed_base_angle_is_the_tallest_top_on_the_disc_over_its_radius():
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_fixed_base_angle_on_rough_cones_is_within_a_diameter_of_apex_height(angle, seed):
     # the heap's tallest top is a sphere near the apex, not the ideal tip: on these rough cones it lay
-    # 0.9 d below to 0.5 d above it (6 seeds x 3 angles), so the angle resolves d / R_base (here 4.6 deg)
+    # 0.9 d below to 0.5 d above it (6 seeds x 3 angles), so the angle resolves cos^2 d / R_base (3 deg at 35)
     from experiments.measure.repose import fixed_base_angle
 
     R_base = 0.05
