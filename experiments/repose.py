@@ -121,6 +121,12 @@ class ReposeMeasure(Model):
         "base), cone (one line through the whole free surface, every azimuth); each that applies is reported. "
         "With flank on a fixed base, a heap too low for a flank reads by fixed_base, with a warning")
     n_directions: Int = Field(4, ge=4, description="vertical half-planes read (>= 4, 360/n deg apart)")
+    axis: Literal["funnel", "centroid"] = Field(
+        "funnel", description="the heap's axis the read-outs turn about: the funnel's (x = y = 0), or the "
+                              "centroid of the spheres on the heap (a heap that formed off the funnel axis)")
+    exclude_above: Optional[Real] = Field(
+        None, gt=0, description="spheres with centre above this height (m) are not on the heap; null = the funnel "
+                                "outlet's height (those still in the funnel)")
     first_direction_deg: Real = Field(0.0, description="azimuth of the first half-plane (deg, 0 = +x)")
     fit_lo: Real = Field(0.2, ge=0, lt=1, description="lower end of the flank fit, fraction of pile height")
     fit_hi: Real = Field(0.8, gt=0, le=1, description="upper end of the flank fit, fraction of pile height")
@@ -231,16 +237,18 @@ class Repose:
         sph = sim.sphere_table()
         pos = np.column_stack([sph["x"], sph["y"], sph["z"]])
         m = s.measure
+        top_z = _exclude_above(s)
+        axis = _axis(s, pos, top_z)
         meas, flank_error = None, None
         try:
             meas = measure_repose(
-                pos, sph["radius"], axis_point=(0.0, 0.0), floor_z=0.0, n_directions=m.n_directions,
+                pos, sph["radius"], axis_point=axis, floor_z=0.0, n_directions=m.n_directions,
                 first_direction_deg=m.first_direction_deg, plane_half_width=m.plane_half_width,
-                bin_width=m.bin_width, fit_lo=m.fit_lo, fit_hi=m.fit_hi, base_z_max=s.funnel.outlet_height,
+                bin_width=m.bin_width, fit_lo=m.fit_lo, fit_hi=m.fit_hi, base_z_max=top_z,
             )
         except ValueError as exc:
             flank_error = str(exc)
-        readouts, why_not = _readouts(s, pos, sph["radius"], meas, flank_error)
+        readouts, why_not = _readouts(s, pos, sph["radius"], meas, flank_error, axis, top_z)
         warnings = list(cfg.warnings)
         value_by = m.readout
         if readouts.get(value_by) is None and m.readout == "flank" and readouts.get("fixed_base") is not None:
@@ -299,7 +307,24 @@ class Repose:
         return finish(self, cfg, seed, t_start, readouts[value_by], sim, details, warnings, files, out)
 
 
-def _readouts(s: "ReposeSettings", pos, radii, meas, flank_error) -> tuple[dict, dict]:
+def _exclude_above(s: "ReposeSettings") -> float:
+    """The height above which a sphere is not on the heap (``measure.exclude_above``, else the outlet's)."""
+    return s.measure.exclude_above if s.measure.exclude_above is not None else s.funnel.outlet_height
+
+
+def _axis(s: "ReposeSettings", pos: np.ndarray, top_z: float) -> tuple[float, float]:
+    """The axis the read-outs turn about: the funnel's, or the centroid (x, y) of the spheres below
+    ``top_z`` and above the floor (``measure.axis``)."""
+    if s.measure.axis == "funnel":
+        return (0.0, 0.0)
+    on = (pos[:, 2] <= top_z) & (pos[:, 2] >= 0.0)
+    if not on.any():
+        return (0.0, 0.0)
+    return (float(pos[on, 0].mean()), float(pos[on, 1].mean()))
+
+
+def _readouts(s: "ReposeSettings", pos, radii, meas, flank_error, axis: tuple[float, float],
+              top_z: float) -> tuple[dict, dict]:
     """Every read-out of the settled heap that is defined for it ({name: angle in deg or None}) and,
     for each that is not, why ({name: reason}): flank (from ``meas``), fixed_base (with a base),
     cone (the whole surface, bounded by the base's rim where there is one)."""
@@ -309,14 +334,15 @@ def _readouts(s: "ReposeSettings", pos, radii, meas, flank_error) -> tuple[dict,
         why["flank"] = flank_error
     if s.base is not None:
         try:
-            values["fixed_base"], _ = fixed_base_angle(pos, radii, s.base.radius, base_z_max=s.funnel.outlet_height)
+            values["fixed_base"], _ = fixed_base_angle(pos, radii, s.base.radius, axis_point=axis,
+                                                       base_z_max=top_z)
         except ValueError as exc:
             values["fixed_base"], why["fixed_base"] = None, str(exc)
     else:
         values["fixed_base"], why["fixed_base"] = None, "no fixed base (the heap forms on a plate)"
     try:
-        values["cone"] = cone_fit(pos, radii, cell=m.bin_width, fit_lo=m.fit_lo, fit_hi=m.fit_hi,
-                                  base_z_max=s.funnel.outlet_height,
+        values["cone"] = cone_fit(pos, radii, axis_point=axis, cell=m.bin_width, fit_lo=m.fit_lo, fit_hi=m.fit_hi,
+                                  base_z_max=top_z,
                                   r_limit=None if s.base is None else s.base.radius).angle_deg
     except ValueError as exc:
         values["cone"], why["cone"] = None, str(exc)

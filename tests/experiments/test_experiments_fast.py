@@ -173,3 +173,19 @@ def test_a_fixed_base_heap_without_a_floor_settles_by_the_particles_on_the_base(
         from experiments.setup import SettleSettings, run_until_settled
 
         run_until_settled(None, SettleSettings(region="on_base"), where="experiments.draft.fill.settle")
+
+
+def test_the_heap_axis_and_the_exclusion_height_are_settings(static_pair):
+    # read about the heap's own centroid: on a centred pour it is within a few mm of the funnel axis
+    # and the angle agrees; spheres above an exclusion height are not on the heap
+    funnel = static_pair[0][0]  # 200 g, seed 1, soil-soil static friction 0.3
+    sets = (("soil_soil.static_friction", 0.3), ("experiments.repose.measure.axis", "centroid"))
+    centroid = run_experiment(PAPER, "repose", "fast", sets, 1)
+    ax = centroid.details["measurement"]["axis_point"]
+    assert funnel.details["measurement"]["axis_point"] == [0.0, 0.0] and 0 < np.hypot(*ax) < 0.01  # the pour is centred
+    assert abs(centroid.value - funnel.value) < 1.5
+    cut = 0.8 * funnel.details["pile_height_m"]
+    low = run_experiment(PAPER, "repose", "fast", (("soil_soil.static_friction", 0.3),
+                                                   ("experiments.repose.measure.exclude_above", cut)), 1)
+    assert low.details["measurement"]["base_z_max"] == cut
+    assert low.details["n_spheres_on_pile"] < funnel.details["n_spheres_on_pile"]
