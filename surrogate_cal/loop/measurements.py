@@ -62,6 +62,11 @@ Every other column is a *condition* of the measurement, a setting of the row's t
   (``base_radius_mm`` switches the repose test to the fixed-base method). The same aliases work in
   ``surrogate-cal experiment TEST --set`` (``--set speed_kmh=6``).
 
+A column ``setting:<dotted path>`` (e.g. ``setting:experiments.repose.settle.max_time``) is checked
+as a condition and sets up the row's DEM runs, but is a *setting*, not a condition: an apparatus
+choice the lab made per row, which trends, plots and signatures are not read against
+(`Measurement.settings`).
+
 An empty condition cell means "the config's value" (after its preset), so one table can mix tests
 with different conditions. A given cell is a condition of that row: it is applied *after* the
 preset, as a ``--set`` override would be, so it pins the set-up the lab used whatever preset runs
@@ -132,6 +137,7 @@ from experiments.conditions import alias_status, aliases_for, has_setting, setti
 from experiments.registry import condition_aliases, experiment_names, get_experiment, quantity_of
 
 REQUIRED = ("test", "quantity", "value", "std", "n")
+SETTING = "setting:"  # a column "setting:<dotted path>" sets up the row's runs without being a condition
 ROLES = ("calibrate", "validate")
 DEFAULT_ROLE = "calibrate"
 
@@ -141,9 +147,11 @@ class Measurement:
     """One row of the measurements table.
 
     ``conditions`` are (dotted setting path, value in the config's units) pairs sorted by path,
-    aliases already converted; they are the overrides that set up this row's DEM run. ``std`` is
-    the spread of the ``n`` readings as given; ``sigma`` is the uncertainty of ``value`` (the mean)
-    used for weighting, floors applied (see the module docstring)."""
+    aliases already converted: what the lab varied, and what trends, plots and signatures are read
+    against. ``settings`` (from ``setting:`` columns) set up the row's runs as well but are not
+    conditions (e.g. a settling time the lab chose per row). Both are the overrides of the row's DEM
+    run. ``std`` is the spread of the ``n`` readings as given; ``sigma`` is the uncertainty of
+    ``value`` (the mean) used for weighting, floors applied (see the module docstring)."""
 
     line: int
     test: str
@@ -156,16 +164,18 @@ class Measurement:
     role: str = DEFAULT_ROLE
     unit: str = ""
     source: str = field(default="", compare=False)
+    settings: tuple[tuple[str, Any], ...] = ()
 
     @property
     def key(self) -> tuple[str, tuple[tuple[str, Any], ...]]:
-        """(test, conditions): the DEM set-up this measurement needs."""
-        return (self.test, self.conditions)
+        """(test, its overrides): the DEM set-up this measurement needs."""
+        return (self.test, self.overrides)
 
     @property
     def overrides(self) -> tuple[tuple[str, Any], ...]:
-        """The conditions as `experiments.config.resolve` overrides (apply after the preset)."""
-        return self.conditions
+        """The conditions and settings as `experiments.config.resolve` overrides (apply after the
+        preset), sorted by path."""
+        return tuple(sorted(self.conditions + self.settings)) if self.settings else self.conditions
 
 
 def _condition_names(test: str) -> str:
@@ -472,20 +482,22 @@ def load_measurements(path: str | os.PathLike, raw: Mapping, std_floor: float = 
                          allowed=f"{', '.join(ROLES)} (empty = {DEFAULT_ROLE})", fix=f"{hint}correct the role")
             ok = False
 
-        # conditions
+        # conditions (and settings: a "setting:" column is checked as a condition, kept apart)
         conds: dict[str, Any] = {}
         by_col: dict[str, str] = {}
-        for col in conditions_cols:
-            text = cell[col]
+        setting_paths_of_row: set[str] = set()
+        for column in conditions_cols:
+            text = cell[column]
             if not text:
                 continue
             if not test_ok:
                 continue  # the test is unknown: its conditions cannot be checked
+            col = column[len(SETTING):] if column.startswith(SETTING) else column
             names = _condition_names(test)
             if col in aliases:
                 cpath, why = alias_status(col, test)
                 if cpath is None:
-                    problems.add(line, col, f"not a condition of {test} rows: {why}", got=text,
+                    problems.add(line, column, f"not a condition of {test} rows: {why}", got=text,
                                  allowed=f"conditions of {test}: {names}",
                                  fix=f"leave the cell empty on {test} rows")
                     ok = False
@@ -495,7 +507,7 @@ def load_measurements(path: str | os.PathLike, raw: Mapping, std_floor: float = 
                 except (InvalidOperation, ValueError):
                     value = None
                 if value is None or not math.isfinite(value):
-                    problems.add(line, col, "not a number", got=text, allowed=f"a number in {aliases[col].unit.split(' ')[0]}",
+                    problems.add(line, column, "not a number", got=text, allowed=f"a number in {aliases[col].unit.split(' ')[0]}",
                                  fix="write a number, e.g. 200")
                     ok = False
                     continue
@@ -517,13 +529,13 @@ def load_measurements(path: str | os.PathLike, raw: Mapping, std_floor: float = 
                         close = difflib.get_close_matches(col, aliases_for(test) + setting_paths(test), n=1, cutoff=0.5)
                         why = "unknown condition"
                         fix = (f"did you mean {close[0]!r}? " if close else "") + "rename the column or leave it empty"
-                    problems.add(line, col, f"not a condition of {test} rows: {why}", got=text,
+                    problems.add(line, column, f"not a condition of {test} rows: {why}", got=text,
                                  allowed=f"conditions of {test}: {names}", fix=fix)
                     ok = False
                     continue
                 value = _parse_setting(text)
             if cpath in conds:
-                problems.add(line, col, f"sets {cpath}, which column {by_col[cpath]} sets too on this row",
+                problems.add(line, column, f"sets {cpath}, which column {by_col[cpath]} sets too on this row",
                              got=text, fix="leave one of the two cells empty")
                 ok = False
                 continue
@@ -538,7 +550,7 @@ def load_measurements(path: str | os.PathLike, raw: Mapping, std_floor: float = 
                 if not has_setting(model, sub):
                     err += f" (conditions of {test}: {names})"
                 shown = f" -> {cpath} = {value!r}" if col in aliases else ""
-                problems.add(line, col, f"{text!r}{shown} is rejected by the config's {test} test: {err}")
+                problems.add(line, column, f"{text!r}{shown} is rejected by the config's {test} test: {err}")
                 ok = False
                 continue
             try:
@@ -546,7 +558,9 @@ def load_measurements(path: str | os.PathLike, raw: Mapping, std_floor: float = 
             except (AttributeError, KeyError, TypeError):
                 value = _hashable(value)
             conds[cpath] = value
-            by_col[cpath] = col
+            by_col[cpath] = column
+            if column.startswith(SETTING):
+                setting_paths_of_row.add(cpath)
         if ok and len(conds) > 1:
             settings, err = checker.resolve(test, tuple(sorted(conds.items())))
             if settings is None:
@@ -564,7 +578,9 @@ def load_measurements(path: str | os.PathLike, raw: Mapping, std_floor: float = 
                          allowed="std > 0, or std_floor / rel_std_floor > 0",
                          fix="give the readings' spread, or set a floor (std_floor, rel_std_floor)")
             continue
-        out.append(Measurement(line=line, test=test, quantity=quantity, conditions=tuple(sorted(conds.items())),
+        out.append(Measurement(line=line, test=test, quantity=quantity,
+                               conditions=tuple(sorted((k, v) for k, v in conds.items() if k not in setting_paths_of_row)),
+                               settings=tuple(sorted((k, v) for k, v in conds.items() if k in setting_paths_of_row)),
                                value=value_f, std=std, n=n, sigma=sigma, role=role, unit=unit, source=str(p)))
 
     for test, (err, lines) in base_failed.items():
@@ -604,11 +620,13 @@ def to_frame(measurements: Iterable[Measurement]):
     for m in ms:
         for pth, _ in m.conditions:
             paths.setdefault(pth, None)
+        for pth, _ in m.settings:
+            paths.setdefault(SETTING + pth, None)
     records = []
     for m in ms:
         rec = {"line": m.line, "test": m.test, "quantity": m.quantity, "unit": m.unit, "value": m.value,
                "std": m.std, "n": m.n, "sigma": m.sigma, "role": m.role}
-        cd = dict(m.conditions)
+        cd = dict(m.conditions) | {SETTING + k: v for k, v in m.settings}
         for pth in paths:
             rec[pth] = cd.get(pth)
         records.append(rec)
@@ -630,6 +648,7 @@ def write_measurements(path: str | os.PathLike, rows: Iterable[Mapping[str, Any]
         if isinstance(r, Measurement):
             d = {"test": r.test, "quantity": r.quantity, "value": r.value, "std": r.std, "n": r.n, "role": r.role}
             d.update({k: ("null" if v is None else v) for k, v in r.conditions})
+            d.update({SETTING + k: ("null" if v is None else v) for k, v in r.settings})
         elif isinstance(r, Mapping):
             d = dict(r)
         else:

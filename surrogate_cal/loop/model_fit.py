@@ -318,6 +318,7 @@ def fit_model(study: "Study", measurements, effects: list[str] | None = None, wo
         total = float(np.sqrt(m.sigma ** 2 + band[j] ** 2))
         res = float(dem_mean[j] - m.value)
         rows.append({"line": m.line, "test": m.test, "quantity": m.quantity, "conditions": dict(m.conditions),
+                     "settings": dict(m.settings),
                      "role": m.role, "measured": m.value, "sigma": m.sigma, "model": float(dem_mean[j]),
                      "model_band": float(band[j]), "surrogate": float(surs[j].predict(x_hat)[0]),
                      "censored_runs": dem[j]["censored"],
@@ -495,8 +496,8 @@ def _agreement(surs, x, dem) -> np.ndarray:
 
 def measurements_sha(ms) -> str:
     """SHA-256 of a measurements table's content (test, conditions, value, sigma, role per row)."""
-    text = json.dumps([[m.test, m.quantity, [list(c) for c in m.conditions], m.value, m.sigma, m.role] for m in ms],
-                      default=str)
+    text = json.dumps([[m.test, m.quantity, [list(c) for c in m.conditions], m.value, m.sigma, m.role]
+                       + ([[list(c) for c in m.settings]] if m.settings else []) for m in ms], default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -58,7 +58,7 @@ def synthesize(study: "Study", truth_path, out_csv, workers=None, progress=None)
 
     from experiments import get_experiment
 
-    from surrogate_cal.loop.measurements import load_measurements, write_measurements
+    from surrogate_cal.loop.measurements import SETTING, load_measurements, write_measurements
     from surrogate_cal.chain.pipeline import run_values
     from surrogate_cal.runs.sweep import Point
 
@@ -86,7 +86,7 @@ def synthesize(study: "Study", truth_path, out_csv, workers=None, progress=None)
         n = int(r.get("replicates", truth.replicates))
         spans.append((len(pts), n))
         for j in range(n):
-            pts.append(Point.make(m.test, {**truth.set, **dict(m.conditions)}, truth.seed + j))
+            pts.append(Point.make(m.test, {**truth.set, **dict(m.overrides)}, truth.seed + j))
     vals, summ = run_values(runs, pts, workers, progress, "synth")
     if summ.failed:
         raise ConfigError(f"synth: {summ.failed} DEM runs failed; see {store.path}")
@@ -104,7 +104,7 @@ def synthesize(study: "Study", truth_path, out_csv, workers=None, progress=None)
         v = v + rng.normal(0.0, 1.0, n) * (truth.noise.sd + truth.noise.rel * np.abs(v))
         out_rows.append({"test": m.test, "quantity": m.quantity, "value": float(v.mean()),
                          "std": float(v.std(ddof=1)) if n > 1 else 0.0, "n": n, "role": m.role,
-                         **dict(m.conditions)})
+                         **dict(m.conditions), **{SETTING + k: v for k, v in m.settings}})
     sha = hashlib.sha256(truth_path.read_bytes()).hexdigest()
     write_measurements(out_csv, out_rows, comment=f"synthetic: truth {truth_path.name} sha256 {sha}; "
                                                  f"preset {preset}; DEM seeds {truth.seed}..")

@@ -50,7 +50,7 @@ def validate(study: "Study", measurements_path: str | os.PathLike, seeds=(1,), t
     seeds = [int(s) for s in seeds]
     rows = []
     for m in ms:
-        params = {**dict(overrides), **dict(m.conditions)}
+        params = {**dict(overrides), **dict(m.overrides)}
         pts = [Point.make(m.test, params, s) for s in seeds]
         label = f"validate {m.test} line {m.line}"
         summ = run_sweep(raw, pts, store, preset=preset, workers=workers,

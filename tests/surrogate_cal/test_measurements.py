@@ -257,3 +257,22 @@ def test_round_trip(tmp_path, raw):
         [(m.test, m.quantity, m.conditions, m.value, m.std, m.n, m.sigma, m.role) for m in ms]
     with pytest.raises(ConfigError, match="missing std"):
         write_measurements(tmp_path / "x.csv", [{"test": "repose", "quantity": "angle_of_repose", "value": 1, "n": 1}])
+
+
+def test_a_setting_column_sets_up_the_runs_without_being_a_condition(tmp_path, raw):
+    # a settling time the lab chose per row: part of the DEM set-up (two set-ups), not a condition
+    text = ("test,quantity,value,std,n,mass_g,setting:experiments.repose.settle.max_time\n"
+            "repose,angle_of_repose,32.4,1.1,4,200,2.0\nrepose,angle_of_repose,31.0,1.0,3,200,4.0\n"
+            "repose,angle_of_repose,30.0,1.0,3,100,\n")
+    a, b, c = load_measurements(_write(tmp_path, text), raw)
+    assert a.conditions == b.conditions == ((MASS_R, 0.2),) and c.settings == ()
+    assert a.settings == (("experiments.repose.settle.max_time", 2.0),)
+    assert a.key != b.key and a.overrides == ((MASS_R, 0.2), ("experiments.repose.settle.max_time", 2.0))
+    assert len(condition_sets([a, b, c])) == 3
+    frame = to_frame([a, b, c])
+    assert list(frame["setting:experiments.repose.settle.max_time"][:2]) == [2.0, 4.0]
+    again = load_measurements(write_measurements(tmp_path / "again.csv", [a, b, c]), raw)
+    assert [(m.conditions, m.settings) for m in again] == [(m.conditions, m.settings) for m in (a, b, c)]
+    bad = "test,quantity,value,std,n,setting:experiments.repose.settle.longest\nrepose,angle_of_repose,32,1,4,2\n"
+    with pytest.raises(ConfigError, match=r"column setting:experiments.repose.settle.longest"):
+        load_measurements(_write(tmp_path, bad, "bad.csv"), raw)
