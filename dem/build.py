@@ -9,6 +9,7 @@ from .contact.models import ContactModel
 from .insertion import BoxRegion, CylinderRegion, Insertion
 from .materials import Interaction, Material
 from .scene import Scene
+from .scene.walls import euler_xyz
 from .simulation import Safety, Simulation, TimeStep
 from .templates import ClumpTemplate, builtin_template
 from .walls import primitives as P
@@ -53,11 +54,15 @@ def wall_from_spec(w) -> P.Wall:
     if w.kind == "cone":
         return P.cone(w.name, w.material, w.base_center, w.axis, w.height, w.radius_bottom, w.radius_top, **kw)
     if w.kind == "mesh":
-        tri = read_stl(w.file, scale=w.scale)
-        rot = w.rotation_matrix()
-        tri = tri @ rot.T + np.asarray(w.translate)
-        return P.mesh(w.name, w.material, tri, **kw)
+        return P.mesh(w.name, w.material, placed_triangles(w.file, w.scale, w.rotate_deg, w.translate), **kw)
     raise AssertionError(f"unhandled wall kind {w.kind}")  # the schema admits no other kind
+
+
+def placed_triangles(file, scale: float = 1.0, rotate_deg=(0.0, 0.0, 0.0), translate=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """The triangles (n, 3, 3) of an STL file placed by x_world = R(rotate_deg) (scale x_file) +
+    translate, in m (R: intrinsic x-y-z Euler angles, `dem.scene.walls.euler_xyz`)."""
+    tri = read_stl(file, scale=scale)
+    return tri @ euler_xyz(rotate_deg).T + np.asarray(translate)
 
 
 def region_from_spec(r):

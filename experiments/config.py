@@ -29,6 +29,7 @@ import hashlib
 import json
 import os
 from collections.abc import Mapping
+from pathlib import Path
 from dataclasses import dataclass, field
 from typing import Any, Literal, Optional
 
@@ -383,14 +384,26 @@ class ResolvedConfig:
     @property
     def config_hash(self) -> str:
         """SHA-256 of what the run's result depends on: the resolved shared sections and the
-        experiment's own section. Left out: the other experiments' sections, the presets (already
+        experiment's own section, and the contents of the mesh files (``stl.file``) it names, so a
+        changed mesh is a new run. Left out: the other experiments' sections, the presets (already
         applied), the calibration ranges, the name, the default seed and the thread count (a run's
         seed is recorded beside the hash; results do not depend on threads), and the output-only
         settings (``vtk``, ``movie``: files written, the run itself unchanged)."""
         keep = self.shared_data()
         section = {k: v for k, v in self.data["experiments"][self.experiment].items() if k not in OUTPUT_ONLY}
         keep["experiment"] = {self.experiment: section}
+        meshes = {f: _file_sha256(self.path_of(f)) for f in _mesh_files(section)}
+        if meshes:
+            keep["mesh_files"] = meshes
         return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()
+
+    def path_of(self, file: str) -> Path:
+        """A file a config names, relative to the config file's folder (or absolute)."""
+        p = Path(file).expanduser()
+        if not p.is_absolute():
+            base = Path(self.source).parent if self.source and self.source != "config" else Path.cwd()
+            p = base / p
+        return p.absolute()
 
     def shared_data(self) -> dict:
         """The resolved shared sections a run depends on (what `config_hash` covers besides the
@@ -498,6 +511,28 @@ def resolve(raw: Mapping, experiment: str, preset: str | None = None, overrides=
         if not (rng.low <= v <= rng.high):
             warnings.append(f"{name} = {v:g} lies outside its calibration range [{rng.low:g}, {rng.high:g}]")
     return ResolvedConfig(experiment, chosen, common, settings, data, tuple(overrides), source, tuple(warnings))
+
+
+def _mesh_files(section: Any) -> list[str]:
+    """The files of an experiment's section's meshes (``stl: {file: ...}`` of a lab wall, ``stl: FILE``
+    of the draft tool), sorted."""
+    out: set[str] = set()
+    if isinstance(section, Mapping):
+        for k, v in section.items():
+            if k == "stl" and isinstance(v, Mapping) and isinstance(v.get("file"), str):
+                out.add(v["file"])
+            elif k == "stl" and isinstance(v, str):  # the draft tool's own mesh
+                out.add(v)
+            else:
+                out.update(_mesh_files(v))
+    return sorted(out)
+
+
+def _file_sha256(path: Path) -> str | None:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return None  # a missing file: the run stops with its own message
 
 
 def _check_ties(common: CommonConfig, data: Mapping, source: str) -> None:

@@ -51,8 +51,10 @@ from .registry import ConditionAlias, ExperimentResult, register
 from .setup import (
     SettleSettings,
     OutputSettings,
+    WallMesh,
     lab_simulation,
     finish,
+    mesh_wall,
     movie_recorder,
     run_until_settled,
     settle_warning,
@@ -74,6 +76,9 @@ class Funnel(Model):
     height: Annotated[Real, pl.LENGTH_LAB] = Field(0.06, gt=0, description="height from outlet to top rim (m)")
     outlet_height: Annotated[Real, pl.LENGTH_LAB] = Field(0.1, gt=0, description="height of the outlet above the plate (m)")
     material: str = Field(description="wall material")
+    stl: Optional[WallMesh] = Field(
+        None, description="the funnel as the user's own STL mesh instead of the analytic shape "
+                          "(the sizes above still place the factory and the read-outs)")
 
     @model_validator(mode="after")
     def _narrowing(self) -> Funnel:
@@ -91,6 +96,9 @@ class Funnel(Model):
 class Plate(Model):
     size: Annotated[Vec2, pl.LENGTH_LAB] = Field((0.3, 0.3), description="plate side lengths along x and y (m)")
     material: str = Field(description="plate material")
+    stl: Optional[WallMesh] = Field(
+        None, description="the plate (its top surface at z = 0) as the user's own STL mesh instead of the analytic shape "
+                          "(size still sets the domain)")
 
 
 class Base(Model):
@@ -99,6 +107,9 @@ class Base(Model):
 
     radius: Annotated[Real, pl.LENGTH_LAB] = Field(gt=0, description="radius of the base disc (m)")
     material: Optional[str] = Field(None, description="disc material; null = the plate's")
+    stl: Optional[WallMesh] = Field(
+        None, description="the base (its top surface at z = 0) as the user's own STL mesh instead of the analytic shape "
+                          "(radius still sets the domain and the read-outs)")
 
 
 class Fill(Model):
@@ -196,12 +207,16 @@ class Repose:
         upper = (hx, hy, max(z_top, z_region + s.fill.region_height) + 0.03)
         sim = lab_simulation(cfg, (lower, upper), seed, threads)
         if s.base is not None:
-            sim.add_wall(P.disc("plate", s.base.material or s.plate.material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0),
-                                s.base.radius))
+            material = s.base.material or s.plate.material
+            sim.add_wall(mesh_wall(cfg, "plate", material, s.base.stl, "experiments.repose.base.stl") if s.base.stl
+                         else P.disc("plate", material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), s.base.radius))
         else:
-            sim.add_wall(P.rectangle("plate", s.plate.material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0),
+            sim.add_wall(mesh_wall(cfg, "plate", s.plate.material, s.plate.stl, "experiments.repose.plate.stl")
+                         if s.plate.stl else
+                         P.rectangle("plate", s.plate.material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0),
                                      tuple(s.plate.size)))
-        sim.add_wall(P.cone("funnel", f.material, (0.0, 0.0, f.outlet_height), (0.0, 0.0, 1.0), f.height,
+        sim.add_wall(mesh_wall(cfg, "funnel", f.material, f.stl, "experiments.repose.funnel.stl") if f.stl else
+                     P.cone("funnel", f.material, (0.0, 0.0, f.outlet_height), (0.0, 0.0, 1.0), f.height,
                             0.5 * f.outlet_diameter, r_top))
         soil = soil_particles(cfg)
         r_region = s.fill.region_radius or r_top - 0.1 * soil.max_bounding_radius

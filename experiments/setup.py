@@ -17,8 +17,9 @@ from dem.materials import Material
 from dem.output import vtk
 from dem.output.writer import write_vtk_frame
 from core.errors import ConfigError
-from core.validation import Bool, Model, Real
+from core.validation import Bool, Model, Real, Vec3
 from dem.simulation import Safety, Simulation, TimeStep
+from dem.walls import primitives as P
 from dem.mass_properties import mass_properties
 from pydantic import Field
 
@@ -41,6 +42,28 @@ class SettleSettings(Model):
     check_interval: Real = Field(0.05, gt=0, description="time between checks (s)")
     min_time: Annotated[Real, pl.TIME_LAB] = Field(0.1, ge=0, description="shortest settling time after the last insertion (s)")
     max_time: Annotated[Real, pl.TIME_LAB] = Field(3.0, gt=0, description="longest settling time (s); a warning if reached")
+
+
+class WallMesh(Model):
+    """A wall of the apparatus as the user's own triangle mesh (STL), placed by
+    x_world = R(rotate_deg) (scale x_file) + translate; the analytic sizes of the part are still read
+    (they place the insertion and the read-outs), so give them to match the mesh."""
+
+    file: str = Field(description="STL file, absolute or relative to the config file's folder")
+    scale: Real = Field(1.0, gt=0, description="factor from file units to m (0.001 for a file in mm)")
+    translate: Vec3 = Field((0.0, 0.0, 0.0), description="translation applied last (m)")
+    rotate_deg: Vec3 = Field((0.0, 0.0, 0.0), description="intrinsic x-y-z Euler angles (deg), before translate")
+
+
+def mesh_wall(cfg: ResolvedConfig, name: str, material: str, mesh: WallMesh, key: str):
+    """The wall ``name`` from the user's mesh (``key``: its config key, for messages)."""
+    from dem.build import placed_triangles
+
+    path = cfg.path_of(mesh.file)
+    if not path.is_file():
+        raise ConfigError(f"{key}.file: STL file not found: {path} (got {mesh.file!r}); allowed: an STL file, absolute "
+                          f"or relative to the config file's folder; fix: correct the path")
+    return P.mesh(name, material, placed_triangles(path, mesh.scale, mesh.rotate_deg, mesh.translate))
 
 
 class OutputSettings(Model):

@@ -82,9 +82,11 @@ from .registry import ConditionAlias, ExperimentResult, register
 from .setup import (
     SettleSettings,
     OutputSettings,
+    WallMesh,
     advance,
     lab_simulation,
     finish,
+    mesh_wall,
     movie_recorder,
     run_until_settled,
     settle_warning,
@@ -112,6 +114,9 @@ class SlidingPlate(Model):
     length: Annotated[Real, pl.LENGTH_LAB] = Field(0.25, gt=0, description="plate length along the slope (m)")
     width: Annotated[Real, pl.LENGTH_LAB] = Field(0.2, gt=0, description="plate width across the slope (m)")
     material: str = Field(description="plate material")
+    stl: Optional[WallMesh] = Field(
+        None, description="the plate (flat, its top surface at z = 0 before the tilt) as the user's own STL mesh instead of the analytic shape "
+                          "(length and width still place the hinge, the deposit and the read-out)")
 
 
 class Deposit(Model):
@@ -198,7 +203,9 @@ class Sliding:
         lower = (-0.5 * L - 0.1, -0.5 * W - 0.03, -0.05)
         upper = (0.5 * L + 0.03, 0.5 * W + 0.03, rise + top + 0.05)
         sim = lab_simulation(cfg, (lower, upper), seed, threads)
-        sim.add_wall(P.rectangle("plate", s.plate.material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (L, W)))
+        sim.add_wall(mesh_wall(cfg, "plate", s.plate.material, s.plate.stl, "experiments.sliding.plate.stl")
+                     if s.plate.stl else
+                     P.rectangle("plate", s.plate.material, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (L, W)))
         region = BoxRegion((-0.5 * d.size[0], -0.5 * d.size[1], d.bottom_height), (0.5 * d.size[0], 0.5 * d.size[1], top))
         ins = soil_insertion(cfg, "factory", region, s.sample.mass, d.rate,
                              d.interval, (0.0, 0.0, -d.speed), count=s.sample.count,

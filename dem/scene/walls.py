@@ -242,16 +242,19 @@ class MeshWall(_WallBase):
         return str(p)
 
     def rotation_matrix(self) -> np.ndarray:
-        """R, shape (3, 3): intrinsic rotations about x, then the new y, then the new z.
+        """R, shape (3, 3): intrinsic rotations about x, then the new y, then the new z (`euler_xyz`)."""
+        return euler_xyz(self.rotate_deg)
 
-        Equal to Rx(a) @ Ry(b) @ Rz(c) acting on column vectors.
-        """
-        a, b, c = (math.radians(t) for t in self.rotate_deg)
-        ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), math.sin(c)
-        rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
-        ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
-        rz = np.array([[cc, -sc, 0], [sc, cc, 0], [0, 0, 1]])
-        return rx @ ry @ rz
+
+def euler_xyz(rotate_deg) -> np.ndarray:
+    """R, shape (3, 3), of intrinsic x-y-z Euler angles in degrees: about x, then the new y, then the
+    new z; equal to Rx(a) @ Ry(b) @ Rz(c) acting on column vectors."""
+    a, b, c = (math.radians(t) for t in rotate_deg)
+    ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), math.sin(c)
+    rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
+    ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
+    rz = np.array([[cc, -sc, 0], [sc, cc, 0], [0, 0, 1]])
+    return rx @ ry @ rz
 
 
 Wall = Annotated[

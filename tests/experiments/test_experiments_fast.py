@@ -189,3 +189,34 @@ def test_the_heap_axis_and_the_exclusion_height_are_settings(static_pair):
                                                    ("experiments.repose.measure.exclude_above", cut)), 1)
     assert low.details["measurement"]["base_z_max"] == cut
     assert low.details["n_spheres_on_pile"] < funnel.details["n_spheres_on_pile"]
+
+
+def test_the_lab_walls_can_be_the_users_own_meshes(tmp_path):
+    # the funnel as a 48-facet mesh in mm (as a lab's CAD file would be) in place of the analytic cone,
+    # the base disc as a mesh too: the pour reads within the seed spread of the analytic apparatus
+    from dem.walls.stl import write_stl
+    from dem.walls.tessellate import disc_triangles, frustum_triangles
+    from experiments.config import load_config, resolve
+
+    raw = load_config(PAPER)
+    f = raw["experiments"]["repose"]["funnel"]
+    cone = frustum_triangles((0, 0, f["outlet_height"]), (0, 0, 1), f["height"], 0.5 * f["outlet_diameter"],
+                             0.5 * f["top_diameter"], n_segments=48)
+    write_stl(tmp_path / "funnel.stl", cone * 1000.0)  # in mm
+    write_stl(tmp_path / "disc.stl", disc_triangles((0, 0, 0), (0, 0, 1), 0.05, n_segments=96))
+    base = (("experiments.repose.base", {"radius": 0.05}),)
+    meshes = base + (("experiments.repose.funnel.stl", {"file": str(tmp_path / "funnel.stl"), "scale": 0.001}),
+                     ("experiments.repose.base.stl", {"file": str(tmp_path / "disc.stl")}))
+    analytic = run_experiment(PAPER, "repose", "fast", base, 1)
+    mesh = run_experiment(PAPER, "repose", "fast", meshes, 1)
+    assert abs(mesh.value - analytic.value) < 3.0, (mesh.value, analytic.value)
+    assert mesh.config_hash != analytic.config_hash
+    # a changed mesh file is another run (its contents are in the key), a missing one is named
+    h1 = resolve(raw, "repose", "fast", meshes).config_hash
+    write_stl(tmp_path / "disc.stl", disc_triangles((0, 0, 0), (0, 0, 1), 0.05, n_segments=64))
+    assert resolve(raw, "repose", "fast", meshes).config_hash != h1
+    from core.errors import ConfigError
+
+    gone = base + (("experiments.repose.base.stl", {"file": str(tmp_path / "none.stl")}),)
+    with pytest.raises(ConfigError, match=r"experiments.repose.base.stl.file: STL file not found"):
+        run_experiment(PAPER, "repose", "fast", gone, 1)
