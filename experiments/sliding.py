@@ -144,6 +144,10 @@ class Tilt(Model):
         2.5, gt=0, description="the slow tilt (after the ramp down from the fast rate) begins at least "
         "this far below the angle where the fast tilt passed the precursor (deg)")
     checkpoint_every_deg: Real = Field(0.2, gt=0, description="the fast tilt keeps a saved state every this many deg")
+    hinge_x: Optional[Real] = Field(
+        None, description="where the tilt axis crosses the plate's length, from its centre (m): the axis is the line "
+                          "across the plate there, in its surface; null = the lower edge (-length/2), 0 = the "
+                          "centre line")
 
     @model_validator(mode="after")
     def _fast_above_slow(self) -> Tilt:
@@ -199,8 +203,10 @@ class Sliding:
                 f"({L:g} x {W:g} m); allowed: at most the plate size"
             )
         top = d.bottom_height + d.height
-        rise = L * math.sin(math.radians(s.tilt.max_angle_deg))
-        lower = (-0.5 * L - 0.1, -0.5 * W - 0.03, -0.05)
+        hx = hinge_x(s)
+        sin_max = math.sin(math.radians(s.tilt.max_angle_deg))
+        rise, drop = (0.5 * L - hx) * sin_max, (0.5 * L + hx) * sin_max  # the +x end up, the -x end down
+        lower = (-0.5 * L - 0.1, -0.5 * W - 0.03, -drop - 0.05)
         upper = (0.5 * L + 0.03, 0.5 * W + 0.03, rise + top + 0.05)
         sim = lab_simulation(cfg, (lower, upper), seed, threads)
         sim.add_wall(mesh_wall(cfg, "plate", s.plate.material, s.plate.stl, "experiments.sliding.plate.stl")
@@ -288,6 +294,16 @@ class Sliding:
         return (sim.xb - trans) @ rot
 
 
+def hinge_x(s: "SlidingSettings") -> float:
+    """x of the tilt axis (``tilt.hinge_x``, default the lower edge), checked to lie on the plate."""
+    L = s.plate.length
+    hx = -0.5 * L if s.tilt.hinge_x is None else float(s.tilt.hinge_x)
+    if not -0.5 * L <= hx <= 0.5 * L:
+        raise ConfigError(f"experiments.sliding.tilt.hinge_x: {hx:g} m is off the plate; allowed: -{0.5 * L:g} .. "
+                          f"{0.5 * L:g} m (half the plate length either side of its centre); fix: a position on it")
+    return hx
+
+
 RAMP_STAIR_DEG_S = 0.1  # a change of tilt rate is run as steps of this many deg/s (tilt.acceleration_deg_s2)
 RESTORE_ATTEMPTS = 4  # slow tilts from 1, 1.5, 2, 2.5 margins below the precursor; then from the start
 
@@ -355,7 +371,7 @@ class _TiltRun:
         t = s.tilt
         self.two_speed = t.fast_speed_deg_s is not None
         self.precursor = t.precursor_fraction * self.thr if self.two_speed else None
-        self.hinge = (-0.5 * s.plate.length, 0.0, 0.0)
+        self.hinge = (hinge_x(s), 0.0, 0.0)
         self.g = float(np.linalg.norm(sim.gravity))
         # the soil's farthest reach from the hinge axis (plate frame: x from the lower edge, z up)
         self.reach = float(np.max(np.hypot(local0[:, 0] - self.hinge[0], local0[:, 2])))

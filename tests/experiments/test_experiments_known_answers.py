@@ -65,3 +65,18 @@ def test_the_two_speed_tilt_reads_the_block_as_the_single_speed_tilt_does():
     assert two.details["slow_precursor_deg"] > two.details["slow_from_deg"]
     assert two.value == pytest.approx(one.value, abs=0.05)
     assert two.simulation["steps"] < 0.5 * one.simulation["steps"]
+
+
+def test_a_plate_tilting_about_its_centre_line_reads_the_block_at_atan_mu():
+    # the tilt axis across the plate's middle instead of its lower edge: the block (deposited at the
+    # centre, on the axis) still starts to slide at atan(mu); off the plate is refused by name
+    raw = block_config(0.4)
+    set_value(raw, "experiments.sliding.tilt.hinge_x", 0.0)
+    res = run_experiment(raw, "sliding", preset="paper", seed=3)
+    expected = math.degrees(math.atan(0.4))
+    assert expected - 0.05 <= res.value <= expected + 1.0, (res.value, expected)
+    from core.errors import ConfigError
+
+    set_value(raw, "experiments.sliding.tilt.hinge_x", 0.3)
+    with pytest.raises(ConfigError, match=r"experiments.sliding.tilt.hinge_x: 0.3 m is off the plate"):
+        run_experiment(raw, "sliding", preset="paper", seed=3)
