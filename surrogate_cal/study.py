@@ -111,6 +111,15 @@ class Study:
 
         return ResultsStore(self.store_path)
 
+    def measurements(self, path: str | os.PathLike) -> list:
+        """A measurements table read for this study: checked against its config and preset, with the
+        model section's uncertainty floors (``model.std_floor``, ``rel_std_floor``) when it has one."""
+        from surrogate_cal.loop.measurements import load_measurements
+
+        floors = {"std_floor": self.model.std_floor, "rel_std_floor": self.model.rel_std_floor} \
+            if self.raw.get("model") is not None else {}
+        return load_measurements(path, self.raw, preset=self.preset, **floors)
+
     @property
     def workers(self) -> int | None:
         """Worker processes of the config (``calibration.workers``; None: the CPU count)."""

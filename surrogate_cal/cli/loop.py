@@ -20,11 +20,7 @@ def _loop_provenance(study, args, fit) -> dict:
 
 def _study_measurements(study, args):
     """The measurements table of a loop command, with the model section's uncertainty floors."""
-    from surrogate_cal.loop.measurements import load_measurements
-
-    sec = study.model
-    return load_measurements(args.measurements, study.raw, std_floor=sec.std_floor, rel_std_floor=sec.rel_std_floor,
-                             preset=args.preset)
+    return study.measurements(args.measurements)
 
 
 def cmd_run_measurements(args, study) -> int:
