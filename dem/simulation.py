@@ -613,9 +613,10 @@ class Simulation:
         return SimulationError(msg, step=step, time=t)
 
     # ------------------------------------------------------------------ results
-    def kinetic_energy(self) -> tuple[float, float]:
-        """(translational, rotational) kinetic energy of live bodies (J), summed in index order."""
-        a = self.balive
+    def kinetic_energy(self, mask: np.ndarray | None = None) -> tuple[float, float]:
+        """(translational, rotational) kinetic energy of live bodies (J), summed in index order;
+        ``mask`` (bool per body) narrows them to some of the live ones."""
+        a = self.balive if mask is None else self.balive & mask
         trans = 0.5 * float(np.sum(self.bmass[a] * np.sum(self.vb[a] ** 2, axis=1)))
         rot = 0.5 * float(np.sum(np.sum(self.wb[a] * self.lb[a], axis=1)))
         return trans, rot

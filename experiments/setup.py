@@ -160,14 +160,14 @@ def per_particle_ke(sim: Simulation, settle: SettleSettings | None = None, regio
             return 0.0
         t, r = sim.kinetic_energy()
         return (t + r) / n
-    a = np.nonzero(sim.balive)[0]
+    mask = sim.balive.copy()
     if settle.region != "all":
-        a = a[np.asarray(regions[settle.region](sim.xb[a]), bool)]
-    if len(a) == 0:
+        mask[mask] = np.asarray(regions[settle.region](sim.xb[mask]), bool)
+    n = int(mask.sum())
+    if n == 0:
         return 0.0
-    t = 0.5 * float(np.sum(sim.bmass[a] * np.sum(sim.vb[a] ** 2, axis=1)))
-    r = 0.5 * float(np.sum(np.sum(sim.wb[a] * sim.lb[a], axis=1)))
-    return {"total": t + r, "translational": t, "rotational": r}[settle.energy] / len(a)
+    t, r = sim.kinetic_energy(mask)
+    return {"total": t + r, "translational": t, "rotational": r}[settle.energy] / n
 
 
 @dataclass(frozen=True)
