@@ -74,7 +74,7 @@ def signatures(fit: ModelFit, candidates: list[str], workers=None, progress=None
     residuals, and a signature that shared their noise would correlate with the residual and bias
     every z upward (with the verification runs as the baseline, z averaged +0.34 under the null in
     the simulated layout of tests/surrogate_cal/test_failure_signs.py, and P(z >= 2) was twice its nominal rate)."""
-    from surrogate_cal.loop.effects import get_effect
+    from surrogate_cal.loop.effects import get_effect, with_ties
 
     from surrogate_cal.loop.censored import fill_censored
     from surrogate_cal.loop.model_fit import signature_seeds
@@ -113,12 +113,13 @@ def signatures(fit: ModelFit, candidates: list[str], workers=None, progress=None
                          "columns": [("switch", column(raw_on, fit.parameters, name))]}
             continue
         cols, probes, highs = [], {}, {}
+        raw_probe = with_ties(fit.config, [name])  # a tied parameter declared, so its runs can set it
         for pname, (_, hi, off) in params.items():
             if pname in sec.effect_ranges:
                 hi = sec.effect_ranges[pname].high
             probes[pname] = off + sec.probe_fraction * (hi - off)
             highs[pname] = hi
-            cols.append((pname, column(fit.config, {**fit.parameters, pname: probes[pname]}, name)))
+            cols.append((pname, column(raw_probe, {**fit.parameters, pname: probes[pname]}, name)))
         out[name] = {"effect": eff, "probes": probes, "highs": highs, "columns": cols}
     for name, s in out.items():
         bad = sorted({row_set[i] for _, c in s["columns"] for i in range(len(ms)) if not np.isfinite(c[i])})
@@ -344,37 +345,56 @@ def explain(fit: ModelFit, ranked: list[dict], confirmed: list[dict]) -> dict:
 def applicable_candidates(raw: dict, sec, on: list[str], requested: list[str] | None = None) -> tuple[list, dict]:
     """(candidates, {effect: why it is not offered}). The candidates are ``requested`` (the command
     line), else ``model.candidates``, else every registered effect, less those that do not apply to
-    this config: already on, no parameter here (e.g. no particle-wall pair for adhesion), a
-    parameter that is already a calibrated factor, or a switch that is already set."""
+    this config (`not_applicable`)."""
     from surrogate_cal.loop.effects import effect_names, get_effect
 
-    names = list(requested or sec.candidates or effect_names())
     keep, skipped = [], {}
-    for name in names:
-        eff = get_effect(name, "model.candidates")
-        if name in on:
-            skipped[name] = "already in the model"
-            continue
-        try:
-            params = eff.parameters(raw)
-        except (KeyError, TypeError, AttributeError) as exc:  # the config lacks what it acts on
-            skipped[name] = f"does not apply to this config ({exc})"
-            continue
-        if eff.switch_on is not None and not params:
-            trial = copy.deepcopy(raw)
-            eff.switch_on(trial)
-            if trial == raw:
-                skipped[name] = "its switch is already set in the config"
-                continue
-        elif not params:
-            skipped[name] = "no parameter of it in this config"
-            continue
-        calibrated = sorted(set(params) & set(sec.factors))
-        if calibrated:
-            skipped[name] = f"its parameters {', '.join(calibrated)} are calibrated factors"
-            continue
-        keep.append(name)
+    for name in list(requested or sec.candidates or effect_names()):
+        get_effect(name, "model.candidates")
+        why = not_applicable(raw, sec, name, on)
+        if why is None:
+            keep.append(name)
+        else:
+            skipped[name] = why
     return keep, skipped
+
+
+def not_applicable(raw: dict, sec, name: str, on: list[str]) -> str | None:
+    """Why the effect ``name`` cannot be added to a model with the effects ``on``, None when it can:
+    already on, no parameter here (e.g. no particle-wall pair for adhesion), a setting that is
+    already a calibrated factor or set by an effect in the model (``cohesion`` beside
+    ``cohesion_all``, whose one k sets the particle-particle cohesion too), or a switch that is
+    already set."""
+    from experiments.config import driven
+    from surrogate_cal.loop.effects import get_effect, settings_of
+
+    eff = get_effect(name, "model.candidates")
+    if name in on:
+        return "already in the model"
+    try:
+        params = eff.parameters(raw)
+    except (KeyError, TypeError, AttributeError) as exc:  # the config lacks what it acts on
+        return f"does not apply to this config ({exc})"
+    if eff.switch_on is not None and not params:
+        trial = copy.deepcopy(raw)
+        eff.switch_on(trial)
+        return "its switch is already set in the config" if trial == raw else None
+    if not params:
+        return "no parameter of it in this config"
+    mine = {t for ts in settings_of(raw, eff).values() for t in ts}
+    factor_settings = {t for f in sec.factors for t in (driven(raw, f) or [f])}  # a tied factor: each it drives
+    calibrated = sorted(mine & factor_settings)
+    if calibrated:
+        return f"its settings {', '.join(calibrated)} are calibrated factors"
+    shared = []
+    for other in on:
+        try:
+            theirs = {t for ts in settings_of(raw, get_effect(other)).values() for t in ts}
+        except (KeyError, TypeError, AttributeError):
+            continue
+        if mine & theirs:
+            shared.append(f"its settings {', '.join(sorted(mine & theirs))} are set by {other}, which is in the model")
+    return "; ".join(shared) or None
 
 
 def _confirmed(refit: ModelFit, e: dict) -> dict:
@@ -410,7 +430,10 @@ def diagnose(study: "Study", measurements, workers=None, progress=None, candidat
         e["confirmed_chi2_per_dof"] = new.chi2_per_dof
         return _confirmed(new, e)
 
-    steps = select_effects(fit, pool, screen, refit, sec.confirm_top, sec.max_added) if pool else []
+    def addable(current: ModelFit, name: str) -> bool:  # e.g. not cohesion beside cohesion_all
+        return not_applicable(study.raw, sec, name, current.effects) is None
+
+    steps = select_effects(fit, pool, screen, refit, sec.confirm_top, sec.max_added, addable) if pool else []
     first = steps[0] if steps else {"ranked": [], "confirmed": [], "verdict": explain(fit, [], [])}
     words = dict(first["verdict"])
     words["text"] = (verdict_text(steps, fit.effects, sec.max_added) if steps else words["text"]) \

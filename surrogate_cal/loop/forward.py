@@ -41,16 +41,17 @@ def to_confirm(ranked: list[dict], confirm_top: int, pair: dict | None) -> list[
 
 
 def select_effects(base: "ModelFit", pool: list[str], screen: Callable, refit: Callable, confirm_top: int,
-                   max_added: int) -> list[dict]:
+                   max_added: int, addable: Callable | None = None) -> list[dict]:
     """Forward selection from ``base`` over the effects of ``pool`` (module docstring).
 
     screen(fit, names) -> ranked candidates (as `diagnose.rank`); refit(fit, name) -> a confirmed
-    refit: {"name", "chi2", "chi2_per_dof", "p_value", "aic", "fit", ...}. Returns the steps, each
+    refit: {"name", "chi2", "chi2_per_dof", "p_value", "aic", "fit", ...}; addable(fit, name) -> whether
+    the effect can join that fit's model (None: any not in it yet). Returns the steps, each
     {"model": the fit screened, "candidates", "ranked", "confirmed", "verdict" (`explain`),
     "added": the effect kept or None, "stop": why building ended after it or None}."""
     steps, current = [], base
     while True:
-        cands = [c for c in pool if c not in current.effects]
+        cands = [c for c in pool if c not in current.effects and (addable is None or addable(current, c))]
         if not cands:
             if steps:
                 steps[-1]["stop"] = "no candidate left"

@@ -196,12 +196,12 @@ def parameter_space(raw: dict, section: ModelSection, effects: list[str]) -> tup
 
 
 def with_parameters(raw: dict, factors, effects: list[str] = ()) -> dict:
-    """A copy of ``raw`` with the switches of ``effects`` on (e.g. the rolling model) and whose
-    ``parameters`` give every factor its range (effect parameters included), so runs resolve and
-    reports label them."""
-    from surrogate_cal.loop.effects import get_effect
+    """A copy of ``raw`` with the switches of ``effects`` on (e.g. the rolling model), their tied
+    parameters declared (`surrogate_cal.loop.effects.with_ties`) and whose ``parameters`` give every
+    factor its range (effect parameters included), so runs resolve and reports label them."""
+    from surrogate_cal.loop.effects import get_effect, with_ties
 
-    out = copy.deepcopy(raw)
+    out = with_ties(raw, effects)  # tied effect parameters declared, so runs can set them
     for e in effects:
         eff = get_effect(e)
         if eff.switch_on is not None:

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
 from scipy.stats import chi2 as chi2_dist
+from scipy.stats import norm
 
 from surrogate_cal.loop.diagnose import Z_NEEDED, rank
 from surrogate_cal.loop.forward import select_effects, to_confirm, verdict_text
@@ -73,7 +74,8 @@ class World:
 
     def build(self, y, rng, pool=None, confirm_top=1, max_added=3):
         base = self.fit(y)
-        return select_effects(base, list(pool or self.G), self.screen(rng), self.refit(y), confirm_top, max_added)
+        return select_effects(base, list(pool or self.G), self.screen(rng), self.refit(y), confirm_top, max_added,
+                              addable)  # the library's exclusions (CLASH, below)
 
 
 def _added(steps):
@@ -86,16 +88,26 @@ J8 = np.column_stack([np.ones(N_ROWS), C])  # two parameters: a level and a slop
 
 
 def _five(J=J8, probe=5.0):
-    """Five candidate signatures (at their probe strengths) with the shapes the library's effects
-    have against a condition c (a level the parameters absorb plus a curvature, a step, ...), each
-    scaled so that its pattern beyond the parameters is ``probe`` sigma long; two of them nearly
-    parallel (cohesion and jkr_cohesion: cosine 0.95 on 8 rows)."""
+    """The library's six candidate signatures (at their probe strengths; the name is from when it
+    had five) with the shapes its effects have against a condition c (a level the parameters
+    absorb plus a curvature, a step, ...), each scaled so that its pattern beyond the parameters
+    is ``probe`` sigma long; two of them nearly parallel (cohesion and jkr_cohesion: cosine 0.95 on
+    8 rows), and cohesion_all (one k on both pairs) the sum of the cohesion and adhesion shapes."""
     n = J.shape[0]
     c = np.linspace(-1, 1, n)
     raw = {"cohesion": 2.0 + c ** 2, "jkr_cohesion": 2.0 + c ** 2 + 0.25 * np.sin(3 * c),
            "adhesion": np.where(c > 0, 1.0, 0.0) + 0.5 * c ** 3, "size_spread": np.cos(5 * c),
            "rolling_type_c": np.sin(7 * c)}
+    raw["cohesion_all"] = raw["cohesion"] + raw["adhesion"]
     return {k: probe * v / _perp(J, v) for k, v in raw.items()}
+
+
+# the library's exclusions (diagnose.not_applicable): cohesion_all sets what cohesion and adhesion set
+CLASH = {"cohesion_all": {"cohesion", "adhesion"}, "cohesion": {"cohesion_all"}, "adhesion": {"cohesion_all"}}
+
+
+def addable(fit, name):
+    return not any(name in CLASH.get(o, ()) for o in fit.effects)
 
 
 def _perp(J, v):
@@ -205,9 +217,10 @@ N_NULL = 1500
 
 @pytest.mark.parametrize("layout", list(LAYOUTS))
 def test_false_alarm_rate_of_effect_needed_with_every_candidate(layout):
-    """Nothing is missing: "effect needed" (any candidate) at most at the Bonferroni bound of five
-    one-sided z >= 3 tests (5 x 0.135 % = 0.67 %) plus three Monte Carlo standard errors; each
-    candidate's rate of z >= 2 at most its nominal 2.28 % plus three standard errors; z centred
+    """Nothing is missing: "effect needed" (any candidate) at most at the Bonferroni bound of six
+    one-sided z >= 3 tests (6 x 0.135 % = 0.81 %) plus three Monte Carlo standard errors; each
+    candidate's rate of z >= 2 at most its nominal 2.28 % plus 3.5 standard errors (3 for the six
+    together); z centred
     on 0 where no parameter sits at a bound (at a bound the residual along the parameter's
     outward direction is one-sided, and a signature with a part along it has a shifted mean,
     -0.40 sd for adhesion in the third layout, while its tail rate stays at nominal)."""
@@ -215,20 +228,23 @@ def test_false_alarm_rate_of_effect_needed_with_every_candidate(layout):
     rng = np.random.default_rng(11)
     runs = _simulate(world, N_NULL, rng, theta)
     needed = sum(bool(_added(s)) for s in runs)
-    bound = 5 * 0.00135
+    bound = len(world.G) * 0.00135
     assert needed / N_NULL <= bound + 3 * np.sqrt(bound * (1 - bound) / N_NULL)
     z = np.array([[e["z"] for e in sorted(s[0]["ranked"], key=lambda e: e["name"])] for s in runs])
     p2 = 0.02275
-    assert np.all((z >= 2).mean(axis=0) <= p2 + 3 * np.sqrt(p2 * (1 - p2) / N_NULL))
+    # one check per candidate: each at the level that keeps this test's own false failure at 0.135 %
+    # (one-sided 3 sd) for all of them together (Bonferroni), not at 3 sd each, which with six
+    # candidates fails a correct statistic in 0.8 % of layouts (it did at 3.3 sd, 53 of 1500, where
+    # 6000 data sets of three other seeds gave 2.05 - 2.85 % for every candidate)
+    crit = norm.isf(0.00135 / z.shape[1])
+    assert np.all((z >= 2).mean(axis=0) <= p2 + crit * np.sqrt(p2 * (1 - p2) / N_NULL))
     if np.all(np.isinf(world.lower)):
-        assert np.all(np.abs(z.mean(axis=0)) < 3 / np.sqrt(N_NULL))
+        assert np.all(np.abs(z.mean(axis=0)) < crit / np.sqrt(N_NULL))
 
 
 def test_power_against_a_known_effect_size():
     """One effect (size_spread) whose pattern beyond the parameters is delta sigma long: it is
     found (the one added first) at about P(N(delta, 1) >= 3), the screen's power."""
-    from scipy.stats import norm
-
     world = World(J8, _five(), sig_noise=0.3)
     rng = np.random.default_rng(5)
     for delta in (3.0, 4.0):
@@ -246,3 +262,19 @@ def test_two_effects_acting_together_are_both_added():
     runs = _simulate(world, 300, rng, np.zeros(2), s)
     both = np.mean([sorted(_added(r)) == ["adhesion", "size_spread"] for r in runs])
     assert both >= 0.9
+
+
+def test_an_effect_that_sets_what_an_added_one_sets_is_not_offered_after_it():
+    """``addable`` (diagnose: `not_applicable`): once cohesion_all (one k on both pairs) is in the
+    model, cohesion and adhesion (one pair each) are not screened again; the other candidates are."""
+    world = World(J8, _five(), sig_noise=0.05)
+    rng = np.random.default_rng(3)
+    y = world.data(rng, np.array([1.0, 0.5]), {"cohesion_all": _at(world, "cohesion_all", 8.0),
+                                               "size_spread": _at(world, "size_spread", 6.0)})
+    steps = world.build(y, rng, max_added=3)
+    assert [s["added"] for s in steps][:2] == ["cohesion_all", "size_spread"] or \
+        [s["added"] for s in steps][:2] == ["size_spread", "cohesion_all"]
+    for s in steps:
+        assert all(addable(s["model"], c) for c in s["candidates"])
+    after = [s for s in steps if "cohesion_all" in s["model"].effects]
+    assert after and all("cohesion" not in s["candidates"] and "adhesion" not in s["candidates"] for s in after)

@@ -124,18 +124,20 @@ def test_dem_hidden_cohesion_end_to_end(cohesion_out, capsys):
     assert (out / "model.html").exists() and (out / "model_versions.png").exists()
 
 
-def assert_cohesion_or_one_the_data_cannot_tell_from_it(d):
+def assert_found_or_one_the_data_cannot_tell_from_it(d, truth):
     """Since 2026-12-20 every applicable effect is a candidate: on two heaps and two plates
     jkr_cohesion and size_spread can have patterns nearly parallel to cohesion's (cosine 0.98-0.99
-    beyond the friction parameters). The effect added is then cohesion or one the verdict says the
-    data cannot tell from it, with cohesion among those; the refit of the one added fits."""
+    beyond the friction parameters), and since 2026-12-21 cohesion_all (one k on every contact) can
+    be parallel to either cohesion or adhesion. The effect added is then the truth or one the verdict
+    says the data cannot tell from it, with the truth among those; the refit of the one added fits.
+    Returns the truth's refit, if it was refitted."""
     group = d["cannot_tell_apart"] or [d["effects"][0]["name"]]
-    assert d["winner"] in group and "cohesion" in group and not d["undecided"]
-    if d["winner"] != "cohesion":
-        assert any(t.startswith("The data cannot tell") and "cohesion" in t for t in d["verdict"])
+    assert d["winner"] in group and truth in group and not d["undecided"]
+    if d["winner"] != truth:
+        assert any(t.startswith("The data cannot tell") and truth in t for t in d["verdict"])
     conf = next(c for c in d["confirmed"] if c["name"] == d["winner"])
     assert conf["chi2_per_dof"] <= 2 and conf["p_value"] >= 0.05
-    return next((c for c in d["confirmed"] if c["name"] == "cohesion"), None)
+    return next((c for c in d["confirmed"] if c["name"] == truth), None)
 
 
 def test_dem_hidden_cohesion_ten_readings_decide(cohesion_out, tmp_path, capsys):
@@ -151,7 +153,7 @@ def test_dem_hidden_cohesion_ten_readings_decide(cohesion_out, tmp_path, capsys)
     # two refitted, jkr_cohesion 0.21 (p 0.92) against size_spread 7.57, so jkr_cohesion was added
     # and the verdict names the three as ones the data cannot tell apart. With cohesion and adhesion
     # only (2026-12-20, afternoon): cohesion z 4.78, refit 0.67 (p 0.60)
-    conf = assert_cohesion_or_one_the_data_cannot_tell_from_it(d)
+    conf = assert_found_or_one_the_data_cannot_tell_from_it(d, "cohesion")
     # the truth in the posterior's 95 % interval when cohesion is refitted (measured 2026-12-20:
     # 9.2e3 .. 4.27e4, median 3.49e4), not in the linearised one (3.44e4 .. 4.41e4): the refit's
     # solution (soil-soil friction 0.39, k 3.93e4) lies on a valley where friction trades against
@@ -162,9 +164,15 @@ def test_dem_hidden_cohesion_ten_readings_decide(cohesion_out, tmp_path, capsys)
 
 
 def test_dem_hidden_adhesion_demo(tmp_path, capsys):
+    # measured 2026-12-21 with six candidates: adhesion z 17.50 ranked first, cohesion_all z 17.34
+    # (cosine 1.00 on two heaps and two plates: friction absorbs its heap part); both refitted,
+    # cohesion_all 1.37 (p 0.25, AIC 10.1, k at the top of its range) against adhesion 1.58 (p 0.20,
+    # AIC 11.4), so cohesion_all was added and the verdict says the data cannot tell the two apart
+    # (one more 300 g heap: z 1.38; about 5 for z 3). With five candidates: adhesion added.
     d = run_json(capsys, ["demo", "--out", str(tmp_path / "demo"), "--json"])
-    assert d["effects"][0]["name"] == "adhesion" and d["winner"] == "adhesion"
-    conf = d["confirmed"][0]
+    assert d["effects"][0]["name"] in ("adhesion", "cohesion_all")
+    conf = assert_found_or_one_the_data_cannot_tell_from_it(d, "adhesion")
+    assert conf is not None  # adhesion refitted
     assert conf["p_value"] >= 0.05 and conf["chi2_per_dof"] < d["chi2_per_dof"] / 5
     k = conf["posterior"]["soil_steel.cohesion"]
     assert k["low95"] <= 2.5e4 <= k["high95"]  # the truth, in the posterior's 95 % interval

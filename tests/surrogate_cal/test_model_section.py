@@ -54,9 +54,11 @@ def test_default_candidates_are_every_effect_that_applies():
     sec = model_section(raw)
     assert sec.candidates is None
     keep, skipped = applicable_candidates(raw, sec, [])
-    assert keep == effect_names() and skipped == {}  # all five apply to the paper's tests
+    assert keep == effect_names() and skipped == {}  # all six apply to the paper's tests
     keep, skipped = applicable_candidates(raw, sec, ["cohesion"])
-    assert "cohesion" not in keep and skipped == {"cohesion": "already in the model"}
+    assert "cohesion" not in keep and skipped == {
+        "cohesion": "already in the model",
+        "cohesion_all": "its settings soil_soil.cohesion are set by cohesion, which is in the model"}
     # a switch already set, a parameter already calibrated, an effect with nothing to act on
     typec = copy.deepcopy(raw)
     typec.setdefault("contact", {})["rolling"] = "type_c"

@@ -21,6 +21,9 @@ class Effect:
         the value that switches the effect off (the friction-only model's value)
     signature : in words, the pattern in the measurements that points to this effect
     switch_on : optional raw config -> None, any setting besides its parameters that it needs
+    ties : optional raw config -> {parameter name: [settings]}, for parameters that are not settings
+        themselves but set several together (a tied parameter, ``parameters.<name>.drives``); every
+        config that runs with such a parameter declares the tie (`with_ties`)
     """
 
     name: str
@@ -28,6 +31,7 @@ class Effect:
     parameters: Callable[[Mapping], dict[str, tuple[float, float, float]]]
     signature: str
     switch_on: Callable[[dict], None] | None = None
+    ties: Callable[[Mapping], dict[str, list[str]]] | None = None
     reference: str = ""
     tags: tuple[str, ...] = field(default=())
 
@@ -61,3 +65,33 @@ def particle_pairs(raw: Mapping) -> tuple[list[str], list[str]]:
         elif soil in mats:
             pw.append(name)
     return pp, pw
+
+
+def with_ties(raw: Mapping, effects) -> dict:
+    """A copy of ``raw`` in which the tied parameters of ``effects`` are declared under
+    ``parameters`` (range: the effect's default; ``drives``: its settings), so runs can set them. A
+    parameter the config already declares is kept as written."""
+    import copy
+
+    out = copy.deepcopy(dict(raw))
+    params = dict(out.get("parameters") or {})
+    for name in effects:
+        eff = get_effect(name)
+        if eff.ties is None:
+            continue
+        ranges = eff.parameters(raw)
+        for pname, targets in eff.ties(raw).items():
+            if pname in params or pname not in ranges:
+                continue
+            lo, hi, _ = ranges[pname]
+            params[pname] = {"low": lo, "high": hi, "drives": list(targets)}
+    if params:
+        out["parameters"] = params
+    return out
+
+
+def settings_of(raw: Mapping, effect: "Effect") -> dict[str, list[str]]:
+    """{parameter name: the settings it sets} of an effect in this config: a tied parameter's
+    settings, else the parameter itself."""
+    ties = effect.ties(raw) if effect.ties is not None else {}
+    return {p: list(ties.get(p, [p])) for p in effect.parameters(raw)}
