@@ -203,7 +203,11 @@ calibration:
       repose: {value: 27.0, std: 2.2, note: "NOT measured: engine at the printed optimum (pair swapped), fast preset, seeds 1-5"}
       sliding: {value: 15.6, std: 0.3, note: "NOT measured: engine at the printed optimum, fast preset, seeds 1-5"}
   search: {starts: 40, trials: 200, sampler: tpe, solutions: 5, seed: 0}   # sampler: tpe or cmaes
-  verify_seeds: [101, 102, 103]  # full DEM at the best solution, like the paper's Table 9
+  verify_seeds: [101, 102, 103]  # full DEM at the best solution, like the paper's Table 9: the first look
+  verification:                # noise-aware: a target is met when the DEM mean lies within band_sd x its std
+    band_sd: 2.0               # of it, decided by the mean's interval (error rate alpha each way); seeds
+    alpha: 0.05                # after verify_seeds are added (3, 5, 8, 12 runs) until it decides
+    max_seeds: 12
   surrogate: rsm2              # what `run` searches on (the paper's quadratic); --surrogate gp|pce
   surrogates:                  # what `compare` fits on the same runs
     rsm2: {kind: rsm2}
@@ -213,7 +217,8 @@ calibration:
     # factors (six here; every test runs with all six set), GP-guided batches of `workers` points
     initial: {kind: latin_hypercube, n: 12, seed: 3}
     max_points: 40
-    tolerance: 0.01            # verified relative error on every target
+    tolerance: 0.01            # floor of the verification band, relative to the target (the band is
+                               # max(band_sd x std, this x |target|): calibration.verification)
     surrogate: gp
     seed: 1                    # DEM seed of the sampled points (verification uses verify_seeds)
   validation:                  # held-out DEM runs per design for `compare` (not used by the fits)

@@ -10,9 +10,13 @@ six parameters set). Procedure:
    many starts); the next batch is x* plus ``batch - 1`` points of largest expected improvement
    of the chi-square (Monte Carlo over the surrogates' latent uncertainty, with a distance
    penalty so the batch spreads out), run in parallel;
-3. the DEM run at x* is the check: when every response is within ``tolerance`` (relative) of its
-   target, x* is verified with the replicate ``verify_seeds``; when their mean is within the
-   tolerance too, the calibration has converged; else the rounds go on until ``max_points``.
+3. the DEM run at x* is the check: when every response lies within its verification band
+   (surrogate_cal.chain.verification: band_sd x the target's std, at least ``tolerance`` x the
+   target) plus twice the run scatter the surrogate has learnt, x* is verified noise-aware: seeds
+   from ``verify_seeds`` on, added look by look until the mean's interval decides whether every
+   target is met, up to ``calibration.verification.max_seeds``. "Met" ends the calibration
+   (converged); "not met" or undecided at the cap, the verification runs join the data and the
+   rounds go on until ``max_points``.
 
 Every DEM run goes to the results store (a rerun resumes, reusing every run). The history of
 rounds (runs used, optimum, checked errors) is what `docs/performance.md` compares against the
@@ -33,6 +37,7 @@ from surrogate_cal.chain.calibration import surrogate_spec, target_for
 from surrogate_cal.design.doe import make_design, make_factors, to_actual
 from surrogate_cal.chain.pipeline import run_grid
 from surrogate_cal.chain.search import identifiability, slsqp_multistart
+from surrogate_cal.chain.verification import band, decision_text, verify_sequential
 from surrogate_cal.surrogates import make_surrogate
 from surrogate_cal.runs.sweep import Point
 from surrogate_cal.study import Study
@@ -105,6 +110,8 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
     k = len(factors)
     tg = {n: (t.value, t.std) for n, t in targets.items()}
     tol = ad.tolerance if tolerance is None else tolerance
+    vs = cal.verification if tol is None else cal.verification.model_copy(update={"tolerance": float(tol)})
+    bands = {n: band(v, sd, vs) for n, (v, sd) in tg.items()}
     budget = ad.max_points if max_points is None else max_points
     batch = ad.batch or workers or cal.workers or 2
     sname, sspec = surrogate_spec(cal, ad.surrogate)
@@ -125,6 +132,7 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
                           "fix: a smaller start design or a larger budget")
     Y = run(X, [ad.seed] * len(X), "adaptive start")
     runs = len(names) * len(X)
+    sampled = len(X)  # design points (the budget counts these; verification runs at x* join X as data)
     rounds, status, verified = [], "budget", None
     while True:
         ok = np.all(np.isfinite(Y), axis=1)
@@ -133,7 +141,7 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
         cands = slsqp_multistart({n: s.predict for n, s in sur.items()}, tg, k, starts=20, seed=len(rounds))
         x_star = min(cands, key=lambda c: c.misfit).coded
         ident = identifiability(cands, union)
-        room = budget - len(X)
+        room = budget - sampled
         if room <= 0:
             break
         B = next_batch(sur, tg, X[ok], x_star, min(batch, room), ad.candidates, seed=len(rounds))
@@ -141,35 +149,57 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
         X, Y = np.vstack([X, B]), np.vstack([Y, VB])
         runs += len(names) * len(B)
         check = {n: float((VB[0, j] - tg[n][0]) / tg[n][0]) for j, n in enumerate(names)}
-        info = {"round": len(rounds) + 1, "points": int(len(X)), "dem_runs": runs,
+        sampled += len(B)
+        info = {"round": len(rounds) + 1, "points": int(sampled), "dem_runs": runs,
                 "optimum": dict(zip(union, map(float, to_actual(x_star[None, :], factors)[0]))),
                 "predicted": {n: float(s.predict(x_star)[0]) for n, s in sur.items()},
-                "checked": {n: float(VB[0, j]) for j, n in enumerate(names)}, "checked_relative_error": check}
-        if all(np.isfinite(v) and abs(v) <= tol for v in check.values()):
-            V = run(np.repeat(x_star[None, :], len(cal.verify_seeds), 0), cal.verify_seeds, "verify")
-            runs += V.size
-            mean = np.nanmean(V, axis=0)
-            rel = {n: float((mean[j] - tg[n][0]) / tg[n][0]) for j, n in enumerate(names)}
-            info["verified"] = {n: float(mean[j]) for j, n in enumerate(names)}
+                "checked": {n: float(VB[0, j]) for j, n in enumerate(names)}, "checked_relative_error": check,
+                "checked_bands": {n: float(abs(VB[0, j] - tg[n][0]) / bands[n]) for j, n in enumerate(names)}}
+        near = all(np.isfinite(VB[0, j]) and abs(VB[0, j] - tg[n][0]) <= bands[n] + 2 * sur[n].noise_std()
+                   for j, n in enumerate(names))
+        if near:
+            got = {"X": [], "Y": []}
+
+            def run_at_x(seeds, _x=x_star, _got=got):
+                V = run(np.repeat(_x[None, :], len(seeds), 0), seeds, "verify")
+                _got["X"].append(np.repeat(_x[None, :], len(seeds), 0))
+                _got["Y"].append(V)
+                return {n: [None if not np.isfinite(x) else float(x) for x in V[:, j]] for j, n in enumerate(names)}
+
+            v = verify_sequential(run_at_x, tg, vs, cal.verify_seeds)
+            runs += sum(y.size for y in got["Y"])
+            X, Y = np.vstack([X] + got["X"]), np.vstack([Y] + got["Y"])  # the verification runs are data too
+            rel = {n: float((v["targets"][n]["mean"] - tg[n][0]) / tg[n][0]) for n in names}
+            info["verified"] = {n: v["targets"][n]["mean"] for n in names}
             info["verified_relative_error"] = rel
+            info["verification"] = {"decision": v["decision"], "seeds": v["seeds"], "looks": v["looks"],
+                                    "capped": v["capped"], "confidence": v["confidence"], "targets": v["targets"]}
             info["dem_runs"] = runs
-            if all(abs(v) <= tol for v in rel.values()):
+            if v["decision"] == "met":
                 status = "converged"
-                verified = {"parameters": info["optimum"], "seeds": list(cal.verify_seeds),
-                            "values": {n: V[:, j].tolist() for j, n in enumerate(names)},
-                            "simulated_mean": info["verified"], "relative_error": rel}
+                verified = {"parameters": info["optimum"], "seeds": list(v["seeds"]),
+                            "values": {n: v["values"][n] for n in names},
+                            "simulated_mean": info["verified"], "relative_error": rel,
+                            "decision": v["decision"], "targets": v["targets"], "confidence": v["confidence"]}
                 rounds.append(info)
                 break
         rounds.append(info)
+    verified_v = ({"decision": "met", "seeds": verified["seeds"], "targets": verified["targets"], "capped": False}
+                  if verified else None)
     best = rounds[-1]["optimum"] if rounds else dict(zip(union, map(float, to_actual(x_star[None, :], factors)[0])))
-    return {"status": status, "tolerance": tol, "surrogate": sname, "designs": names, "factors": union,
+    return {"status": status, "tolerance": vs.tolerance, "bands": bands, "verification_settings": vs.model_dump(),
+            "surrogate": sname, "designs": names, "factors": union,
             "targets": {n: {"value": t.value, "std": t.std} for n, t in targets.items()},
-            "points": int(len(X)), "dem_runs": runs, "rounds": rounds, "parameters": best, "verified": verified,
+            "points": int(sampled), "dem_runs": runs, "rounds": rounds, "parameters": best, "verified": verified,
             "identifiability": ident,
             "wall_seconds": time.perf_counter() - t0,
-            "message": ("converged: every verified relative error within the tolerance" if status == "converged" else
-                        f"stopped at the budget of {budget} points without a verified error within {tol:.1%}; "
-                        "the DEM's run-to-run scatter may exceed the tolerance (see the rounds' checked errors)")}
+            "message": (f"converged: every target met within its band ({decision_text(verified_v)})"
+                        if status == "converged" else
+                        f"stopped at the budget of {budget} points without a solution verified to meet every target "
+                        f"(bands: {', '.join(f'{n} +- {b:.3g}' for n, b in bands.items())}); see the rounds' "
+                        "verifications: 'not met' says the optimum misses, undecided at the cap that the run scatter "
+                        "needs more seeds (calibration.verification.max_seeds) or the band is narrower than the "
+                        "target's own uncertainty allows")}
 
 
 def write_adaptive_report(out, res: dict, provenance: dict) -> Path:
@@ -187,20 +217,27 @@ def write_adaptive_report(out, res: dict, provenance: dict) -> Path:
     fig, ax = plt.subplots(figsize=(6, 3.8), dpi=110)
     for n in res["designs"]:
         xs = [r["dem_runs"] for r in res["rounds"]]
-        ax.plot(xs, [100 * abs(r["checked_relative_error"][n]) for r in res["rounds"]], "o-", label=f"{n} (one run at x*)")
-        v = [(r["dem_runs"], 100 * abs(r["verified_relative_error"][n])) for r in res["rounds"] if "verified_relative_error" in r]
-        if v:
-            ax.plot(*zip(*v), "k*", ms=10)
-    ax.axhline(100 * res["tolerance"], color="r", ls="--", lw=1, label="tolerance")
+        line = ax.plot(xs, [(r["checked"][n] - res["targets"][n]["value"]) / res["bands"][n] for r in res["rounds"]],
+                       "o-", label=f"{n} (one run at x*)")[0]
+        for r in res["rounds"]:
+            t = (r.get("verification") or {}).get("targets", {}).get(n)
+            if t and np.isfinite(t["low"]):  # the verified mean and its interval, in bands
+                m = (t["mean"] - t["target"]) / t["band"]
+                lo, hi = (t["low"] - t["target"]) / t["band"], (t["high"] - t["target"]) / t["band"]
+                ax.errorbar([r["dem_runs"]], [m], yerr=[[m - lo], [hi - m]], fmt="*", ms=10, capsize=3,
+                            color=line.get_color())
+    for y in (-1.0, 1.0):
+        ax.axhline(y, color="r", ls="--", lw=1, label="the band (met inside)" if y > 0 else None)
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_ylabel("(DEM - target) / band at the optimum\n(stars: verified mean and interval)")
     ax.set_xlabel("DEM runs used")
-    ax.set_ylabel("|relative error| at the optimum (%)")
-    ax.set_yscale("log")
     ax.legend(fontsize=7)
     png = save_png(fig, out / "adaptive.png")
     pct = lambda d: {k: 100 * v for k, v in (d or {}).items()}  # noqa: E731 - relative errors in %
     rounds = pd.DataFrame([{"round": r["round"], "DEM runs": r["dem_runs"], "optimum": named_values(r["optimum"]),
                             "checked error (%)": named_values(pct(r["checked_relative_error"]), "{:+.2f}"),
-                            "verified error (%)": named_values(pct(r.get("verified_relative_error")), "{:+.2f}")}
+                            "verified error (%)": named_values(pct(r.get("verified_relative_error")), "{:+.2f}"),
+                            "verification": decision_text(r["verification"]) if r.get("verification") else ""}
                            for r in res["rounds"]]).set_index("round")
     ident = pd.DataFrame(res["identifiability"]).T
     ident.index.name = "parameter"

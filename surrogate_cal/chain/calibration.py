@@ -30,6 +30,8 @@ from core.validation import Bool, Int, Model, Real, validate_model
 
 from surrogate_cal.design.doe import Design, make_design, make_factors
 from surrogate_cal.runs.sweep import Point
+from surrogate_cal.chain.verification import VerificationSettings
+from surrogate_cal.chain.multi_fidelity import MultiFidelitySettings
 
 
 class DesignSpec(Model):
@@ -70,7 +72,8 @@ class AdaptiveSettings(Model):
                                     description="space-filling start design over the union of the designs' factors")
     batch: Optional[Int] = Field(None, ge=1, description="DEM points per round (null = the worker count)")
     max_points: Int = Field(40, ge=2, description="budget of design points (each runs every test)")
-    tolerance: Real = Field(0.01, gt=0, description="stop when every verified relative error is at most this")
+    tolerance: Optional[Real] = Field(None, ge=0, description="relative floor of the verification band (band = max("
+                                      "band_sd x std, tolerance x |target|)); null = calibration.verification.tolerance")
     surrogate: str = Field("gp", description="surrogate name or kind that guides the sampling")
     seed: Int = Field(1, ge=0, description="DEM seed of the sampled points")
     candidates: Int = Field(4096, ge=64, description="Sobol candidates scored per round")
@@ -96,7 +99,14 @@ class CalibrationConfig(Model):
         description="surrogates `compare` fits: name -> {kind, settings}")
     validation: Optional[ValidationSpec] = Field(None, description="held-out DEM runs per design for `compare`")
     adaptive: AdaptiveSettings = Field(default_factory=AdaptiveSettings, description="`adaptive` settings")
-    verify_seeds: list[int] = Field([101, 102, 103], min_length=1, description="seeds of the DEM verification")
+    multi_fidelity: MultiFidelitySettings = Field(default_factory=MultiFidelitySettings,
+                                                  description="`multi-fidelity` settings: the cheap preset and the "
+                                                  "full-fidelity runs per design")
+    verify_seeds: list[int] = Field([101, 102, 103], min_length=1, description="seeds of the DEM verification "
+                                    "(its first look; more follow from the largest, as `verification` asks)")
+    verification: VerificationSettings = Field(default_factory=VerificationSettings,
+                                               description="how a solution is verified: the band around each "
+                                               "target, the error rate, the seeds per look and their cap")
 
 
 def calibration_config(raw: dict) -> CalibrationConfig:

@@ -163,7 +163,8 @@ def compare_stage(study: Study, workers: int | None = None, progress=None,
                     res["targets"] = {name: {"value": target.value, "std": target.std, "note": target.note}}
                     (v,) = verify_stage(study, {name: res}, workers=workers, progress=progress)[name]
                     row["verification"] = {k: v[k] for k in ("seeds", "values", "simulated_mean", "simulated_sd",
-                                                             "target", "relative_error")}
+                                                             "interval", "band", "decision", "target",
+                                                             "relative_error")}
             rows.append(row)
     return {"preset": chosen_preset, "rows": rows, "designs": designs,
             "sweep": {k: sweep[k] for k in ("total", "done", "cached", "failed", "ran")}}

@@ -235,28 +235,50 @@ def run_grid_censored(study: Study, points, shape, workers=None, progress=None, 
 def verify_stage(study: Study, search: dict, seeds=None, top: int = 1, workers: int | None = None,
                  progress=None) -> dict:
     """Full DEM at the best ``top`` solution(s) of each search result, every test the result
-    calibrated, with replicate ``seeds`` (runs go to the store, so a rerun is free); simulated vs
-    target with the relative error (paper Table 9). One row per solution and response."""
+    calibrated (runs go to the store, so a rerun is free): simulated vs target (paper Table 9),
+    noise-aware (surrogate_cal.chain.verification): seeds from ``verify_seeds`` on are added look
+    by look until the mean's interval decides whether every target is met within its band, up to
+    ``calibration.verification.max_seeds``; explicit ``seeds``: those, one look. One row per
+    solution and response, with the seeds used, the interval, the band and the decision."""
+    from surrogate_cal.chain.verification import verify_sequential
     from surrogate_cal.runs.sweep import Point
 
-    seeds = tuple(study.calibration.verify_seeds) if seeds is None else tuple(seeds)
+    cal = study.calibration
+    fixed = seeds is not None
+    seeds = tuple(cal.verify_seeds) if seeds is None else tuple(seeds)
     table = {}
     for name, res in search.items():
         rows = []
         for sol in res["solutions"][:top]:
-            for resp, experiment in res["responses"].items():
-                pts = [Point.make(experiment, sol["parameters"], s) for s in seeds]
-                vals, summ = run_values(study, pts, workers, progress, f"verify {name}")
-                vals = np.array([v for v in vals if v is not None], float)
-                mean = float(vals.mean()) if vals.size else float("nan")
-                sd = float(vals.std(ddof=1)) if vals.size > 1 else float("nan")
-                target = res["targets"][resp]["value"]
+            responses = dict(res["responses"])
+            failed = {r: 0 for r in responses}
+
+            def run(new_seeds, _sol=sol, _responses=responses, _failed=failed):
+                pts = [Point.make(exp, _sol["parameters"], s) for exp in _responses.values() for s in new_seeds]
+                vals, _ = run_values(study, pts, workers, progress, f"verify {name}")
+                out = {}
+                for i, resp in enumerate(_responses):
+                    got = vals[i * len(new_seeds):(i + 1) * len(new_seeds)]
+                    _failed[resp] += sum(v is None for v in got)
+                    out[resp] = got
+                return out
+
+            targets = {r: (res["targets"][r]["value"], res["targets"][r]["std"]) for r in responses}
+            v = verify_sequential(run, targets, cal.verification, seeds, fixed=fixed)
+            for resp, experiment in responses.items():
+                t = v["targets"][resp]
+                target = t["target"]
                 rows.append({"rank": sol["rank"], "response": resp, "experiment": experiment,
-                             "parameters": sol["parameters"], "seeds": list(seeds),
-                             "values": vals.tolist(), "simulated_mean": mean, "simulated_sd": sd,
+                             "parameters": sol["parameters"], "seeds": list(v["seeds"]),
+                             "values": [x for x in v["values"][resp] if x is not None],
+                             "simulated_mean": t["mean"], "simulated_sd": t["sd"],
+                             "interval": [t["low"], t["high"]], "confidence": v["confidence"],
+                             "band": [t["band_low"], t["band_high"]], "decision": t["decision"],
+                             "verdict": v["decision"], "capped": v["capped"], "looks": v["looks"],
                              "surrogate_predicted": sol["predictions"][resp], "target": target,
-                             "relative_error": (mean - target) / target if target else float("nan"),
-                             "failed": summ.failed})
+                             "target_std": t["target_std"],
+                             "relative_error": (t["mean"] - target) / target if target else float("nan"),
+                             "failed": failed[resp]})
         table[name] = rows
     return table
 
@@ -317,7 +339,9 @@ def run_pipeline(study: Study, workers: int | None = None, verify_seeds=None, st
                 continue
             chosen.update(r["parameters"])
             targets[r["response"]] = {"measured": r["target"], "verified": r["simulated_mean"],
-                                      "verified_sd": r["simulated_sd"], "relative_error": r["relative_error"]}
+                                      "verified_sd": r["simulated_sd"], "interval": r["interval"],
+                                      "band": r["band"], "decision": r["decision"], "seeds": len(r["seeds"]),
+                                      "relative_error": r["relative_error"]}
     summary = {
         "preset": study.chosen_preset,
         "config": study.raw.get("_source"),

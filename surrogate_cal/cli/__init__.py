@@ -17,7 +17,7 @@ import sys
 
 from surrogate_cal import __version__
 from surrogate_cal.cli.engine import cmd_bench, cmd_experiment, cmd_simulate
-from surrogate_cal.cli.chain import cmd_adaptive, cmd_compare, cmd_run, cmd_stage, cmd_sweep
+from surrogate_cal.cli.chain import cmd_adaptive, cmd_compare, cmd_multi_fidelity, cmd_run, cmd_stage, cmd_sweep
 from surrogate_cal.cli.loop import DEMO_CONFIG, DEMO_DATA, cmd_demo, cmd_diagnose, cmd_synth, cmd_validate
 
 
@@ -103,15 +103,29 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_compare)
 
     a = sub.add_parser("adaptive", help="joint calibration of every target with adaptive DEM sampling "
-                                        "(GP-guided batches) until the verified error is within a tolerance")
+                                        "(GP-guided batches) until a solution is verified to meet every target within its band")
     a.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
     a.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
     a.add_argument("--out", default="out/calibration", help="output folder (store shared with run/sweep)")
     a.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
     a.add_argument("--max-points", type=int, default=None, help="budget of points (default: calibration.adaptive.max_points)")
-    a.add_argument("--tolerance", type=float, default=None, help="relative error to reach (default: calibration.adaptive.tolerance)")
+    a.add_argument("--tolerance", type=float, default=None, help="relative floor of the verification band (default: calibration.adaptive.tolerance, else "
+                   "calibration.verification.tolerance)")
     a.add_argument("--json", action="store_true", help="print one JSON object")
     a.set_defaults(func=cmd_adaptive)
+
+    m = sub.add_parser("multi-fidelity", help="calibrate at the study's preset from every design point at a cheap "
+                                              "preset and a nested few at the full one (two-level co-kriging)")
+    m.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
+    m.add_argument("--preset", default=None, help="the high fidelity (default: the config's default_preset)")
+    m.add_argument("--low", default=None, help="the low-fidelity preset (default: calibration.multi_fidelity.low)")
+    m.add_argument("--high-points", type=int, default=None,
+                   help="design points re-run at the high preset (default: calibration.multi_fidelity.high_points)")
+    m.add_argument("--out", default="out/multi_fidelity", help="output folder (store, multi_fidelity.html)")
+    m.add_argument("--store", default=None, help="results store file (default: the output folder's)")
+    m.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    m.add_argument("--json", action="store_true", help="print one JSON object")
+    m.set_defaults(func=cmd_multi_fidelity)
 
     d = sub.add_parser("diagnose", help="compare the calibrated model with measurements, show where it fails, "
                                         "rank the effects that could be missing")

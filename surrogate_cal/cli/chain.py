@@ -52,7 +52,8 @@ def cmd_run(args) -> int:
         print(f"calibration ({res['preset']} preset): report {res['report']}")
         for name, t in res["targets"].items():
             print(f"  {name}: measured {t['measured']:.2f}, verified {t['verified']:.2f} "
-                  f"({100 * t['relative_error']:+.1f} %)")
+                  f"[{t['interval'][0]:.2f}, {t['interval'][1]:.2f}] ({t['decision']} within "
+                  f"{t['band'][0]:.2f} .. {t['band'][1]:.2f}, {t['seeds']} seeds; {100 * t['relative_error']:+.1f} %)")
         for k, v in res["parameters"].items():
             print(f"  {k} = {v:.4g}")
     return 0
@@ -86,8 +87,10 @@ def cmd_stage(args) -> int:
             print(f"  {name} solution {sol['rank']}: {pars} -> {pred}")
     for name, rows in out.get("verification", {}).items():
         for r in rows:
-            print(f"  {name} verified {r['response']}: {r['simulated_mean']:.2f} vs {r['target']:g} "
-                  f"({100 * r['relative_error']:+.1f} %)")
+            print(f"  {name} verified {r['response']}: {r['simulated_mean']:.2f} "
+                  f"[{r['interval'][0]:.2f}, {r['interval'][1]:.2f}] vs {r['target']:g} "
+                  f"(band {r['band'][0]:.2f} .. {r['band'][1]:.2f}; {r['decision']}, {len(r['seeds'])} seeds; "
+                  f"{100 * r['relative_error']:+.1f} %)")
     return 0
 
 
@@ -139,4 +142,33 @@ def cmd_adaptive(args) -> int:
     print(f"  {res['dem_runs']} DEM runs, {res['points']} points; report {report}")
     for k, v in res["parameters"].items():
         print(f"  {k} = {v:.4g}")
+    return 0
+
+
+def cmd_multi_fidelity(args) -> int:
+    from dem.versions import software_versions
+    from surrogate_cal.chain.multi_fidelity import multi_fidelity_stage, write_multi_fidelity_report
+
+    study = study_of(args)
+    if args.low:  # the command line's low preset, validated with the section
+        study.raw.setdefault("calibration", {}).setdefault("multi_fidelity", {})["low"] = args.low
+        study = type(study)(study.raw, study.preset, study.out, study.store_at)
+    with progress_bars() as prog:
+        res = multi_fidelity_stage(study, workers=args.workers, progress=sweep_bars(prog),
+                                   high_points=args.high_points)
+    prov = {"config": study.raw.get("_source"), "preset": study.chosen_preset,
+            "multi_fidelity": study.calibration.multi_fidelity.model_dump(), "versions": software_versions()}
+    study.out.mkdir(parents=True, exist_ok=True)
+    report = write_multi_fidelity_report(study.out, res, prov)
+    if args.json:
+        print(json.dumps({**res, "report": str(report)}, default=float))
+        return 0
+    print(f"multi-fidelity ({res['high_preset']} from {res['low_preset']}): {res['dem_runs']['low']} low, "
+          f"{res['dem_runs']['high']} high DEM runs; report {report}")
+    for name, d in res["designs"].items():
+        v = "; ".join(f"{r['response']} {r['simulated_mean']:.3g} vs {r['target']:g}: {r['decision']}"
+                      for r in d["verification"])
+        print(f"  {name}: rho {d['rho']}, verified {v}")
+        for k in d["factors"]:
+            print(f"    {k} = {d['multi_fidelity_optimum'][k]:.4g} (low only {d['low_only_optimum'][k]:.4g})")
     return 0

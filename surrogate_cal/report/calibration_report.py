@@ -94,12 +94,24 @@ def _search_section(name: str, s: dict | None, vrows: list | None, out: Path, su
         parts.append(f"<h3>Can the data decide?</h3>{_table(ident)}")
     if vrows:
         v = pd.DataFrame([{"rank": r["rank"], "response": r["response"], "simulated_mean": r["simulated_mean"],
-                           "simulated_sd": r["simulated_sd"], "target": r["target"],
-                           "relative_error_%": 100 * r["relative_error"], "seeds": r["seeds"]} for r in vrows]
-                         ).set_index("rank")
+                           "simulated_sd": r["simulated_sd"],
+                           "interval": _interval(r.get("interval")), "target": r["target"],
+                           "band": _interval(r.get("band")), "decision": r.get("decision", ""),
+                           "relative_error_%": 100 * r["relative_error"], "n_seeds": len(r["seeds"]),
+                           "seeds": r["seeds"]} for r in vrows]).set_index("rank")
         v.to_csv(out / f"verification_{name}.csv")
-        parts.append(f"<h3>Verification by full DEM</h3>{_table(v)}")
+        conf = next((r["confidence"] for r in vrows if r.get("confidence") is not None), None)
+        words = [f"solution {r['rank']}: {r['verdict']}" + (" (at the cap of seeds: undecided)" if r.get("capped") else "")
+                 for r in {r["rank"]: r for r in vrows}.values() if r.get("verdict")]
+        note = (f"<p>Each target is met when the DEM mean lies in its band (target ± band_sd x its std); the "
+                f"interval is the mean's one-sided {100 * conf:.2f} % bounds, seeds added until it decides "
+                f"({html.escape('; '.join(words))}).</p>") if conf is not None else ""
+        parts.append(f"<h3>Verification by full DEM</h3>{note}{_table(v)}")
     return parts
+
+
+def _interval(pair) -> str:
+    return "" if not pair else f"[{pair[0]:.4g}, {pair[1]:.4g}]"
 
 
 def write_report(out: Path, fits: dict, search: dict, verify: dict, provenance: dict) -> Path:

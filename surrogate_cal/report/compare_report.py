@@ -155,6 +155,8 @@ def write_compare_report(out: Path, result: dict, provenance: dict) -> Path:
                         "predicted": r["optimum"]["predicted"],
                         "verified": r.get("verification", {}).get("simulated_mean", np.nan),
                         "verified_sd": r.get("verification", {}).get("simulated_sd", np.nan),
+                        "seeds": len(r.get("verification", {}).get("seeds", [])),
+                        "decision": r.get("verification", {}).get("decision", ""),
                         "error_%": 100 * r.get("verification", {}).get("relative_error", np.nan),
                         "warnings": "; ".join(r["optimum"]["warnings"])})
     if opt:

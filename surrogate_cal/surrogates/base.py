@@ -12,6 +12,9 @@ design region), to a response. Every kind implements:
   inputs), as ``{"first": array(k), "total": array(k)}`` when the surrogate has them in closed
   form, else None (`surrogate_cal.surrogates.sensitivity.sobol_indices` estimates them by sampling).
 
+A kind with ``levels = 2`` (`multi_fidelity`) learns from runs of two fidelities and is fitted by its
+own ``fit_levels``; the single-level stages (``run``, ``compare``, the loop) refuse it by name.
+
 Kinds register with `register_surrogate`; a config chooses one by ``kind`` with its own
 validated settings: ``{"kind": "gp", "nu": 2.5}``. `make_surrogate` builds one from such a spec.
 Adding a kind is one module with a class and the decorator, imported in ``__init__``.
@@ -31,6 +34,7 @@ _REGISTRY: dict[str, type["Surrogate"]] = {}
 
 class Surrogate:
     kind: ClassVar[str] = ""
+    levels: ClassVar[int] = 1  # fidelity levels its fit takes (2: `multi_fidelity`, fitted by fit_levels)
 
     class Settings(Model):
         pass

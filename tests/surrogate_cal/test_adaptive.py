@@ -1,5 +1,5 @@
-"""Adaptive sampling on the analytic test (known truth): converges within the tolerance with fewer
-runs than the 20-run central composite design, resumes from the store, and its expected
+"""Adaptive sampling on the analytic test (known truth): converges (a solution verified, noise-aware,
+to meet the target within its band) with fewer runs than the 20-run central composite design, resumes from the store, and its expected
 improvement points towards the target set."""
 
 import json
@@ -27,8 +27,10 @@ def adaptive_toy():
 def test_adaptive_converges_with_fewer_runs_and_resumes(tmp_path):
     raw, static_truth = adaptive_toy()
     res = adaptive_stage(Study(raw, None, tmp_path), workers=1)
-    assert res["status"] == "converged"
-    assert abs(res["verified"]["relative_error"]["toy"]) <= 0.01
+    assert res["status"] == "converged" and res["verified"]["decision"] == "met"
+    t = res["verified"]["targets"]["toy"]  # the verified mean's interval inside the band (2 x the target's std)
+    assert t["band_low"] <= t["low"] <= t["mean"] <= t["high"] <= t["band_high"] and t["band"] == pytest.approx(0.4)
+    assert len(res["verified"]["seeds"]) == t["n"] >= 3
     assert res["dem_runs"] < 20 + 3  # the CCD's 20 runs plus its 3 verification runs
     assert res["parameters"]["soil_soil.static_friction"] == pytest.approx(static_truth, abs=0.06)
     assert res["identifiability"]["soil_soil.static_friction"]["identified"]
@@ -39,6 +41,7 @@ def test_adaptive_converges_with_fewer_runs_and_resumes(tmp_path):
 
 def test_budget_stop_says_so(tmp_path):
     raw, _ = adaptive_toy()
+    raw["calibration"]["targets"]["paper"]["toy"]["std"] = 1e-4  # a band (2e-4) far below the runs' scatter (0.2)
     res = adaptive_stage(Study(raw, None, tmp_path), workers=1, max_points=9, tolerance=1e-6)
     assert res["status"] == "budget" and res["points"] == 9 and "budget" in res["message"]
 

@@ -8,8 +8,9 @@ from scipy.stats import qmc
 
 from core.errors import ConfigError
 from surrogate_cal.surrogates import make_surrogate, surrogate_kinds
+from surrogate_cal.surrogates.base import _REGISTRY
 
-KINDS = surrogate_kinds()
+KINDS = [k for k in surrogate_kinds() if _REGISTRY[k].levels == 1]  # two-level kinds: test_multi_fidelity.py
 
 
 def smooth(X):

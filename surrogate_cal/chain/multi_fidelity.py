@@ -1,0 +1,204 @@
+"""Calibration at a full fidelity for about the price of a cheap one (``surrogate-cal multi-fidelity``).
+
+The study's preset (e.g. ``paper``) is the high fidelity, ``calibration.multi_fidelity.low`` (e.g.
+``fast``) the low one. Per design with a target at the high preset:
+
+1. every design point at the low preset (the design the chain would run, at the cheap fidelity);
+2. a nested subset of ``high_points`` of those points at the high preset, chosen space-filling
+   (the design point nearest the centre first, then each next point the one farthest from those
+   chosen: greedy maximin in coded units), each with the design point's own seed;
+3. a two-level co-kriging surrogate (`surrogate_cal.surrogates.multi_fidelity`:
+   y_hi = rho y_lo + delta) per response, and the low level alone;
+4. the search (as `run`'s) on the multi-fidelity surrogate against the high preset's targets, and
+   on the low level alone against the same targets: what a calibration of the cheap model to
+   the same measurements would give. Their difference per parameter is the **correction** of the
+   fidelity gap, reported with the fitted rho and delta's size at the optimum;
+5. the multi-fidelity optimum verified by full DEM at the high preset, noise-aware
+   (surrogate_cal.chain.verification).
+
+Every run goes to the study's store (one store for both presets: the preset is part of each run's
+config hash), so a rerun resumes. The report is ``multi_fidelity.html`` + ``multi_fidelity.json``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from typing import Any, Optional
+
+import numpy as np
+from pydantic import Field
+
+from core.errors import ConfigError
+from core.validation import Int, Model
+
+from surrogate_cal.study import Study
+
+
+class MultiFidelitySettings(Model):
+    """``calibration.multi_fidelity``: the cheap preset and how many full-fidelity runs per design."""
+
+    low: str = Field("fast", description="the low-fidelity preset (every design point runs at it)")
+    high_points: Optional[Int] = Field(None, ge=3, description="design points re-run at the study's (high) preset; "
+                                                              "null = a quarter of the design's points, at least 4")
+    surrogate: dict[str, Any] = Field(default_factory=lambda: {"kind": "multi_fidelity"},
+                                      description="the two-level surrogate spec (kind multi_fidelity and its settings)")
+
+
+def nested_subset(X: np.ndarray, n: int) -> list[int]:
+    """Indices of n rows of the coded design X chosen space-filling: nearest the centre first,
+    then repeatedly the row farthest from those chosen (ties: the first); duplicates (replicates)
+    are skipped while distinct rows remain."""
+    X = np.asarray(X, float)
+    _, first = np.unique(np.round(X, 9), axis=0, return_index=True)
+    distinct = sorted(first.tolist())
+    n = min(n, len(distinct))
+    chosen = [min(distinct, key=lambda i: float(np.sum(X[i] ** 2)))]
+    while len(chosen) < n:
+        d = np.min(((X[distinct][:, None, :] - X[chosen][None, :, :]) ** 2).sum(-1), axis=1)
+        chosen.append(distinct[int(np.argmax(d))])
+    return chosen
+
+
+def multi_fidelity_stage(study: Study, workers: int | None = None, progress=None,
+                         high_points: int | None = None) -> dict:
+    """Run the multi-fidelity calibration (module docstring); returns per design its runs at each
+    level, rho, the two optima, the correction and the verification."""
+    from surrogate_cal.chain.calibration import design_points, target_for
+    from surrogate_cal.chain.pipeline import run_values, search_problem, verify_stage
+    from surrogate_cal.design.doe import to_coded
+    from surrogate_cal.runs.sweep import Point
+    from surrogate_cal.surrogates import make_surrogate
+
+    cal = study.calibration
+    mf = cal.multi_fidelity
+    high = study.chosen_preset
+    presets = study.raw.get("presets") or {}
+    if mf.low not in presets:
+        raise ConfigError(f"calibration.multi_fidelity.low: {mf.low!r} is not a preset; allowed: "
+                          f"{', '.join(presets) or '(none)'}; fix: name the cheap preset")
+    if mf.low == high:
+        raise ConfigError(f"calibration.multi_fidelity.low: {mf.low!r} is also the study's preset; allowed: a cheaper "
+                          "preset than --preset; fix: run with --preset at the full fidelity (e.g. paper)")
+    low_study = replace(study, preset=mf.low, store_at=study.store_path)
+    sspec = dict(mf.surrogate)
+    if sspec.get("kind") != "multi_fidelity":
+        raise ConfigError(f"calibration.multi_fidelity.surrogate.kind: {sspec.get('kind')!r}; allowed: "
+                          "multi_fidelity; fix: set kind: multi_fidelity (and its settings)")
+    cfg = cal.search.model_dump()
+    t0 = time.perf_counter()
+    designs, search, fits = {}, {}, {}
+    for name, spec in study.designs.items():
+        target = target_for(cal, high, name)
+        if target is None:
+            continue
+        design, points = design_points(study.raw, spec)
+        X = to_coded(np.array([[p.param_dict[f] for f in spec.factors] for p in points], float), design.factors)
+        y_lo, s_lo = run_values(low_study, points, workers, progress, f"{name} low ({mf.low})")
+        n_hi = high_points or mf.high_points or max(4, int(np.ceil(len(points) / 4)))
+        pick = nested_subset(X, n_hi)
+        hi_pts = [Point.make(spec.experiment, points[i].param_dict, points[i].seed) for i in pick]
+        y_hi, s_hi = run_values(study, hi_pts, workers, progress, f"{name} high ({high})")
+        lo_ok = [i for i, v in enumerate(y_lo) if v is not None]
+        hi_ok = [k for k, v in enumerate(y_hi) if v is not None]
+        if len(hi_ok) < 3 or len(lo_ok) < len(spec.factors) + 2:
+            raise ConfigError(f"multi-fidelity {name}: {len(lo_ok)} low and {len(hi_ok)} high runs succeeded; "
+                              "too few to fit; fix: see the failed runs in the store")
+        sur = make_surrogate(sspec, "calibration.multi_fidelity.surrogate").fit_levels(
+            X[lo_ok], np.array([y_lo[i] for i in lo_ok]), X[[pick[k] for k in hi_ok]],
+            np.array([y_hi[k] for k in hi_ok]), spec.factors)
+        low = sur.low_model()
+        sd_of = (lambda s: (lambda Xc: s.predict(Xc, return_std=True)[1]))
+        both = {}
+        for level, model in (("multi_fidelity", sur), ("low_only", low)):
+            both[level] = search_problem({name: model.predict}, {name: sd_of(model)}, {name: target},
+                                         list(design.factors), cfg, study.out, f"mf-{name}-{high}-{level}")
+        best, cheap = both["multi_fidelity"]["solutions"][0], both["low_only"]["solutions"][0]
+        x_best = np.array([[best["coded"][f] for f in spec.factors]])
+        correction = {p: best["parameters"][p] - cheap["parameters"][p] for p in spec.factors}
+        res = dict(both["multi_fidelity"])
+        res["responses"] = {name: spec.experiment}
+        res["targets"] = {name: {"value": target.value, "std": target.std, "note": target.note}}
+        for sol in res["solutions"]:
+            sol["predicted"] = sol["predictions"][name]
+        search[name] = res
+        fits[name] = sur
+        designs[name] = {
+            "experiment": spec.experiment, "factors": list(spec.factors), "low_preset": mf.low, "high_preset": high,
+            "low_runs": len(points), "low_failed": s_lo.failed, "high_runs": len(hi_pts), "high_failed": s_hi.failed,
+            "high_points": [points[i].param_dict for i in pick],
+            "rho": sur.describe().get("fitted_rho"), "surrogate": sur.describe(),
+            "multi_fidelity_optimum": best["parameters"], "low_only_optimum": cheap["parameters"],
+            "correction": correction,
+            "correction_relative": {p: correction[p] / (f.high - f.low) for p, f in zip(spec.factors, design.factors)},
+            "response_correction_at_optimum": float(sur.correction(x_best)[0]),
+            "predicted_high_at_optimum": float(sur.predict(x_best)[0]),
+            "predicted_low_at_optimum": float(low.predict(x_best)[0]),
+            "identifiability": res["identifiability"], "low_only_identifiability": both["low_only"]["identifiability"],
+        }
+    if not designs:
+        raise ConfigError(f"calibration.targets.{high}: no design has a target at the high preset {high!r}; "
+                          "fix: give the designs targets for it")
+    verify = verify_stage(study, search, workers=workers, progress=progress)
+    for name, rows in verify.items():
+        designs[name]["verification"] = rows
+        designs[name]["high_runs_total"] = designs[name]["high_runs"] + len(rows[0]["seeds"])
+    return {"high_preset": high, "low_preset": mf.low, "designs": designs,
+            "dem_runs": {"low": sum(d["low_runs"] for d in designs.values()),
+                         "high": sum(d["high_runs_total"] for d in designs.values())},
+            "wall_seconds": time.perf_counter() - t0}
+
+
+def _rho_text(rho) -> str:
+    if isinstance(rho, dict):  # rho: linear
+        return f"{rho['rho0']:.4g} + [{', '.join(f'{v:.3g}' for v in rho['rho1'])}] . x"
+    return "n/a" if rho is None else f"{rho:.4g}"
+
+
+def write_multi_fidelity_report(out, res: dict, provenance: dict):
+    """multi_fidelity.html + .json + one PNG per design: the two optima per parameter, coded."""
+    import json
+    from pathlib import Path
+
+    import pandas as pd
+
+    from core.figures import pyplot, save_png
+    from surrogate_cal.report.html_parts import esc, named_values, page_head, provenance_section, table
+
+    out = Path(out)
+    plt = pyplot()
+    parts = [f"<h1>Multi-fidelity calibration: {esc(res['high_preset'])} from {esc(res['low_preset'])}</h1>",
+             f"<p>DEM runs: {res['dem_runs']['low']} at {esc(res['low_preset'])}, {res['dem_runs']['high']} at "
+             f"{esc(res['high_preset'])} (verification included).</p>"]
+    for name, d in res["designs"].items():
+        rows = pd.DataFrame({"low only (the cheap model calibrated)": d["low_only_optimum"],
+                             "multi-fidelity": d["multi_fidelity_optimum"], "correction": d["correction"],
+                             "correction / range": d["correction_relative"]})
+        rows.index.name = "parameter"
+        fig, ax = plt.subplots(figsize=(5.5, 3.2), dpi=110)
+        ks = list(d["factors"])
+        ax.barh(np.arange(len(ks)), [d["correction_relative"][k] for k in ks], color="tab:blue")
+        ax.set_yticks(np.arange(len(ks)), ks, fontsize=8)
+        ax.axvline(0, color="k", lw=0.8)
+        ax.set_xlabel("multi-fidelity optimum - low-only optimum (fraction of the range)")
+        ax.set_title(f"{name}: rho = {_rho_text(d['rho'])}", fontsize=9)
+        png = save_png(fig, out / f"multi_fidelity_{name}.png")
+        v = pd.DataFrame([{"response": r["response"], "mean": r["simulated_mean"], "interval": r["interval"],
+                           "target": r["target"], "band": r["band"], "decision": r["decision"],
+                           "seeds": len(r["seeds"])} for r in d["verification"]]).set_index("response")
+        parts.append(
+            f"<h2>{esc(name)} ({esc(d['experiment'])})</h2>"
+            f"<p>{d['low_runs']} runs at {esc(d['low_preset'])}, {d['high_runs']} of those points at "
+            f"{esc(d['high_preset'])} (+ verification). Fitted rho = {esc(_rho_text(d['rho']))}; at the optimum the model "
+            f"predicts {d['predicted_high_at_optimum']:.4g} at {esc(d['high_preset'])} against "
+            f"{d['predicted_low_at_optimum']:.4g} at {esc(d['low_preset'])} (correction "
+            f"{d['response_correction_at_optimum']:+.4g}).</p>"
+            f"<img src='{Path(png).name}' alt='the correction of each parameter'>{table(rows)}"
+            f"<h3>Verified at {esc(d['high_preset'])}</h3>{table(v)}"
+            f"<p>High-fidelity points: {esc('; '.join(named_values(p) for p in d['high_points']))}</p>")
+    path = out / "multi_fidelity.html"
+    path.write_text(page_head("surrogate-cal: multi-fidelity calibration") + "".join(parts)
+                    + provenance_section(provenance) + "</body></html>", encoding="utf-8")
+    (out / "multi_fidelity.json").write_text(json.dumps({**res, "provenance": provenance}, indent=1, default=float),
+                                             encoding="utf-8")
+    return path

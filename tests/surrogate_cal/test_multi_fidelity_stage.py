@@ -1,0 +1,82 @@
+"""The multi-fidelity calibration stage (surrogate_cal.chain.multi_fidelity) on the analytic test
+with two presets of known relation: the "paper" preset's response is 1.5 x the "fast" one's - 6
+(rho 1.5, a constant correction), so a calibration of the cheap model alone against the full
+model's target lands far off, and the two-level surrogate with a few full runs recovers the
+full model's truth."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from core.errors import ConfigError
+from helpers.configs import toy_pipeline_config
+from surrogate_cal.chain.multi_fidelity import multi_fidelity_stage, nested_subset
+from surrogate_cal.cli import main
+from surrogate_cal.study import Study
+
+HI = {"intercept": 30.0, "linear": {"soil_soil.static_friction": 6.0, "soil_soil.rolling_friction": 1.0,
+                                    "soil_soil.restitution": 0.2},
+      "quadratic": {"soil_soil.static_friction": -0.8}}
+
+
+def two_fidelity_config():
+    raw, static_truth = toy_pipeline_config()  # the paper preset: HI, noise 0.2; target at coded 0.3
+    lo = {"intercept": (HI["intercept"] + 6.0) / 1.5,
+          "linear": {k: v / 1.5 for k, v in HI["linear"].items()},
+          "quadratic": {k: v / 1.5 for k, v in HI["quadratic"].items()}}
+    raw["presets"]["fast"].update({f"experiments.analytic.{k}": v for k, v in lo.items()})
+    raw["presets"]["fast"]["experiments.analytic.noise_sd"] = 0.2 / 1.5
+    raw["calibration"]["multi_fidelity"] = {"low": "fast", "surrogate": {"kind": "multi_fidelity",
+                                                                         "high": {"restarts": 2}, "low": {"restarts": 2}}}
+    raw["calibration"]["search"] = {"starts": 20, "trials": 0, "solutions": 3, "seed": 0}
+    return raw, static_truth
+
+
+def test_nested_subset_is_space_filling_and_starts_at_the_centre():
+    X = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 1.0], [-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0], [0.5, 0.0]])
+    pick = nested_subset(X, 3)
+    assert pick[0] == 0 and len(set(map(tuple, X[pick]))) == 3
+    assert {tuple(X[i]) for i in pick[1:]} <= {(1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0)}
+    assert len(nested_subset(X, 20)) == 6  # the distinct rows only
+
+
+def test_a_few_full_runs_correct_the_cheap_model(tmp_path):
+    raw, static_truth = two_fidelity_config()
+    res = multi_fidelity_stage(Study(raw, "paper", tmp_path), workers=1)
+    d = res["designs"]["toy"]
+    assert d["low_runs"] == 20 and d["high_runs"] == 5  # a quarter of the CCD's 20 points at the full fidelity
+    # rho: 1.5 in truth; the tolerance is what 5 full runs of noise 0.2 allow against a response
+    # spread of about 6 over them (se of rho about 0.2 / 6 / sqrt(5 / 2) = 0.02; 0.1 is 5 se)
+    assert d["rho"] == pytest.approx(1.5, abs=0.1)
+    mf, cheap = d["multi_fidelity_optimum"], d["low_only_optimum"]
+    assert mf["soil_soil.static_friction"] == pytest.approx(static_truth, abs=0.06)
+    assert abs(cheap["soil_soil.static_friction"] - static_truth) > 0.1  # the cheap model alone cannot reach it
+    assert d["correction"]["soil_soil.static_friction"] == pytest.approx(mf["soil_soil.static_friction"]
+                                                                         - cheap["soil_soil.static_friction"])
+    # verified at the full fidelity: the DEM mean inside the band (2 x the target's std 0.2). Measured:
+    # 32.04 against 31.73 +- 0.4 with 5 full points (the surrogate's error at its optimum 0.31), which
+    # 12 seeds of sd 0.2 cannot show to be inside (undecided); with 6 points 31.75, "met" at 5 seeds
+    (v,) = d["verification"]
+    assert v["band"][0] <= v["simulated_mean"] <= v["band"][1] and v["decision"] in ("met", "undecided")
+    assert res["dem_runs"]["high"] == 5 + len(v["seeds"]) and res["dem_runs"]["low"] == 20
+    again = multi_fidelity_stage(Study(raw, "paper", tmp_path), workers=1)  # every run from the store
+    assert again["designs"]["toy"]["multi_fidelity_optimum"] == mf
+
+
+def test_cli_writes_the_report_and_refuses_a_bad_low_preset(tmp_path, capsys):
+    raw, _ = two_fidelity_config()
+    raw.pop("_source")
+    cfg = tmp_path / "toy.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
+    assert main(["multi-fidelity", str(cfg), "--preset", "paper", "--out", str(tmp_path / "o"), "--workers", "1",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["designs"]["toy"]["high_runs"] == 5 and out["designs"]["toy"]["verification"][0]["seeds"]
+    html = (tmp_path / "o" / "multi_fidelity.html").read_text()
+    assert "rho" in html and (tmp_path / "o" / "multi_fidelity_toy.png").exists()
+    assert main(["multi-fidelity", str(cfg), "--preset", "paper", "--low", "cheap", "--out", str(tmp_path / "o")]) == 2
+    assert "calibration.multi_fidelity.low: 'cheap' is not a preset" in capsys.readouterr().err
+    with pytest.raises(ConfigError, match="is also the study's preset"):
+        multi_fidelity_stage(Study(raw, "fast", tmp_path / "x"), workers=1)
