@@ -17,7 +17,7 @@ import sys
 
 from surrogate_cal import __version__
 from surrogate_cal.cli.engine import cmd_bench, cmd_experiment, cmd_simulate
-from surrogate_cal.cli.chain import cmd_adaptive, cmd_compare, cmd_multi_fidelity, cmd_run, cmd_stage, cmd_sweep
+from surrogate_cal.cli.chain import cmd_adaptive, cmd_compare, cmd_evaluate, cmd_multi_fidelity, cmd_run, cmd_stage, cmd_sweep
 from surrogate_cal.cli.loop import DEMO_CONFIG, DEMO_DATA, cmd_demo, cmd_diagnose, cmd_synth, cmd_validate
 
 
@@ -126,6 +126,25 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
     m.add_argument("--json", action="store_true", help="print one JSON object")
     m.set_defaults(func=cmd_multi_fidelity)
+
+    v = sub.add_parser("evaluate", help="the calibration's lab tests at one parameter set, as JSON (for outside "
+                                        "optimisers: ACCES, GrainLearning, your own loop)")
+    v.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
+    v.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+    v.add_argument("--params", default=None, metavar="FILE", help='parameters as a JSON object {"name": value} in '
+                                                                   "FILE, or - for standard input")
+    v.add_argument("--set", action="append", metavar="NAME=VALUE", help="a parameter (repeatable; after --params)")
+    v.add_argument("--seed", type=int, default=1, help="DEM seed (default 1)")
+    v.add_argument("--test", action="append", help="only this design's test (repeatable; default: every design "
+                                                   "with a target)")
+    v.add_argument("--describe", action="store_true", help="print the problem instead: parameters with ranges, "
+                                                           "tests, targets")
+    v.add_argument("--verify", action="store_true", help="verify the parameters noise-aware instead (seeds from "
+                                                         "calibration.verify_seeds on until every target is decided)")
+    v.add_argument("--out", default="out/evaluate", help="output folder holding the store")
+    v.add_argument("--store", default=None, help="results store file (default: the output folder's)")
+    v.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    v.set_defaults(func=cmd_evaluate)
 
     d = sub.add_parser("diagnose", help="compare the calibrated model with measurements, show where it fails, "
                                         "rank the effects that could be missing")

@@ -172,3 +172,38 @@ def cmd_multi_fidelity(args) -> int:
         for k in d["factors"]:
             print(f"    {k} = {d['multi_fidelity_optimum'][k]:.4g} (low only {d['low_only_optimum'][k]:.4g})")
     return 0
+
+
+def cmd_evaluate(args) -> int:
+    """The lab tests at one parameter set, as JSON on stdout (a function for outside optimisers)."""
+    import sys
+
+    from core.errors import ConfigError
+    from experiments.config import parse_assignment
+    from surrogate_cal.chain.evaluate import evaluate, problem
+
+    study = study_of(args)
+    if args.describe:
+        print(json.dumps(problem(study)))
+        return 0
+    params = {}
+    if args.params:
+        text = sys.stdin.read() if args.params == "-" else Path(args.params).read_text()
+        try:
+            params = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ConfigError(f"--params {args.params}: not JSON ({exc}); allowed: an object "
+                              '{"name": value, ...}; fix: e.g. {"soil_soil.static_friction": 0.5}') from None
+        if not isinstance(params, dict) or not all(isinstance(v, (int, float)) for v in params.values()):
+            raise ConfigError(f"--params {args.params}: {str(params)[:80]!r}; allowed: an object of numbers by "
+                              "parameter name; fix: e.g. {\"soil_soil.static_friction\": 0.5}")
+    for text in args.set or ():
+        name, value = parse_assignment(text)
+        params[name] = value
+    if args.verify:
+        from surrogate_cal.chain.evaluate import verify_point
+
+        print(json.dumps(verify_point(study, params, workers=args.workers), default=float))
+        return 0
+    print(json.dumps(evaluate(study, params, args.seed, args.test, workers=args.workers)))
+    return 0
