@@ -6,8 +6,12 @@ Strategies, each on its own results store under OUT/<strategy> so none reuses an
 - ``ccd``: the paper's chain (`surrogate-cal run`): two 20-run rotatable CCDs (3 factors each),
   RSM, search, verification with 3 seeds; its budget is fixed, the errors are what it reaches;
 - ``adaptive-<surrogate>`` (`surrogate-cal adaptive`): joint 6-factor calibration, a 12-point Latin
-  hypercube, then GP- (or PCE-) guided batches until every verified relative error is within the
-  tolerance, or the budget of points is spent.
+  hypercube, then GP- (or PCE-) guided batches until a solution is verified (noise-aware,
+  surrogate_cal.chain.verification) to meet every target within its band, or the budget of points
+  is spent.
+
+"Reached" is the verification's decision "met" for every target (the mean's interval inside the
+band of 2 x the target's std), for every strategy alike.
 
 DEM runs count every test run (a 6-factor point runs both tests) and the verification runs.
 
@@ -66,13 +70,15 @@ def main(argv=None) -> int:
     from experiments.config import load_config
     from surrogate_cal.chain.adaptive import adaptive_stage
     from surrogate_cal.chain.pipeline import run_pipeline
+    from surrogate_cal.study import Study
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(ROOT / "configs" / "paper.yaml"))
     ap.add_argument("--preset", default="fast")
     ap.add_argument("--out", default="out/bench_strategies")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--tolerance", type=float, default=0.01)
+    ap.add_argument("--tolerance", type=float, default=None, help="relative floor of the verification band "
+                    "(default: the config's)")
     ap.add_argument("--max-points", type=int, default=40)
     ap.add_argument("--strategies", default="ccd,adaptive-gp", help="comma list: ccd, adaptive-gp, adaptive-pce")
     ap.add_argument("--markdown", action="store_true", help="print the table as Markdown")
@@ -83,21 +89,26 @@ def main(argv=None) -> int:
     raw = load_config(args.config)
     if args.analytic is not None:
         raw = analytic_config(raw, args.analytic)
+        if args.workers != 1:  # worker processes would not know the stand-in tests registered here
+            print("--analytic: running with --workers 1 (the stand-in tests exist in this process only)",
+                  file=sys.stderr)
+            args.workers = 1
     out = Path(args.out)
     rows = []
     for strat in args.strategies.split(","):
         t0 = time.perf_counter()
         if strat == "ccd":
-            res = run_pipeline(raw, args.preset, out / strat, workers=args.workers)
+            res = run_pipeline(Study(raw, args.preset, out / strat), workers=args.workers)
             verification = json.loads((out / strat / "summary.json").read_text())["verification"]
             runs = res["sweep"]["total"] + sum(len(r["seeds"]) for rws in verification.values() for r in rws)
             errs = {n: t["relative_error"] for n, t in res["targets"].items()}
             rows.append({"strategy": strat, "dem_runs": runs, "status": "fixed budget",
-                         "errors": errs, "reached": all(abs(e) <= args.tolerance for e in errs.values()),
+                         "errors": errs, "reached": all(t["decision"] == "met" for t in res["targets"].values()),
+                         "decisions": {n: t["decision"] for n, t in res["targets"].items()},
                          "parameters": res["parameters"], "wall_s": time.perf_counter() - t0})
         elif strat.startswith("adaptive-"):
             raw["calibration"].setdefault("adaptive", {})["surrogate"] = strat.split("-", 1)[1]
-            res = adaptive_stage(raw, args.preset, out / strat, workers=args.workers,
+            res = adaptive_stage(Study(raw, args.preset, out / strat), workers=args.workers,
                                  max_points=args.max_points, tolerance=args.tolerance)
             last = res["rounds"][-1] if res["rounds"] else {}
             errs = (res["verified"] or {}).get("relative_error") or last.get("verified_relative_error") \
@@ -110,7 +121,7 @@ def main(argv=None) -> int:
         (out / "bench_strategies.json").write_text(json.dumps(rows, indent=1, default=float))
     if args.markdown:
         case = args.preset if args.analytic is None else f"analytic, noise sd {args.analytic:g}"
-        print(f"| strategy ({case}) | DEM runs | status | relative errors | within {args.tolerance:.0%} | wall (s) |")
+        print(f"| strategy ({case}) | DEM runs | status | relative errors | verified (met) | wall (s) |")
         print("|---|---|---|---|---|---|")
         for r in rows:
             e = ", ".join(f"{k} {100 * v:+.1f} %" for k, v in r["errors"].items())

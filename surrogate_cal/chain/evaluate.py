@@ -20,7 +20,8 @@ from surrogate_cal.study import Study
 
 def problem(study: Study) -> dict:
     """{"preset", "parameters": {name: {"low", "high"}}, "tests": {design: experiment},
-    "targets": {design: {"value", "std"}}} of the study's calibration."""
+    "targets": {design: {"value", "std", "band"}}, "verification", "verify_seeds"} of the study's
+    calibration (band: the half-width within which a verified mean meets the target)."""
     from surrogate_cal.chain.calibration import target_for
 
     cal, ranges = study.calibration, study.raw.get("parameters") or {}
@@ -30,9 +31,14 @@ def problem(study: Study) -> dict:
         t = target_for(cal, study.chosen_preset, n)
         if t is not None:
             targets[n] = {"value": t.value, "std": t.std}
+    from surrogate_cal.chain.verification import band
+
+    for n, t in targets.items():
+        t["band"] = band(t["value"], t["std"], cal.verification)
     return {"preset": study.chosen_preset,
             "parameters": {n: {"low": float(ranges[n]["low"]), "high": float(ranges[n]["high"])} for n in names},
-            "tests": {n: d.experiment for n, d in study.designs.items()}, "targets": targets}
+            "tests": {n: d.experiment for n, d in study.designs.items()}, "targets": targets,
+            "verification": cal.verification.model_dump(), "verify_seeds": list(cal.verify_seeds)}
 
 
 def evaluate(study: Study, params: Mapping[str, float], seed: int, tests=None, workers=None, progress=None) -> dict:
@@ -50,7 +56,8 @@ def evaluate(study: Study, params: Mapping[str, float], seed: int, tests=None, w
         raise ConfigError(f"evaluate --test {unknown}: not calibration designs; allowed: {', '.join(desc['tests'])}")
     for name, v in params.items():
         r = desc["parameters"].get(name)
-        if r is not None and not r["low"] <= float(v) <= r["high"]:
+        eps = 1e-9 * (r["high"] - r["low"]) if r is not None else 0.0  # an optimiser's rounding at the ends
+        if r is not None and not r["low"] - eps <= float(v) <= r["high"] + eps:
             raise ConfigError(f"evaluate: {name} = {float(v):g} is outside its range [{r['low']:g}, {r['high']:g}]; "
                               "allowed: values within parameters.<name>; fix: keep the optimiser in the box")
     pts = [Point.make(desc["tests"][n], dict(params), int(seed)) for n in names]

@@ -28,7 +28,8 @@ def test_describe_then_evaluate_through_the_store(toy, tmp_path, capsys, monkeyp
 
     assert main(["evaluate", str(toy), "--describe", "--out", str(tmp_path / "o")]) == 0
     d = _json(capsys)
-    assert d["tests"] == {"toy": "analytic"} and d["targets"]["toy"] == {"value": pytest.approx(31.728), "std": 0.2}
+    assert d["tests"] == {"toy": "analytic"}
+    assert d["targets"]["toy"] == {"value": pytest.approx(31.728), "std": 0.2, "band": pytest.approx(0.4)}
     assert d["parameters"]["soil_soil.static_friction"] == {"low": 0.3, "high": 0.7}
     params = {"soil_soil.static_friction": 0.56, "soil_soil.rolling_friction": 0.27, "soil_soil.restitution": 0.4}
     monkeypatch.setattr("sys.stdin", io.StringIO(json.dumps(params)))

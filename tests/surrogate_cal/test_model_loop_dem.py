@@ -35,11 +35,15 @@ On configs/loop.yaml (repose at 200 and 300 g, sliding at 20 and 40 g) unless sa
    (p >= 0.05; measured 2026-12-18: chi2 2.76 on 3.6 effective degrees of freedom, p 0.55, against
    83.1 per dof without it), the truth k in its interval (measured 2.08e4, 95 % 1.21e4-2.94e4;
    truth 2.5e4). Measured 2026-12-20 (fresh clone, 156 DEM runs, 7.8 min): 70.2 per dof without
-   it, adhesion z 16.0, with it 0.97 (p 0.42), k 2.08e4, posterior 95 % 1.74e4-3.54e4.
+   it, adhesion z 16.0, with it 0.97 (p 0.42), k 2.08e4, posterior 95 % 1.74e4-3.54e4. Since
+   2026-12-21 cohesion_all (one k on every contact) is a candidate whose pattern on these four rows
+   is parallel to adhesion's (cosine 1.00): both are refitted, cohesion_all has the lower AIC and
+   is added, and the verdict says the data cannot tell the two apart; the test asks for adhesion
+   or one the data cannot tell from it, adhesion refitted, its posterior holding the truth.
    dem_adhesion.csv is the same truth on loop.yaml.
 3. no hidden effect (dem_none.csv): no candidate effect is needed (measured 2026-12-18: chi2/dof
    0.45, p 0.76, best adhesion z 0.81; 2026-12-20 with all five candidates: chi2/dof 0.89, p 0.46,
-   best cohesion z 1.19, 188 DEM runs, 24 min).
+   best cohesion z 1.19, 188 DEM runs, 24 min; 2026-12-21 with six: the same, cohesion_all z 1.16).
 
 Slow (minutes of DEM each): `python -m pytest -m slow tests/surrogate_cal/test_model_loop_dem.py`.
 """
