@@ -84,3 +84,20 @@ def write_loop_config(folder):
 def run_json(capsys, argv):
     assert main(argv) == 0
     return json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+
+
+def two_fidelity_config():
+    """`toy_pipeline_config` with a second fidelity: the "fast" preset's response is (paper's - 6) /
+    1.5, so paper = 1.5 fast - 6 (rho 1.5, a constant correction), for the multi-fidelity stage;
+    returns (raw, the paper response's static-friction truth)."""
+    raw, static_truth = toy_pipeline_config()  # the paper preset's response; target at coded 0.3
+    hi = raw["experiments"]["analytic"]
+    lo = {"intercept": (hi["intercept"] + 6.0) / 1.5,
+          "linear": {k: v / 1.5 for k, v in hi["linear"].items()},
+          "quadratic": {k: v / 1.5 for k, v in hi["quadratic"].items()},
+          "noise_sd": hi["noise_sd"] / 1.5}
+    raw["presets"]["fast"].update({f"experiments.analytic.{k}": v for k, v in lo.items()})
+    raw["calibration"]["multi_fidelity"] = {"low": "fast", "surrogate": {"kind": "multi_fidelity",
+                                                                         "high": {"restarts": 2}, "low": {"restarts": 2}}}
+    raw["calibration"]["search"] = {"starts": 20, "trials": 0, "solutions": 3, "seed": 0}
+    return raw, static_truth

@@ -11,28 +11,10 @@ import pytest
 import yaml
 
 from core.errors import ConfigError
-from helpers.configs import toy_pipeline_config
+from helpers.configs import two_fidelity_config
 from surrogate_cal.chain.multi_fidelity import multi_fidelity_stage, nested_subset
 from surrogate_cal.cli import main
 from surrogate_cal.study import Study
-
-HI = {"intercept": 30.0, "linear": {"soil_soil.static_friction": 6.0, "soil_soil.rolling_friction": 1.0,
-                                    "soil_soil.restitution": 0.2},
-      "quadratic": {"soil_soil.static_friction": -0.8}}
-
-
-def two_fidelity_config():
-    raw, static_truth = toy_pipeline_config()  # the paper preset: HI, noise 0.2; target at coded 0.3
-    lo = {"intercept": (HI["intercept"] + 6.0) / 1.5,
-          "linear": {k: v / 1.5 for k, v in HI["linear"].items()},
-          "quadratic": {k: v / 1.5 for k, v in HI["quadratic"].items()}}
-    raw["presets"]["fast"].update({f"experiments.analytic.{k}": v for k, v in lo.items()})
-    raw["presets"]["fast"]["experiments.analytic.noise_sd"] = 0.2 / 1.5
-    raw["calibration"]["multi_fidelity"] = {"low": "fast", "surrogate": {"kind": "multi_fidelity",
-                                                                         "high": {"restarts": 2}, "low": {"restarts": 2}}}
-    raw["calibration"]["search"] = {"starts": 20, "trials": 0, "solutions": 3, "seed": 0}
-    return raw, static_truth
-
 
 def test_nested_subset_is_space_filling_and_starts_at_the_centre():
     X = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 1.0], [-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0], [0.5, 0.0]])

@@ -1,9 +1,10 @@
-"""The four HTML reports as a person sees them: rendered in headless Chromium (Debian's
+"""The five HTML reports as a person sees them: rendered in headless Chromium (Debian's
 ``chromium``, driven by Playwright) at a laptop width of 1366 x 768.
 
 Made on the analytic test (no DEM; about 4 minutes on 2 cores, most of it the model loop's
 diagnosis): report.html (`run`), compare.html (`compare`), adaptive.html (`adaptive`) and
-model.html (`synth` + `diagnose` of a hidden cohesion). Checked for each: every image loads
+model.html (`synth` + `diagnose` of a hidden cohesion), multi_fidelity.html (`multi-fidelity` on
+two presets of the analytic test). Checked for each: every image loads
 (natural width > 0), the page does not scroll sideways, no table cell shows raw JSON or a repr
 (tests/helpers/reports.py), the provenance is folded in a <details> element. A screenshot of every
 screen of each page is kept under ``$SURROGATE_CAL_ARTIFACTS/reports`` (default: this test's
@@ -25,7 +26,7 @@ import yaml
 
 from surrogate_cal.cli import main
 from helpers.reports import report_problems
-from helpers.configs import write_loop_config
+from helpers.configs import two_fidelity_config, write_loop_config
 from helpers.paths import DATA
 from helpers.configs import toy_pipeline_config
 
@@ -68,8 +69,14 @@ def reports(tmp_path_factory):
                  "--out", str(meas), "--workers", "2"]) == 0
     assert main(["diagnose", str(lcfg), "--measurements", str(meas), "--out", str(out / "model"),
                  "--workers", "2"]) == 0
+    mraw, _ = two_fidelity_config()
+    mraw.pop("_source")
+    mcfg = out / "two_fidelity.yaml"
+    mcfg.write_text(yaml.safe_dump(mraw))
+    assert main(["multi-fidelity", str(mcfg), "--preset", "paper", "--out", str(out / "mf"), "--workers", "2"]) == 0
     return {"report": out / "run" / "report.html", "compare": out / "compare" / "compare.html",
-            "adaptive": out / "adaptive" / "adaptive.html", "model": out / "model" / "model.html"}
+            "adaptive": out / "adaptive" / "adaptive.html", "model": out / "model" / "model.html",
+            "multi_fidelity": out / "mf" / "multi_fidelity.html"}
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +88,7 @@ def page():
         browser.close()
 
 
-@pytest.mark.parametrize("name", ["report", "compare", "adaptive", "model"])
+@pytest.mark.parametrize("name", ["report", "compare", "adaptive", "model", "multi_fidelity"])
 def test_report_reads_well_in_a_browser(name, reports, page, tmp_path_factory):
     path = reports[name]
     assert not report_problems(path), report_problems(path)
