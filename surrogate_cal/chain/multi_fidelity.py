@@ -175,12 +175,12 @@ def write_multi_fidelity_report(out, res: dict, provenance: dict):
                              "multi-fidelity": d["multi_fidelity_optimum"], "correction": d["correction"],
                              "correction / range": d["correction_relative"]})
         rows.index.name = "parameter"
-        fig, ax = plt.subplots(figsize=(5.5, 3.2), dpi=110)
+        fig, ax = plt.subplots(figsize=(6.5, 3.2), dpi=110)
         ks = list(d["factors"])
         ax.barh(np.arange(len(ks)), [d["correction_relative"][k] for k in ks], color="tab:blue")
         ax.set_yticks(np.arange(len(ks)), ks, fontsize=8)
         ax.axvline(0, color="k", lw=0.8)
-        ax.set_xlabel("multi-fidelity optimum - low-only optimum (fraction of the range)")
+        ax.set_xlabel("multi-fidelity optimum - low-only optimum\n(fraction of the parameter's range)")
         ax.set_title(f"{name}: rho = {_rho_text(d['rho'])}", fontsize=9)
         png = save_png(fig, out / f"multi_fidelity_{name}.png")
         v = pd.DataFrame([{"response": r["response"], "mean": r["simulated_mean"], "interval": r["interval"],
