@@ -35,9 +35,9 @@ from core.errors import ConfigError
 
 from surrogate_cal.chain.calibration import surrogate_spec, target_for
 from surrogate_cal.design.doe import make_design, make_factors, to_actual
-from surrogate_cal.chain.pipeline import run_grid
+from surrogate_cal.chain.pipeline import run_grid, verify_parameters
 from surrogate_cal.chain.search import identifiability, slsqp_multistart
-from surrogate_cal.chain.verification import band, decision_text, verify_sequential
+from surrogate_cal.chain.verification import band, decision_text
 from surrogate_cal.surrogates import make_surrogate
 from surrogate_cal.runs.sweep import Point
 from surrogate_cal.study import Study
@@ -158,17 +158,12 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
         near = all(np.isfinite(VB[0, j]) and abs(VB[0, j] - tg[n][0]) <= bands[n] + 2 * sur[n].noise_std()
                    for j, n in enumerate(names))
         if near:
-            got = {"X": [], "Y": []}
-
-            def run_at_x(seeds, _x=x_star, _got=got):
-                V = run(np.repeat(_x[None, :], len(seeds), 0), seeds, "verify")
-                _got["X"].append(np.repeat(_x[None, :], len(seeds), 0))
-                _got["Y"].append(V)
-                return {n: [None if not np.isfinite(x) else float(x) for x in V[:, j]] for j, n in enumerate(names)}
-
-            v = verify_sequential(run_at_x, tg, vs, cal.verify_seeds)
-            runs += sum(y.size for y in got["Y"])
-            X, Y = np.vstack([X] + got["X"]), np.vstack([Y] + got["Y"])  # the verification runs are data too
+            v = verify_parameters(study, info["optimum"], {n: designs[n].experiment for n in names}, tg,
+                                  workers=workers, progress=progress, settings=vs)
+            Vv = np.array([[np.nan if v["values"][n][i] is None else v["values"][n][i] for n in names]
+                           for i in range(len(v["seeds"]))], float)
+            runs += Vv.size
+            X, Y = np.vstack([X, np.repeat(x_star[None, :], len(Vv), 0)]), np.vstack([Y, Vv])  # data too
             rel = {n: float((v["targets"][n]["mean"] - tg[n][0]) / tg[n][0]) for n in names}
             info["verified"] = {n: v["targets"][n]["mean"] for n in names}
             info["verified_relative_error"] = rel
@@ -184,8 +179,6 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
                 rounds.append(info)
                 break
         rounds.append(info)
-    verified_v = ({"decision": "met", "seeds": verified["seeds"], "targets": verified["targets"], "capped": False}
-                  if verified else None)
     best = rounds[-1]["optimum"] if rounds else dict(zip(union, map(float, to_actual(x_star[None, :], factors)[0])))
     return {"status": status, "tolerance": vs.tolerance, "bands": bands, "verification_settings": vs.model_dump(),
             "surrogate": sname, "designs": names, "factors": union,
@@ -193,7 +186,7 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
             "points": int(sampled), "dem_runs": runs, "rounds": rounds, "parameters": best, "verified": verified,
             "identifiability": ident,
             "wall_seconds": time.perf_counter() - t0,
-            "message": (f"converged: every target met within its band ({decision_text(verified_v)})"
+            "message": (f"converged: every target met within its band ({decision_text(verified)})"
                         if status == "converged" else
                         f"stopped at the budget of {budget} points without a solution verified to meet every target "
                         f"(bands: {', '.join(f'{n} +- {b:.3g}' for n, b in bands.items())}); see the rounds' "

@@ -69,26 +69,16 @@ def evaluate(study: Study, params: Mapping[str, float], seed: int, tests=None, w
 
 
 def verify_point(study: Study, params: Mapping[str, float], workers=None, progress=None) -> dict:
-    """Noise-aware verification (surrogate_cal.chain.verification) of one parameter set on every
-    test with a target: the decision, the seeds used, each target's mean, interval and band, and
-    the DEM runs it took (stored runs included: a repeat costs nothing)."""
-    from surrogate_cal.chain.verification import verify_sequential
+    """Noise-aware verification (`surrogate_cal.chain.pipeline.verify_parameters`) of one parameter
+    set on every test with a target: the decision, the seeds used, each target's mean, interval and
+    band, and the DEM runs it took (stored runs included: a repeat costs nothing)."""
+    from surrogate_cal.chain.pipeline import verify_parameters
 
     desc = problem(study)
     if not desc["targets"]:
         raise ConfigError(f"calibration.targets.{desc['preset']}: no targets; fix: give the designs targets")
     targets = {n: (t["value"], t["std"]) for n, t in desc["targets"].items()}
-    calls = {"runs": 0}
-
-    def run(seeds):
-        out = {n: [] for n in targets}
-        for s in seeds:
-            got = evaluate(study, params, s, list(targets), workers, progress)
-            for n in targets:
-                out[n].append(got["values"][n])
-            calls["runs"] += len(targets)
-        return out
-
-    v = verify_sequential(run, targets, study.calibration.verification, study.calibration.verify_seeds)
+    responses = {n: desc["tests"][n] for n in targets}
+    v = verify_parameters(study, dict(params), responses, targets, workers=workers, progress=progress)
     return {"parameters": {k: float(x) for k, x in params.items()}, "decision": v["decision"], "seeds": v["seeds"],
-            "targets": v["targets"], "capped": v["capped"], "dem_runs": calls["runs"]}
+            "targets": v["targets"], "capped": v["capped"], "dem_runs": len(v["seeds"]) * len(targets)}

@@ -232,39 +232,51 @@ def run_grid_censored(study: Study, points, shape, workers=None, progress=None, 
     return vals, np.array([np.nan if b is None else b for b in bounds], float).reshape(shape)
 
 
-def verify_stage(study: Study, search: dict, seeds=None, top: int = 1, workers: int | None = None,
-                 progress=None) -> dict:
-    """Full DEM at the best ``top`` solution(s) of each search result, every test the result
-    calibrated (runs go to the store, so a rerun is free): simulated vs target (paper Table 9),
-    noise-aware (surrogate_cal.chain.verification): seeds from ``verify_seeds`` on are added look
-    by look until the mean's interval decides whether every target is met within its band, up to
-    ``calibration.verification.max_seeds``; explicit ``seeds``: those, one look. One row per
-    solution and response, with the seeds used, the interval, the band and the decision."""
+def verify_parameters(study: Study, params: dict, responses: dict, targets: dict, seeds=None, fixed: bool = False,
+                      workers: int | None = None, progress=None, label: str = "verify", settings=None) -> dict:
+    """Noise-aware verification (surrogate_cal.chain.verification) of one parameter set: every
+    response's experiment (``responses``: name -> experiment) at ``params``, look by look with the
+    seeds from ``seeds`` (default ``verify_seeds``) on, against ``targets`` (name -> (value, std));
+    ``fixed``: the given seeds, one look; ``settings``: a `VerificationSettings` other than the
+    config's (adaptive's band floor). Each look's new runs go through the store in one sweep.
+    Returns `verify_sequential`'s result with ``failed``: {name: runs that gave no value}."""
     from surrogate_cal.chain.verification import verify_sequential
     from surrogate_cal.runs.sweep import Point
 
     cal = study.calibration
-    fixed = seeds is not None
-    seeds = tuple(cal.verify_seeds) if seeds is None else tuple(seeds)
+    failed = {r: 0 for r in responses}
+
+    def run(new_seeds):
+        pts = [Point.make(exp, params, s) for exp in responses.values() for s in new_seeds]
+        vals, _ = run_values(study, pts, workers, progress, label)
+        out = {}
+        for i, resp in enumerate(responses):
+            got = vals[i * len(new_seeds):(i + 1) * len(new_seeds)]
+            failed[resp] += sum(v is None for v in got)
+            out[resp] = got
+        return out
+
+    v = verify_sequential(run, targets, settings or cal.verification, cal.verify_seeds if seeds is None else seeds,
+                          fixed=fixed)
+    return {**v, "failed": failed}
+
+
+def verify_stage(study: Study, search: dict, seeds=None, top: int = 1, workers: int | None = None,
+                 progress=None) -> dict:
+    """Full DEM at the best ``top`` solution(s) of each search result, every test the result
+    calibrated (runs go to the store, so a rerun is free): simulated vs target (paper Table 9),
+    noise-aware (`verify_parameters`): seeds from ``verify_seeds`` on are added look by look until
+    the mean's interval decides whether every target is met within its band, up to
+    ``calibration.verification.max_seeds``; explicit ``seeds``: those, one look. One row per
+    solution and response, with the seeds used, the interval, the band and the decision."""
     table = {}
     for name, res in search.items():
         rows = []
         for sol in res["solutions"][:top]:
             responses = dict(res["responses"])
-            failed = {r: 0 for r in responses}
-
-            def run(new_seeds, _sol=sol, _responses=responses, _failed=failed):
-                pts = [Point.make(exp, _sol["parameters"], s) for exp in _responses.values() for s in new_seeds]
-                vals, _ = run_values(study, pts, workers, progress, f"verify {name}")
-                out = {}
-                for i, resp in enumerate(_responses):
-                    got = vals[i * len(new_seeds):(i + 1) * len(new_seeds)]
-                    _failed[resp] += sum(v is None for v in got)
-                    out[resp] = got
-                return out
-
             targets = {r: (res["targets"][r]["value"], res["targets"][r]["std"]) for r in responses}
-            v = verify_sequential(run, targets, cal.verification, seeds, fixed=fixed)
+            v = verify_parameters(study, sol["parameters"], responses, targets, seeds, seeds is not None, workers,
+                                  progress, f"verify {name}")
             for resp, experiment in responses.items():
                 t = v["targets"][resp]
                 target = t["target"]
@@ -278,7 +290,7 @@ def verify_stage(study: Study, search: dict, seeds=None, top: int = 1, workers: 
                              "surrogate_predicted": sol["predictions"][resp], "target": target,
                              "target_std": t["target_std"],
                              "relative_error": (t["mean"] - target) / target if target else float("nan"),
-                             "failed": failed[resp]})
+                             "failed": v["failed"][resp]})
         table[name] = rows
     return table
 

@@ -21,8 +21,8 @@ from surrogate_cal.cli.chain import cmd_adaptive, cmd_compare, cmd_evaluate, cmd
 from surrogate_cal.cli.loop import DEMO_CONFIG, DEMO_DATA, cmd_demo, cmd_diagnose, cmd_synth, cmd_validate
 
 
-STORE_COMMANDS = ("sweep", "run", "fit", "search", "verify", "compare", "adaptive", "diagnose", "validate", "demo",
-                  "synth")
+STORE_COMMANDS = ("sweep", "run", "fit", "search", "verify", "compare", "adaptive", "multi-fidelity", "evaluate",
+                  "diagnose", "validate", "demo", "synth")
 
 
 def _store_flags(parser) -> None:
@@ -33,6 +33,12 @@ def _store_flags(parser) -> None:
                         help="results store file (default: the output folder's, calibration.store); one store "
                              "shared by several --out folders lets data sets of one apparatus reuse each other's "
                              "runs while each keeps its own reports")
+
+
+def _calibration_args(parser, preset_help: str = "fidelity preset (default: the config's default_preset)") -> None:
+    """The positional config and --preset of every command that reads a calibration section."""
+    parser.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
+    parser.add_argument("--preset", default=None, help=preset_help)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -82,8 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.set_defaults(func=cmd_experiment)
 
     w = sub.add_parser("sweep", help="run the calibration designs' DEM runs into the results store (resumable)")
-    w.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
-    w.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+    _calibration_args(w)
     w.add_argument("--design", action="append", help="only this design (repeatable; default: all)")
     w.add_argument("--out", default="out/calibration", help="output folder holding the store (default: out/calibration)")
     w.add_argument("--workers", type=int, default=None, help="worker processes (default: the config's, else CPU count)")
@@ -94,8 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("compare", help="fit every configured surrogate on the same runs; cross-validation, held-out "
                                        "errors, Sobol indices, each optimum verified by DEM; compare.html")
-    c.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
-    c.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+    _calibration_args(c)
     c.add_argument("--out", default="out/calibration", help="output folder (store shared with run/sweep)")
     c.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
     c.add_argument("--no-verify", action="store_true", help="skip the full-DEM verification of each optimum")
@@ -104,8 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     a = sub.add_parser("adaptive", help="joint calibration of every target with adaptive DEM sampling "
                                         "(GP-guided batches) until a solution is verified to meet every target within its band")
-    a.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
-    a.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+    _calibration_args(a)
     a.add_argument("--out", default="out/calibration", help="output folder (store shared with run/sweep)")
     a.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
     a.add_argument("--max-points", type=int, default=None, help="budget of points (default: calibration.adaptive.max_points)")
@@ -116,21 +119,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     m = sub.add_parser("multi-fidelity", help="calibrate at the study's preset from every design point at a cheap "
                                               "preset and a nested few at the full one (two-level co-kriging)")
-    m.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
-    m.add_argument("--preset", default=None, help="the high fidelity (default: the config's default_preset)")
+    _calibration_args(m, "the high fidelity (default: the config's default_preset)")
     m.add_argument("--low", default=None, help="the low-fidelity preset (default: calibration.multi_fidelity.low)")
     m.add_argument("--high-points", type=int, default=None,
                    help="design points re-run at the high preset (default: calibration.multi_fidelity.high_points)")
     m.add_argument("--out", default="out/multi_fidelity", help="output folder (store, multi_fidelity.html)")
-    m.add_argument("--store", default=None, help="results store file (default: the output folder's)")
     m.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
     m.add_argument("--json", action="store_true", help="print one JSON object")
     m.set_defaults(func=cmd_multi_fidelity)
 
     v = sub.add_parser("evaluate", help="the calibration's lab tests at one parameter set, as JSON (for outside "
                                         "optimisers: ACCES, GrainLearning, your own loop)")
-    v.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
-    v.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+    _calibration_args(v)
     v.add_argument("--params", default=None, metavar="FILE", help='parameters as a JSON object {"name": value} in '
                                                                    "FILE, or - for standard input")
     v.add_argument("--set", action="append", metavar="NAME=VALUE", help="a parameter (repeatable; after --params)")
@@ -142,7 +142,6 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--verify", action="store_true", help="verify the parameters noise-aware instead (seeds from "
                                                          "calibration.verify_seeds on until every target is decided)")
     v.add_argument("--out", default="out/evaluate", help="output folder holding the store")
-    v.add_argument("--store", default=None, help="results store file (default: the output folder's)")
     v.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     v.set_defaults(func=cmd_evaluate)
 
@@ -192,12 +191,11 @@ def build_parser() -> argparse.ArgumentParser:
         ("run", cmd_run, "the whole calibration: designs, sweep, response surfaces, search, DEM verification, report"),
         ("fit", cmd_stage, "fit the response surfaces on the stored runs; write ANOVA, coefficients, equations"),
         ("search", cmd_stage, "fit, then search the surfaces for the parameters that hit the targets"),
-        ("verify", cmd_stage, "fit, search, then verify the best solution by full DEM (3 seeds)"),
+        ("verify", cmd_stage, "fit, search, then verify the best solution by full DEM (noise-aware: 3 to 12 seeds)"),
     )
     for name, func, text in stages:
         g = sub.add_parser(name, help=text)
-        g.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
-        g.add_argument("--preset", default=None, help="fidelity preset (default: the config's default_preset)")
+        _calibration_args(g)
         g.add_argument("--out", default="out/calibration", help="output folder (store, tables, report.html)")
         g.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
         g.add_argument("--surrogate", default=None,

@@ -346,12 +346,11 @@ def applicable_candidates(raw: dict, sec, on: list[str], requested: list[str] | 
     """(candidates, {effect: why it is not offered}). The candidates are ``requested`` (the command
     line), else ``model.candidates``, else every registered effect, less those that do not apply to
     this config (`not_applicable`)."""
-    from surrogate_cal.loop.effects import effect_names, get_effect
+    from surrogate_cal.loop.effects import effect_names
 
     keep, skipped = [], {}
     for name in list(requested or sec.candidates or effect_names()):
-        get_effect(name, "model.candidates")
-        why = not_applicable(raw, sec, name, on)
+        why = not_applicable(raw, sec, name, on)  # an unknown name is refused there
         if why is None:
             keep.append(name)
         else:
@@ -381,7 +380,10 @@ def not_applicable(raw: dict, sec, name: str, on: list[str]) -> str | None:
         return "its switch is already set in the config" if trial == raw else None
     if not params:
         return "no parameter of it in this config"
-    mine = {t for ts in settings_of(raw, eff).values() for t in ts}
+    def settings(effect) -> set[str]:
+        return {t for ts in settings_of(raw, effect).values() for t in ts}
+
+    mine = settings(eff)
     factor_settings = {t for f in sec.factors for t in (driven(raw, f) or [f])}  # a tied factor: each it drives
     calibrated = sorted(mine & factor_settings)
     if calibrated:
@@ -389,7 +391,7 @@ def not_applicable(raw: dict, sec, name: str, on: list[str]) -> str | None:
     shared = []
     for other in on:
         try:
-            theirs = {t for ts in settings_of(raw, get_effect(other)).values() for t in ts}
+            theirs = settings(get_effect(other))
         except (KeyError, TypeError, AttributeError):
             continue
         if mine & theirs:
