@@ -51,6 +51,15 @@ def check_limit(seconds, setting: str = "calibration.max_run_seconds") -> None:
                           f"limit; fix: e.g. {setting.rsplit('.', 1)[-1]}: 3600")
 
 
+def remaining() -> tuple[float, str] | None:
+    """(seconds left, the setting it came from) of the current limit, None without one: for a
+    run that hands its work to another process (experiments.engines) and must stop it in time."""
+    d = _DEADLINE.get()
+    if d is None:
+        return None
+    return max(0.0, d[0] - time.monotonic()), d[2]
+
+
 def check(where: str = "") -> None:
     """Raise `RunTimeLimitError` if the current limit has passed; ``where``: the run's state, for
     the message (e.g. "at step 120000 (t = 0.71 s)")."""

@@ -39,6 +39,7 @@ from pydantic import Field, field_validator, model_validator
 from dem import coefficients as _coefficients
 from dem import plausible
 from core.errors import ConfigError
+from experiments.engines import EngineSpec
 from core.validation import (
     Fraction,
     Int,
@@ -135,6 +136,9 @@ class CommonConfig(Model):
     time_step: TimeStepSettings = Field(default_factory=TimeStepSettings, description="time step")
     neighbor: NeighborSettings = Field(default_factory=NeighborSettings, description="neighbour list")
     safety: SafetySettings = Field(default_factory=SafetySettings, description="stability limits")
+    engine: EngineSpec = Field(default_factory=EngineSpec,
+                               description="the simulator behind the lab tests: dem, liggghts or command "
+                                           "(experiments.engines)")
     materials: dict[str, MaterialSpec] = Field(min_length=1, description="material name -> properties")
     interactions: dict[str, InteractionSpec] = Field(
         min_length=1, description="interaction name (e.g. soil_soil) -> material pair and coefficients"
@@ -410,7 +414,10 @@ class ResolvedConfig:
         experiment's own section)."""
         skip = ("experiments", "presets", "default_preset", "_source", "parameters", "name", "seed", "threads",
                 "calibration", "model", "allow_implausible")
-        return {k: v for k, v in self.data.items() if k not in skip}
+        out = {k: v for k, v in self.data.items() if k not in skip}
+        if out.get("engine") in ({}, {"kind": "dem"}, None):  # the default engine spelt out: the same runs
+            out.pop("engine", None)
+        return out
 
     def key_parameters(self) -> dict[str, float]:
         """The parameters whose values the config states (in the file, a preset or an override):

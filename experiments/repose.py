@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import csv
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Literal, Optional
 
@@ -49,6 +50,7 @@ from .config import ResolvedConfig
 from .measure.repose import cone_fit, fixed_base_angle, measure_repose, plot_repose
 from .registry import ConditionAlias, ExperimentResult, register
 from .setup import (
+    SettleOutcome,
     SettleSettings,
     OutputSettings,
     WallMesh,
@@ -250,21 +252,31 @@ class Repose:
         settle = run_until_settled(sim, s.settle, progress, "pour and settle", recorder, {"on_base": self._on_base(s)},
                                    "experiments.repose.settle")
         sph = sim.sphere_table()
-        pos = np.column_stack([sph["x"], sph["y"], sph["z"]])
+        pile = PileState(np.column_stack([sph["x"], sph["y"], sph["z"]]), sph["radius"], sph["body"],
+                         sim.inserted_mass, float(np.sum(sim.bmass[sim.balive])), settle)
+        return self.read_out(cfg, seed, t_start, pile, out, sim)
+
+    def read_out(self, cfg: ResolvedConfig, seed: int, t_start: float, pile: "PileState", out: Path | None,
+                 sim=None, details: dict | None = None, warnings: list[str] | None = None) -> ExperimentResult:
+        """The result of a poured, settled pile, whichever engine made it (``sim``: this package's
+        simulation, for its VTK files and summary; None for another engine, whose ``details`` and
+        ``warnings`` are added)."""
+        s: ReposeSettings = cfg.settings
+        pos, radii = pile.pos, pile.radii
         m = s.measure
         top_z = _exclude_above(s)
         axis = _axis(s, pos, top_z)
         meas, flank_error = None, None
         try:
             meas = measure_repose(
-                pos, sph["radius"], axis_point=axis, floor_z=0.0, n_directions=m.n_directions,
+                pos, radii, axis_point=axis, floor_z=0.0, n_directions=m.n_directions,
                 first_direction_deg=m.first_direction_deg, plane_half_width=m.plane_half_width,
                 bin_width=m.bin_width, fit_lo=m.fit_lo, fit_hi=m.fit_hi, base_z_max=top_z,
             )
         except ValueError as exc:
             flank_error = str(exc)
-        readouts, why_not = _readouts(s, pos, sph["radius"], meas, flank_error, axis, top_z)
-        warnings = list(cfg.warnings)
+        readouts, why_not = _readouts(s, pos, radii, meas, flank_error, axis, top_z)
+        warnings = list(cfg.warnings) + list(warnings or [])
         value_by = m.readout
         if readouts.get(value_by) is None and m.readout == "flank" and readouts.get("fixed_base") is not None:
             value_by = "fixed_base"  # a heap on a fixed base too low for a flank: the method's own read-out
@@ -281,13 +293,12 @@ class Repose:
         # (the measurement's own note on spheres above the outlet is replaced by the clearer one below)
         if meas is not None:
             warnings += [w for w in meas.warnings if "above base_z_max" not in w]
-        warnings += settle_warning("pile", s.settle, settle)
+        warnings += settle_warning("pile", s.settle, pile.settle)
         n_in_funnel = int(np.sum(pos[:, 2] > s.funnel.outlet_height))
         if n_in_funnel:
             warnings.append(f"{n_in_funnel} spheres stayed in the funnel (the outlet jammed or the run "
                             f"ended before it emptied)")
-        inserted = sim.inserted_mass
-        mass_on_plate = float(np.sum(sim.bmass[sim.balive]))
+        inserted, mass_on_plate = pile.inserted_mass, pile.remaining_mass
         lost = inserted - mass_on_plate
         if lost > 0.05 * inserted and s.base is None:
             warnings.append(f"{lost * 1e3:.1f} g of {inserted * 1e3:.1f} g fell off the plate; the pile's toe may be "
@@ -297,12 +308,14 @@ class Repose:
             out = Path(out)
             out.mkdir(parents=True, exist_ok=True)
             if meas is not None:
-                files["side_view_png"] = str(plot_repose(meas, pos, sph["radius"], out / "repose_side_view.png"))
+                files["side_view_png"] = str(plot_repose(meas, pos, radii, out / "repose_side_view.png"))
                 files["profiles_csv"] = str(_write_profiles(meas, out / "repose_profiles.csv"))
+            sph = {"body": pile.body, "radius": radii, "x": pos[:, 0], "y": pos[:, 1], "z": pos[:, 2]}
             files["spheres_csv"] = str(_write_spheres(sph, out / "repose_final_spheres.csv"))
-            if s.vtk:
+            if s.vtk and sim is not None:
                 files.update(write_state_vtk(sim, out, "repose_final"))
-        top = float(np.max(pos[:, 2] + sph["radius"])) if len(pos) else 0.0
+        top = float(np.max(pos[:, 2] + radii)) if len(pos) else 0.0
+        settle = pile.settle
         details = {
             "angles_deg": list(meas.angles_deg) if meas is not None else [],
             "directions_deg": list(meas.directions_deg) if meas is not None else [],
@@ -318,8 +331,22 @@ class Repose:
             "readouts_deg": readouts,
             "readouts_not_defined": why_not,
             "measurement": meas.to_dict() if meas is not None else None,
+            **(details or {}),
         }
         return finish(self, cfg, seed, t_start, readouts[value_by], sim, details, warnings, files, out)
+
+
+@dataclass(frozen=True, eq=False)
+class PileState:
+    """A settled pile as any engine leaves it: sphere centres (n, 3) and radii (m), the body each
+    sphere belongs to, the mass inserted and the mass still in the domain (kg), the settling."""
+
+    pos: np.ndarray
+    radii: np.ndarray
+    body: np.ndarray
+    inserted_mass: float
+    remaining_mass: float
+    settle: SettleOutcome
 
 
 def _exclude_above(s: "ReposeSettings") -> float:

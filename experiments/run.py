@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from .config import load_config, resolve
+from .engines import run_on_engine
 from .registry import ExperimentResult, get_experiment
 
 
@@ -20,7 +21,7 @@ def run_experiment(config: str | os.PathLike | Mapping, name: str, preset: str |
     raw = load_config(config) if not isinstance(config, Mapping) else dict(config)
     cfg = resolve(raw, name, preset, tuple(sets), exp.Settings)
     seed = cfg.common.seed if seed is None else int(seed)
-    return exp.run(cfg, seed, None if out is None else Path(out), progress, threads)
+    return run_on_engine(exp, cfg, seed, None if out is None else Path(out), progress, threads)
 
 
 def replicate_summary(results: list[ExperimentResult]) -> dict:

@@ -17,7 +17,8 @@ import sys
 
 from surrogate_cal import __version__
 from surrogate_cal.cli.engine import cmd_bench, cmd_experiment, cmd_simulate
-from surrogate_cal.cli.chain import cmd_adaptive, cmd_compare, cmd_evaluate, cmd_multi_fidelity, cmd_run, cmd_stage, cmd_sweep
+from surrogate_cal.cli.chain import (cmd_adaptive, cmd_compare, cmd_evaluate, cmd_export, cmd_multi_fidelity, cmd_run,
+                                    cmd_stage, cmd_sweep)
 from surrogate_cal.cli.loop import DEMO_CONFIG, DEMO_DATA, cmd_demo, cmd_diagnose, cmd_synth, cmd_validate
 
 
@@ -35,10 +36,19 @@ def _store_flags(parser) -> None:
                              "runs while each keeps its own reports")
 
 
+def _engine_flag(parser) -> None:
+    from experiments.engines import KINDS
+
+    parser.add_argument("--engine", choices=KINDS, default=None,
+                        help="the simulator behind the lab tests (default: the config's engine.kind, else dem; "
+                             "docs/engines.md)")
+
+
 def _calibration_args(parser, preset_help: str = "fidelity preset (default: the config's default_preset)") -> None:
-    """The positional config and --preset of every command that reads a calibration section."""
+    """The positional config, --preset and --engine of every command that reads a calibration section."""
     parser.add_argument("config", help="config file with a calibration section, e.g. configs/paper.yaml")
     parser.add_argument("--preset", default=None, help=preset_help)
+    _engine_flag(parser)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -84,6 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run N seeds (seed, seed+1, ...) and report mean and standard deviation")
     e.add_argument("--out", default=None, help="output folder (default: out/<test>)")
     e.add_argument("--threads", type=int, default=None, help="numba threads (default: automatic)")
+    _engine_flag(e)
     e.add_argument("--json", action="store_true", help="print one JSON object with the result")
     e.set_defaults(func=cmd_experiment)
 
@@ -144,6 +155,16 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", default="out/evaluate", help="output folder holding the store")
     v.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     v.set_defaults(func=cmd_evaluate)
+
+    from surrogate_cal.export import FORMATS
+
+    x = sub.add_parser("export", help="the calibrated parameters as another engine's input (LIGGGHTS lines, an EDEM "
+                                      "table) or a config fragment, with the conventions converted")
+    x.add_argument("run_dir", help="the --out folder of surrogate-cal run, adaptive or multi-fidelity")
+    x.add_argument("--format", choices=FORMATS, default="yaml", help="yaml (default), liggghts or edem-table")
+    x.add_argument("--config", default=None, help="the config file (default: the one the calibration names)")
+    x.add_argument("--out", default=None, metavar="FILE", help="write to FILE (default: standard output)")
+    x.set_defaults(func=cmd_export)
 
     d = sub.add_parser("diagnose", help="compare the calibrated model with measurements, show where it fails, "
                                         "rank the effects that could be missing")

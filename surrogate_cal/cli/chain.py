@@ -207,3 +207,19 @@ def cmd_evaluate(args) -> int:
         return 0
     print(json.dumps(evaluate(study, params, args.seed, args.test, workers=args.workers)))
     return 0
+
+
+def cmd_export(args) -> int:
+    import sys
+
+    from surrogate_cal.export import export
+
+    res = export(args.run_dir, args.format, args.config)
+    if args.out:
+        Path(args.out).write_text(res.text, encoding="utf-8")
+        print(f"{args.format}: written to {args.out}")
+    else:
+        sys.stdout.write(res.text)
+    for w in res.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    return 0

@@ -89,7 +89,20 @@ def sweep_bars(prog, prefix: str = ""):
 
 def study_of(args):
     """The study of a command: its config (validated once, as each stage first needs a section),
-    preset, output folder and results store (``--store``, else the output folder's)."""
+    preset, output folder and results store (``--store``, else the output folder's); ``--engine``
+    sets the config's ``engine.kind``."""
     from surrogate_cal.study import Study
 
-    return Study.load(args.config, getattr(args, "preset", None), args.out, getattr(args, "store", None))
+    study = Study.load(args.config, getattr(args, "preset", None), args.out, getattr(args, "store", None))
+    return with_engine(study, getattr(args, "engine", None))
+
+
+def with_engine(study, kind: str | None):
+    """``study`` with its config's ``engine.kind`` set to ``kind`` (None: as it is)."""
+    from dataclasses import replace
+
+    if kind is None:
+        return study
+    raw = dict(study.raw)
+    raw["engine"] = {**(raw.get("engine") or {}), "kind": kind}
+    return replace(study, raw=raw)

@@ -61,6 +61,8 @@ def cmd_experiment(args) -> int:
     from experiments.conditions import resolve_alias
 
     sets = [resolve_alias(args.name, *parse_assignment(text)) for text in (args.set or [])]
+    if getattr(args, "engine", None):
+        sets.append(("engine.kind", args.engine))
     out = args.out or f"out/{args.name}"
     with progress_bars() as prog:
         tasks: dict[str, int] = {}

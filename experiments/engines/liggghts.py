@@ -1,0 +1,373 @@
+"""The LIGGGHTS back end (``engine: {kind: liggghts, ranks: 1}``): a lab test run by LIGGGHTS 3.8.
+
+The test's apparatus is built exactly as for this package's engine (`exp.build`: walls,
+insertion, templates, domain, time step), and that description is written as a LIGGGHTS input
+deck (`deck`):
+
+- materials -> atom types (the soil's first), Young's modulus Y = 2 G (1 + nu), Poisson ratio;
+  the interaction coefficients per type pair (``coefficientRestitution``, ``coefficientFriction``,
+  ``coefficientRollingFriction``, ``cohesionEnergyDensity``, ``coefficientRollingViscousDamping``);
+- the contact model string: ``gran model hertz tangential history`` (``no_history`` for
+  tangential none), ``rolling_friction cdt`` or ``epsd`` (type C), ``cohesion sjkr`` where any
+  pair has cohesion (the same law: F = k A with A the exact lens or wall circle, friction limited
+  by the repulsive force only, LIGGGHTS' default ``tangential_reduce off``);
+- every wall as an STL mesh (`dem.walls.tessellate`, 96 segments around cones and discs) with
+  ``fix mesh/surface`` and one ``fix wall/gran`` over all meshes;
+- the insertion as ``fix insert/rate/region`` (mass and mass rate, batches every ``interval``,
+  the start velocity) of single-sphere templates in the mix's mass fractions;
+- the settling rule of the test's ``settle`` section as a loop in the deck: every
+  ``check_interval`` the kinetic energy per particle is printed and compared, from
+  ``min_time`` after the last insertion batch on, up to ``max_time``;
+- the final state dumped and read back; the test's own read-out measures it
+  (`experiments.measure`), so both engines are read the same way.
+
+Refused, by name, because LIGGGHTS (the public 3.8) cannot express it: clumps (multi-sphere
+templates: multisphere is in the premium version only), EDEM's type A rolling friction (use
+``contact.rolling: cdt``), JKR surface energy, wall motion, a settling region other than ``all``;
+and the tests that have no deck yet (`SUPPORTED`).
+
+The run is serial (``liggghts -in``) or ``mpirun -np ranks``; its work folder holds the deck, the
+meshes, the log and the dumps (kept under the run's output folder, or with ``engine.keep_files``).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from core.errors import ConfigError, RunTimeLimitError, SimulationError
+
+SUPPORTED = ("repose",)
+N_SEGMENTS = 96
+DECK = "in.surrogate_cal"
+LOG = "log.liggghts"
+FINAL_DUMP = "final.dump"
+CHECK = "SURROGATE_CAL_CHECK"
+ROLLING = {"cdt": "cdt", "type_c": "epsd"}
+
+
+def _next_prime(n: int) -> int:
+    n = max(10007, int(n))
+    while any(n % p == 0 for p in range(2, int(math.isqrt(n)) + 1)):
+        n += 1
+    return n
+
+
+def seeds_for(seed: int) -> tuple[int, int, int]:
+    """Three distinct primes > 10000 (LIGGGHTS' rule for its random seeds) from a run's seed:
+    the particle templates', the distribution's and the insertion's."""
+    base = 15_485_863 + 104_729 * int(seed)
+    a = _next_prime(base)
+    b = _next_prime(a + 1)
+    c = _next_prime(b + 1)
+    return a, b, c
+
+
+def refuse(key: str, got, allowed: str, fix: str) -> None:
+    raise ConfigError(f"engine.kind liggghts: {key}: {got} cannot be expressed in LIGGGHTS 3.8; allowed: {allowed}; "
+                      f"fix: {fix}")
+
+
+@dataclass(frozen=True)
+class Deck:
+    """A LIGGGHTS input deck: its text, the STL meshes it reads ({file name: triangles}), the atom
+    type of each material, and what the run needs to read its log."""
+
+    text: str
+    meshes: dict
+    types: dict
+    dt: float
+    check_steps: int
+    t_accept: float  # the settling rule is met at a check at or after this time
+
+
+def check_expressible(cfg, sim) -> None:
+    """Refuse what LIGGGHTS cannot express (module docstring), naming the key."""
+    c = cfg.common
+    if c.contact.rolling not in (*ROLLING, "none"):
+        refuse("contact.rolling", repr(c.contact.rolling), "cdt (LIGGGHTS' rolling_friction cdt), type_c (epsd) or none",
+               "contact.rolling: cdt (for equal spheres it gives half the torque of EDEM's type A at the same "
+               "coefficient: docs/engines.md)")
+    for name, spec in c.interactions.items():
+        if spec.surface_energy:
+            refuse(f"interactions.{name}.surface_energy", spec.surface_energy, "0 (public LIGGGHTS has no JKR model; "
+                   "cohesion sjkr is the linear cohesion)", f"set interactions.{name}.surface_energy: 0, or use "
+                   "cohesion instead")
+    for t in sim.templates:
+        if len(t.radii) != 1:
+            refuse(f"templates.{t.name.split('@')[0]}", f"a clump of {len(t.radii)} spheres",
+                   "single spheres (multi-sphere clumps are in LIGGGHTS premium only)",
+                   "use a config of single-sphere templates for the LIGGGHTS back end, or engine.kind: dem")
+    for w in sim.walls:
+        if w.motion:
+            refuse(f"walls.{w.name}", "a moving wall", "fixed walls (this back end writes no move/mesh yet)",
+                   "engine.kind: dem for tests with moving walls")
+
+
+def _coeff_matrix(cfg, types: dict, field: str, default: float) -> list[list[float]]:
+    n = len(types)
+    mat = [[None] * n for _ in range(n)]
+    for spec in cfg.common.interactions.values():
+        a, b = spec.materials
+        if a in types and b in types:
+            v = float(getattr(spec, field))
+            mat[types[a] - 1][types[b] - 1] = mat[types[b] - 1][types[a] - 1] = v
+    # pairs without an interaction never touch (wall-wall): any value will do
+    return [[default if v is None else v for v in row] for row in mat]
+
+
+def _pair_lines(cfg, types: dict, rolling: str | None, cohesion: bool) -> list[str]:
+    n = len(types)
+    rows = [("m3", "coefficientRestitution", "restitution", 0.5),
+            ("m4", "coefficientFriction", "static_friction", 0.5)]
+    if rolling:
+        rows.append(("m5", "coefficientRollingFriction", "rolling_friction", 0.0))
+    if rolling == "epsd":
+        rows.append(("m6", "coefficientRollingViscousDamping", "rolling_damping", 0.0))
+    if cohesion:
+        rows.append(("m7", "cohesionEnergyDensity", "cohesion", 0.0))
+    out = []
+    for fid, prop, field, default in rows:
+        m = _coeff_matrix(cfg, types, field, default)
+        vals = " ".join(f"{m[i][j]:.10g}" for i in range(n) for j in range(n))
+        out.append(f"fix {fid} all property/global {prop} peratomtypepair {n} {vals}")
+    return out
+
+
+def model_string(cfg) -> tuple[str, str | None, bool]:
+    """(the ``gran`` model string, the rolling model or None, cohesion on)."""
+    c = cfg.common
+    rolling = ROLLING.get(c.contact.rolling)
+    cohesion = any(spec.cohesion for spec in c.interactions.values())
+    parts = ["model hertz", "tangential " + ("no_history" if c.contact.tangential == "none" else "history")]
+    if cohesion:
+        parts.append("cohesion sjkr")
+    if rolling:
+        parts.append(f"rolling_friction {rolling}")
+    return " ".join(parts), rolling, cohesion
+
+
+def _region_line(region) -> str:
+    from dem.insertion import CylinderRegion
+
+    if isinstance(region, CylinderRegion):
+        cx, cy, z0 = region.center
+        return (f"region insreg cylinder z {cx:.10g} {cy:.10g} {region.radius:.10g} {z0:.10g} "
+                f"{z0 + region.height:.10g} units box")
+    lo, hi = region.lower, region.upper
+    return (f"region insreg block {lo[0]:.10g} {hi[0]:.10g} {lo[1]:.10g} {hi[1]:.10g} {lo[2]:.10g} {hi[2]:.10g} "
+            "units box")
+
+
+def deck(cfg, sim, settle, seed: int) -> Deck:
+    """The input deck of a built, prepared ``sim`` (one insertion, fixed walls) with the settling
+    rule ``settle`` (a `SettleSettings`)."""
+    from dem.mass_properties import mass_properties
+    from dem.walls.tessellate import elements_triangles
+
+    check_expressible(cfg, sim)
+    if settle.region != "all":
+        refuse("settle.region", repr(settle.region), "all", "set the test's settle.region: all for LIGGGHTS")
+    if len(sim.insertions) != 1:
+        refuse("insertions", f"{len(sim.insertions)} insertions", "one", "engine.kind: dem")
+    c = cfg.common
+    soil = c.soil.material
+    names = [soil] + [m.name for m in sim.materials if m.name != soil]
+    types = {n: k + 1 for k, n in enumerate(names)}
+    mats = {m.name: m for m in sim.materials}
+    young = [2.0 * mats[n].shear_modulus * (1.0 + mats[n].poisson_ratio) for n in names]
+    nu = [mats[n].poisson_ratio for n in names]
+    gstring, rolling, cohesion = model_string(cfg)
+    dt = float(sim.dt)
+    lo, hi = sim.lower, sim.upper
+    s_tpl, s_dist, s_ins = seeds_for(seed)
+    ins = sim.insertions[0]
+    rho = mats[ins.material].density
+    lines = [
+        "# written by surrogate-cal (experiments.engines.liggghts) from the test's config; do not edit",
+        "units si", "atom_style granular", "atom_modify map array", "boundary f f f", "newton off",
+        "communicate single vel yes", "processors * * 1",
+        f"region domain block {lo[0]:.10g} {hi[0]:.10g} {lo[1]:.10g} {hi[1]:.10g} {lo[2]:.10g} {hi[2]:.10g} units box",
+        f"create_box {len(types)} domain",
+        f"neighbor {sim.skin:.10g} bin", "neigh_modify delay 0",
+    ]
+    if max(young) > 1e9:
+        lines.append("hard_particles yes")
+    lines += [
+        f"fix m1 all property/global youngsModulus peratomtype {' '.join(f'{y:.10g}' for y in young)}",
+        f"fix m2 all property/global poissonsRatio peratomtype {' '.join(f'{v:.10g}' for v in nu)}",
+        *_pair_lines(cfg, types, rolling, cohesion),
+        f"pair_style gran {gstring}", "pair_coeff * *",
+        f"timestep {dt:.10g}",
+    ]
+    g = np.asarray(sim.gravity, float)
+    gn = float(np.linalg.norm(g))
+    if gn > 0:
+        gx, gy, gz = g / gn
+        lines.append(f"fix gravi all gravity {gn:.10g} vector {gx:.10g} {gy:.10g} {gz:.10g}")
+    meshes = {}
+    for k, w in enumerate(sim.walls):
+        tri, _ = elements_triangles(w.etype, w.geo, lo, hi, N_SEGMENTS)
+        fname = f"wall_{k}_{re.sub('[^A-Za-z0-9_]', '_', w.name)}.stl"
+        meshes[fname] = tri
+        lines.append(f"fix w{k} all mesh/surface file {fname} type {types[w.material]}")
+    if sim.walls:
+        ids = " ".join(f"w{k}" for k in range(len(sim.walls)))
+        lines.append(f"fix walls all wall/gran {gstring} mesh n_meshes {len(sim.walls)} meshes {ids}")
+    # the mix: one sphere template per class, weighted by mass fraction
+    tpl_ids, weights, masses = [], [], []
+    for j, (tname, frac) in enumerate(ins.mixture.items()):
+        t = sim.templates[sim.template_index[tname]]
+        r = float(t.radii[0])
+        tid = f"pts{j + 1}"
+        lines.append(f"fix {tid} all particletemplate/sphere {_next_prime(s_tpl + 2 * j)} atom_type {types[ins.material]} "
+                     f"density constant {rho:.10g} radius constant {r:.10g}")
+        tpl_ids.append(tid)
+        weights.append(float(frac))
+        masses.append(mass_properties(t, rho).mass)
+    pairs = " ".join(f"{t} {w:.10g}" for t, w in zip(tpl_ids, weights))
+    lines.append(f"fix pdd all particledistribution/discrete {s_dist} {len(tpl_ids)} {pairs}")
+    mean_mass = 1.0 / sum(w / m for w, m in zip(weights, masses) if w > 0)
+    total = ins.mass if ins.mass is not None else ins.count * mean_mass
+    every = max(1, int(round(ins.interval / dt))) if ins.rate else 1
+    massrate = ins.rate * mean_mass if ins.rate else total / dt
+    vx, vy, vz = ins.velocity
+    start = f" start {int(round(ins.start / dt))}" if ins.start > 0 else ""  # LIGGGHTS refuses start 0
+    lines += [
+        _region_line(ins.region),
+        f"fix ins all insert/rate/region seed {s_ins} distributiontemplate pdd mass {total:.10g} "
+        f"massrate {massrate:.10g} insert_every {every}{start} overlapcheck yes "
+        f"all_in yes vel constant {vx:.10g} {vy:.10g} {vz:.10g} region insreg",
+        "fix integr all nve/sphere",
+        "compute rke all erotate/sphere",
+    ]
+    check_steps = max(1, int(round(settle.check_interval / dt)))
+    batches = max(1, math.ceil(total / (massrate * every * dt))) if ins.rate else 1
+    t_last = ins.start + (batches - 1) * every * dt
+    n_last_check = math.floor(t_last / (check_steps * dt) + 1e-9) + 1  # the first check after the last batch
+    t_accept = n_last_check * check_steps * dt + settle.min_time
+    max_checks = max(1, math.ceil(settle.max_time / settle.check_interval - 1e-9))
+    energy = {"total": "(ke+c_rke)", "translational": "ke", "rotational": "c_rke"}[settle.energy]
+    lines += [
+        "thermo_style custom step time atoms ke c_rke cpu",
+        f"thermo {check_steps}", "thermo_modify lost ignore norm no", "compute_modify thermo_temp dynamic yes",
+        "variable t equal time", "variable n equal atoms",
+        f"variable kepp equal {energy}/(atoms+1e-300)",  # (max() is a vector function in LIGGGHTS)
+        "label settle", f"variable k loop {max_checks}",
+        f"  run {check_steps} post no",
+        f'  print "{CHECK} ${{t}} ${{kepp}} ${{n}}"',
+        f'  if "${{t}} >= {t_accept - 1e-12:.10g} && ${{kepp}} < {settle.ke_per_particle:.10g}" then "jump SELF done"',
+        "next k", "jump SELF settle",
+        "label done",
+        f"dump dfin all custom 1 {FINAL_DUMP} id type x y z vx vy vz radius mass",
+        "run 0",
+    ]
+    return Deck("\n".join(lines) + "\n", meshes, types, dt, check_steps, t_accept)
+
+
+def read_dump(path: Path) -> dict[str, np.ndarray]:
+    """The columns of the last frame of a LIGGGHTS custom dump ({name: array})."""
+    text = Path(path).read_text().splitlines()
+    start = max(i for i, ln in enumerate(text) if ln.startswith("ITEM: TIMESTEP"))
+    n = int(text[start + 3])
+    head = next(i for i in range(start, len(text)) if text[i].startswith("ITEM: ATOMS"))
+    cols = text[head].split()[2:]
+    rows = np.array([ln.split() for ln in text[head + 1: head + 1 + n]], dtype=float).reshape(n, len(cols))
+    return {c: rows[:, k] for k, c in enumerate(cols)}
+
+
+def read_log(path: Path) -> dict:
+    """The settling checks (time, KE per particle, atoms), LIGGGHTS' version line and its ERROR
+    lines, from the log."""
+    text = Path(path).read_text(errors="replace") if Path(path).is_file() else ""
+    checks = [tuple(float(x) for x in ln.split()[1:4]) for ln in text.splitlines() if ln.startswith(CHECK + " ")]
+    version = next((ln.strip() for ln in text.splitlines() if ln.startswith("LIGGGHTS")), None)
+    return {"checks": checks, "version": version, "errors": [ln.strip() for ln in text.splitlines() if ln.startswith("ERROR")]}
+
+
+def launcher(spec, deck_path: str) -> list[str]:
+    exe = [spec.executable, "-in", deck_path, "-log", LOG]  # (-screen none crashes LIGGGHTS 3.8 in mesh/surface)
+    if spec.ranks > 1:
+        return [spec.mpirun, *spec.mpirun_args, "-np", str(spec.ranks), *exe]
+    return exe
+
+
+def run_liggghts(exp, cfg, seed: int, out: Path | None, progress=None):
+    """One run of ``exp`` on LIGGGHTS; returns its `ExperimentResult`."""
+    from dem.walls.stl import write_stl
+    from experiments.engines.command import time_limit
+    from experiments.setup import SettleOutcome
+
+    if exp.name not in SUPPORTED:
+        raise ConfigError(f"engine.kind liggghts: the {exp.name} test has no LIGGGHTS deck yet; allowed: "
+                          f"{', '.join(SUPPORTED)}; fix: engine.kind: dem for {exp.name}")
+    spec = cfg.common.engine
+    t0 = time.perf_counter()
+    s = cfg.settings
+    sim = exp.build(cfg, seed).prepare()
+    d = deck(cfg, sim, s.settle, seed)
+    if shutil.which(spec.executable) is None:
+        raise ConfigError(f"engine.executable: {spec.executable!r} is not on PATH; allowed: the LIGGGHTS 3.8 "
+                          "executable; fix: install it (Debian/Ubuntu: apt-get install liggghts openmpi-bin) or "
+                          "set engine.executable to its path")
+    work = (Path(out) / "liggghts") if out is not None else Path(tempfile.mkdtemp(prefix="surrogate-cal-liggghts-"))
+    work.mkdir(parents=True, exist_ok=True)
+    try:
+        (work / DECK).write_text(d.text, encoding="utf-8")
+        for fname, tri in d.meshes.items():
+            write_stl(work / fname, tri, binary=False, name=fname)
+        argv = launcher(spec, DECK)
+        limit, setting = time_limit(spec)
+        if progress is not None:
+            progress("liggghts", 0.0, f"{spec.ranks} rank(s)")
+        try:
+            proc = subprocess.run(argv, cwd=work, capture_output=True, text=True, timeout=limit)
+        except FileNotFoundError:
+            raise ConfigError(f"engine: {argv[0]!r} was not found; fix: install it or set engine.executable / "
+                              "engine.mpirun") from None
+        except subprocess.TimeoutExpired:
+            raise RunTimeLimitError(f"LIGGGHTS ({' '.join(argv)}) was stopped after {limit:.6g} s of wall time, its "
+                                    f"limit ({setting}); fix: raise {setting}, or make the run cheaper") from None
+        log = read_log(work / LOG)
+        if proc.returncode != 0 or not (work / FINAL_DUMP).is_file():
+            msg = "; ".join(log["errors"]) or (proc.stderr or proc.stdout or "").strip()[-800:] or "(no message)"
+            raise SimulationError(f"LIGGGHTS failed (exit status {proc.returncode}; deck {work / DECK}): {msg}")
+        atoms = read_dump(work / FINAL_DUMP)
+        checks = log["checks"]
+        last = checks[-1] if checks else (0.0, math.nan, 0.0)
+        met = bool(checks) and last[0] >= d.t_accept - 1e-12 and last[1] < s.settle.ke_per_particle
+        settle = SettleOutcome(met, float(last[0]), float(last[1]), tuple((c[0], c[1]) for c in checks))
+        pos = np.column_stack([atoms["x"], atoms["y"], atoms["z"]]) if len(atoms.get("x", [])) else np.zeros((0, 3))
+        radii = atoms.get("radius", np.zeros(0))
+        inserted = _inserted_mass(work / LOG, atoms)
+        from experiments.repose import PileState
+
+        pile = PileState(pos, radii, atoms.get("id", np.arange(len(radii))).astype(np.int64), inserted,
+                         float(np.sum(atoms.get("mass", np.zeros(0)))), settle)
+        steps = int(round(last[0] / d.dt)) if checks else 0
+        details = {"engine": {"kind": "liggghts", "version": log["version"], "ranks": spec.ranks,
+                              "argv": argv, "dt": d.dt, "steps": steps, "atom_types": d.types,
+                              "work": str(work) if out is not None or spec.keep_files else None}}
+        if progress is not None:
+            progress("liggghts", 1.0, f"{steps} steps")
+        return exp.read_out(cfg, seed, t0, pile, out, None, details)
+    finally:
+        if out is None and not spec.keep_files:
+            shutil.rmtree(work, ignore_errors=True)
+
+
+def _inserted_mass(log_path: Path, atoms: dict) -> float:
+    """The mass LIGGGHTS inserted: the sum of its insertion reports ("inserted ... mass ..."), else
+    the mass left in the domain."""
+    text = Path(log_path).read_text(errors="replace") if Path(log_path).is_file() else ""
+    found = [float(m) for m in re.findall(r"INFO: Particle insertion ins: inserted \d+ particle templates \(mass "
+                                          r"([0-9.eE+-]+)\)", text)]
+    return float(sum(found)) if found else float(np.sum(atoms.get("mass", np.zeros(0))))

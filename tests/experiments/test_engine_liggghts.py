@@ -1,0 +1,114 @@
+"""The LIGGGHTS back end (experiments.engines.liggghts): the deck written from a test's config, what
+it refuses, and a tiny LIGGGHTS run read by the repose test's own procedure."""
+
+import os
+import shutil
+
+import numpy as np
+import pytest
+
+from core.errors import ConfigError
+from experiments import get_experiment
+from experiments.config import load_config, resolve
+from experiments.engines.liggghts import deck, read_dump, seeds_for
+from experiments.run import run_experiment
+from helpers.paths import ROOT
+
+PILE = os.path.join(ROOT, "configs", "liggghts_pile.yaml")
+PAPER = os.path.join(ROOT, "configs", "paper.yaml")
+HAVE_LIGGGHTS = shutil.which("liggghts") is not None
+NO_LIGGGHTS = ("LIGGGHTS is not installed (Debian/Ubuntu: apt-get install liggghts openmpi-bin; .ci/run installs it "
+               "as root): the tiny LIGGGHTS runs are skipped")
+
+
+def pile_raw(**sets):
+    raw = load_config(PILE)
+    raw["engine"] = {"kind": "liggghts"}
+    return raw
+
+
+def built(raw, preset=None, sets=()):
+    exp = get_experiment("repose")
+    cfg = resolve(raw, "repose", preset, tuple(sets), exp.Settings)
+    return cfg, exp.build(cfg, 1).prepare()
+
+
+def test_the_deck_states_the_configs_contact_model_materials_walls_and_insertion():
+    raw = pile_raw()
+    raw["interactions"]["soil_soil"]["cohesion"] = 1000.0
+    cfg, sim = built(raw)
+    d = deck(cfg, sim, cfg.settings.settle, seed=3)
+    lines = d.text.splitlines()
+    # soil is type 1, steel type 2; Y = 2 G (1 + nu)
+    assert d.types == {"soil": 1, "steel": 2}
+    assert "fix m1 all property/global youngsModulus peratomtype 272000000 2.10002e+11" in lines
+    assert "fix m2 all property/global poissonsRatio peratomtype 0.36 0.3" in lines
+    # pair matrices in type order (steel-steel never touches: a filler value)
+    assert any(ln.startswith("fix m4 all property/global coefficientFriction peratomtypepair 2 0.5 0.5 0.5 ") for ln in lines)
+    assert any(ln.startswith("fix m7 all property/global cohesionEnergyDensity peratomtypepair 2 1000 0 0 ")
+               for ln in lines)
+    gran = "model hertz tangential history cohesion sjkr rolling_friction cdt"
+    assert f"pair_style gran {gran}" in lines
+    assert f"fix walls all wall/gran {gran} mesh n_meshes 2 meshes w0 w1" in lines
+    assert "fix w1 all mesh/surface file wall_1_funnel.stl type 2" in lines
+    assert d.meshes["wall_0_plate.stl"].shape == (2, 3, 3)  # the plate: one rectangle
+    assert d.meshes["wall_1_funnel.stl"].shape == (192, 3, 3)  # the cone: 96 segments
+    assert "timestep 5.9e-06" in lines and "hard_particles yes" in lines
+    assert "region insreg cylinder z 0 0 0.028 0.14 0.158 units box" in lines
+    ins = next(ln for ln in lines if ln.startswith("fix ins all insert/rate/region"))
+    assert "mass 0.12566371 massrate 0.25132741 insert_every 500 " in ins and "vel constant 0 0 -0.5" in ins
+    assert f"seed {seeds_for(3)[2]}" in ins and " start " not in ins
+    # the settling rule: a check every 0.05 s, met from min_time after the last batch, up to max_time
+    assert "thermo 8475" in lines and "variable k loop 30" in lines
+    assert any('if "${t} >= 0.500025' in ln and "< 1e-15" in ln for ln in lines)
+    assert len(set(seeds_for(3))) == 3 and all(s > 10000 for s in seeds_for(3))
+
+
+def test_what_liggghts_cannot_express_is_refused_by_name():
+    raw = load_config(PAPER)
+    raw["engine"] = {"kind": "liggghts"}
+    cfg, sim = built(raw, "fast")
+    with pytest.raises(ConfigError, match="contact.rolling: 'type_a' cannot be expressed"):
+        deck(cfg, sim, cfg.settings.settle, 1)
+    raw["contact"]["rolling"] = "cdt"
+    cfg, sim = built(raw, "fast")
+    with pytest.raises(ConfigError, match="templates.dual_sphere: a clump of 2 spheres"):
+        deck(cfg, sim, cfg.settings.settle, 1)
+    raw = pile_raw()
+    raw["interactions"]["soil_steel"]["surface_energy"] = 0.1
+    cfg, sim = built(raw)
+    with pytest.raises(ConfigError, match="interactions.soil_steel.surface_energy"):
+        deck(cfg, sim, cfg.settings.settle, 1)
+    raw = pile_raw()
+    raw["experiments"]["repose"]["settle"]["region"] = "on_base"
+    cfg, sim = built(raw)
+    with pytest.raises(ConfigError, match="settle.region"):
+        deck(cfg, sim, cfg.settings.settle, 1)
+    raw = load_config(PAPER)
+    raw["engine"] = {"kind": "liggghts"}
+    with pytest.raises(ConfigError, match="the sliding test has no LIGGGHTS deck yet"):
+        run_experiment(raw, "sliding", "fast", (), seed=1)
+
+
+def test_read_dump_takes_the_last_frame(tmp_path):
+    frame = "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n0 1\n0 1\n0 1\nITEM: ATOMS id x z\n{}\n"
+    (tmp_path / "d.dump").write_text(frame.format(0, 1, "1 0.1 0.2") + frame.format(10, 2, "1 0.3 0.4\n2 0.5 0.6"))
+    cols = read_dump(tmp_path / "d.dump")
+    assert list(cols) == ["id", "x", "z"] and np.allclose(cols["z"], [0.4, 0.6])
+
+
+@pytest.mark.skipif(not HAVE_LIGGGHTS, reason=NO_LIGGGHTS)
+def test_a_tiny_pile_poured_by_liggghts_is_read_by_the_repose_procedure(tmp_path):
+    sets = [("experiments.repose.sample.mass", 0.05), ("experiments.repose.settle.max_time", 0.6),
+            ("experiments.repose.settle.ke_per_particle", 1e-6)]
+    res = run_experiment(pile_raw(), "repose", None, sets, seed=1, out=tmp_path)
+    eng = res.details["engine"]
+    assert eng["kind"] == "liggghts" and "LIGGGHTS-PUBLIC 3.8" in eng["version"]
+    assert 5.0 < res.value < 40.0 and len(res.details["angles_deg"]) == 4
+    # everything LIGGGHTS inserted stayed on the plate or fell off it; the pile holds ~1190 spheres
+    assert res.details["mass_inserted_kg"] == pytest.approx(0.05, rel=0.02)
+    assert 0.9 * 0.05 < res.details["mass_remaining_kg"] <= res.details["mass_inserted_kg"] + 1e-12
+    assert (tmp_path / "liggghts" / "in.surrogate_cal").is_file() and (tmp_path / "repose_side_view.png").is_file()
+    # the same seed gives the same pile (LIGGGHTS is deterministic on one rank)
+    again = run_experiment(pile_raw(), "repose", None, sets, seed=1)
+    assert again.value == res.value
