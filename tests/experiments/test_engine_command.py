@@ -118,3 +118,20 @@ def test_the_calibration_chain_runs_unchanged_on_a_command(script, tmp_path):
     assert rows and all(r["result"]["details"]["engine"]["kind"] == "command" for r in rows)
     again = run_pipeline(Study(raw, None, tmp_path), workers=1, starts=20, trials=60)
     assert again["sweep"]["ran"] == 0 and again["parameters"] == res["parameters"]
+
+
+def test_the_engine_flag_of_the_calibration_commands_sets_the_configs_engine(script, tmp_path, capsys):
+    import yaml
+
+    from surrogate_cal.cli import main
+
+    raw, _ = command_raw(script)
+    raw.pop("_source", None)
+    engine = raw.pop("engine")
+    cfg = tmp_path / "cmd.yaml"
+    cfg.write_text(yaml.safe_dump({**raw, "engine": {**engine, "kind": "dem"}}))
+    # --engine command turns the config's dem engine into its command: the runs are the script's
+    assert main(["sweep", str(cfg), "--engine", "command", "--out", str(tmp_path / "o"), "--workers", "1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["failed"] == 0
+    rows = ResultsStore(tmp_path / "o" / "results.sqlite").rows(status="done")
+    assert len(rows) == 20 and all(r["result"]["details"]["engine"]["kind"] == "command" for r in rows)

@@ -112,3 +112,11 @@ def test_a_tiny_pile_poured_by_liggghts_is_read_by_the_repose_procedure(tmp_path
     # the same seed gives the same pile (LIGGGHTS is deterministic on one rank)
     again = run_experiment(pile_raw(), "repose", None, sets, seed=1)
     assert again.value == res.value
+
+
+def test_the_engine_flag_picks_the_back_end_on_the_command_line(capsys):
+    from surrogate_cal.cli import main
+
+    assert main(["experiment", "repose", "--config", PAPER, "--preset", "fast", "--engine", "liggghts"]) == 2
+    err = capsys.readouterr().err
+    assert "engine.kind liggghts: contact.rolling: 'type_a' cannot be expressed" in err and "fix: contact.rolling: cdt" in err
