@@ -415,8 +415,13 @@ class ResolvedConfig:
         skip = ("experiments", "presets", "default_preset", "_source", "parameters", "name", "seed", "threads",
                 "calibration", "model", "allow_implausible")
         out = {k: v for k, v in self.data.items() if k not in skip}
-        if out.get("engine") in ({}, {"kind": "dem"}, None):  # the default engine spelt out: the same runs
+        from experiments.engines import RUN_ONLY
+
+        engine = {k: v for k, v in (out.get("engine") or {}).items() if k not in RUN_ONLY}
+        if engine in ({}, {"kind": "dem"}):  # the default engine spelt out: the same runs
             out.pop("engine", None)
+        else:
+            out["engine"] = engine
         return out
 
     def key_parameters(self) -> dict[str, float]:

@@ -53,8 +53,13 @@ def calibrated(run_dir: str | Path) -> tuple[dict[str, float], str | None, str |
         params = res.get("parameters")
         if not params and "designs" in res:  # multi-fidelity: each design's optimum
             params = {}
-            for d in res["designs"].values():
-                params.update(d.get("multi_fidelity_optimum") or {})
+            for name, d in res["designs"].items():
+                for k, v in (d.get("multi_fidelity_optimum") or {}).items():
+                    if k in params and abs(params[k] - v) > 1e-12 * max(1.0, abs(v)):
+                        raise ConfigError(f"{path}: designs give {k} two values ({params[k]:.6g} and {v:.6g} in "
+                                          f"{name}); fix: calibrate them jointly (surrogate-cal adaptive) or "
+                                          "export one design's values by hand")
+                    params[k] = v
         if not params:
             raise ConfigError(f"{path}: holds no calibrated parameters; fix: export the folder of a finished "
                               f"calibration (surrogate-cal run, adaptive or multi-fidelity)")
@@ -172,15 +177,16 @@ def to_edem_table(cfg, params, source) -> Export:
                         "its help's ratios, so k is halved for particle pairs here (walls: unchanged). Check "
                         "against the EDEM help equations before relying on it")
     head = ("| interaction | coefficient of restitution | coefficient of static friction | "
-            f"coefficient of rolling friction ({model}) | cohesion energy density (J/m3, Linear Cohesion) | "
+            f"coefficient of rolling friction ({model}) | cohesion energy density (J/m3, Linear Cohesion v1) | "
             "surface energy (J/m2, JKR) |")
     rows += ["", head, "|---|---|---|---|---|---|"]
     for n, s in c.interactions.items():
         wall = _is_wall_pair(cfg, s)
         mu_r = s.rolling_friction / (1.0 if wall else 2.0) if rolling == "cdt" else s.rolling_friction
         k = s.cohesion if wall else s.cohesion * 0.5
+        mu_text = "-" if rolling == "none" else f"{mu_r:.4g}"
         rows.append(f"| {n} ({s.materials[0]}-{s.materials[1]}) | {s.restitution:.4g} | {s.static_friction:.4g} | "
-                    f"{mu_r:.4g} | {k:.4g} | {s.surface_energy:.4g} |")
+                    f"{mu_text} | {k:.4g} | {s.surface_energy:.4g} |")
     if rolling == "type_c":
         rows.append("")
         rows.append("Type C rolling damping ratio per interaction: "

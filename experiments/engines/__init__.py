@@ -32,6 +32,9 @@ from pydantic import Field, model_validator
 from core.validation import Bool, Int, Model, Real, fail
 
 KINDS = ("dem", "liggghts", "command")
+# how a run is started, not what it computes: left out of the config hash (a store key), so turning
+# keep_files on to debug, or a longer timeout, does not re-key the stored runs
+RUN_ONLY = ("timeout_s", "keep_files", "executable", "mpirun", "mpirun_args")
 
 
 class EngineSpec(Model):

@@ -83,6 +83,39 @@ def time_limit(spec) -> tuple[float | None, str]:
     return limit, setting
 
 
+def run_process(argv: list[str], cwd: Path, stdin: str | None, spec, what: str, env=None) -> tuple[int, str, str]:
+    """Run ``argv`` in its own process group within the run's time limit (`time_limit`); returns
+    (exit status, stdout, stderr). Past the limit the whole group is killed (a wrapper's children
+    and mpirun's ranks too) and RunTimeLimitError names the limit's setting."""
+    import signal
+
+    limit, setting = time_limit(spec)
+    t0 = time.monotonic()
+    try:
+        proc = subprocess.Popen(argv, cwd=cwd, env=env, stdin=subprocess.PIPE if stdin is not None else None,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, encoding="utf-8",
+                                errors="replace", start_new_session=True)
+    except FileNotFoundError:
+        raise ConfigError(f"engine: the program {argv[0]!r} of {what} was not found (looked in {cwd} and on PATH); "
+                          f"allowed: an executable or a program on PATH; fix: correct engine.command, "
+                          f"engine.executable or engine.mpirun") from None
+    except PermissionError:
+        raise ConfigError(f"engine: {argv[0]!r} cannot be executed (permission denied); fix: make it executable "
+                          f"(chmod +x) or start it through its interpreter, e.g. [python, {argv[0]}]") from None
+    try:
+        out, err = proc.communicate(stdin, timeout=limit)
+    except subprocess.TimeoutExpired:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.communicate()
+        raise RunTimeLimitError(f"{what} ({shlex.join(argv)}) was stopped after {time.monotonic() - t0:.1f} s of "
+                                f"wall time: the run reached its limit ({setting}); fix: raise {setting}, or make "
+                                "the run cheaper") from None
+    return proc.returncode, out, err
+
+
 def parse_output(stdout: str, exp, argv: list[str]) -> dict:
     """The JSON object of the last non-empty line of ``stdout``; SimulationError saying what was
     printed instead."""
@@ -144,33 +177,18 @@ def run_command(exp, cfg, seed: int, out: Path | None, progress=None):
         argv = command_argv(spec.command, inp, work)
         cwd = Path(cfg.source).parent if cfg.source and cfg.source != "config" else Path.cwd()
         env = {**os.environ, "SURROGATE_CAL_INPUT": str(inp), "SURROGATE_CAL_OUT": str(work)}
-        limit, setting = time_limit(spec)
         if progress is not None:
             progress("command", 0.0, shlex.join(argv)[:60])
-        try:
-            proc = subprocess.run(argv, input=json.dumps(payload), capture_output=True, text=True, timeout=limit,
-                                  cwd=cwd, env=env)
-        except FileNotFoundError:
-            raise ConfigError(f"engine.command: the program {argv[0]!r} was not found (looked in {cwd} and on PATH); "
-                              f"allowed: an executable or a program on PATH; fix: correct engine.command "
-                              f"(now {spec.command!r})") from None
-        except PermissionError:
-            raise ConfigError(f"engine.command: {argv[0]!r} cannot be executed (permission denied); fix: make it "
-                              f"executable (chmod +x) or start it through its interpreter, e.g. [python, "
-                              f"{argv[0]}]") from None
-        except subprocess.TimeoutExpired:
-            raise RunTimeLimitError(f"engine.command {shlex.join(argv)!r} was stopped after {limit:.6g} s of wall "
-                                    f"time, its limit ({setting}); fix: raise {setting}, or make the run "
-                                    "cheaper") from None
-        if proc.returncode != 0:
-            raise SimulationError(f"engine.command {shlex.join(argv)!r} failed with exit status {proc.returncode}: "
-                                  f"{_tail(proc.stderr) or _tail(proc.stdout) or '(no message)'}")
-        obj = parse_output(proc.stdout, exp, argv)
+        code, stdout, stderr = run_process(argv, cwd, json.dumps(payload), spec, "engine.command", env)
+        if code != 0:
+            raise SimulationError(f"engine.command {shlex.join(argv)!r} failed with exit status {code}: "
+                                  f"{_tail(stderr) or _tail(stdout) or '(no message)'}")
+        obj = parse_output(stdout, exp, argv)
         value, censored = read_value(obj, exp, argv)
         details = obj.get("details") if isinstance(obj.get("details"), dict) else {}
         warnings = [str(w) for w in obj.get("warnings") or []] if isinstance(obj.get("warnings"), list) else []
         details["engine"] = {"kind": "command", "command": argv, "version": spec.version, "cwd": str(cwd),
-                             "stderr_tail": _tail(proc.stderr), "work": str(work) if out is not None or spec.keep_files
+                             "stderr_tail": _tail(stderr), "work": str(work) if out is not None or spec.keep_files
                              else None}
         if progress is not None:
             progress("command", 1.0, f"value {value:g}")

@@ -7,8 +7,8 @@ deck (`deck`):
 - materials -> atom types (the soil's first), Young's modulus Y = 2 G (1 + nu), Poisson ratio;
   the interaction coefficients per type pair (``coefficientRestitution``, ``coefficientFriction``,
   ``coefficientRollingFriction``, ``cohesionEnergyDensity``, ``coefficientRollingViscousDamping``);
-- the contact model string: ``gran model hertz tangential history`` (``no_history`` for
-  tangential none), ``rolling_friction cdt`` or ``epsd`` (type C), ``cohesion sjkr`` where any
+- the contact model string: ``gran model hertz tangential history``, ``rolling_friction cdt``
+  or ``epsd`` (type C), ``cohesion sjkr`` where any
   pair has cohesion (the same law: F = k A with A the exact lens or wall circle, friction limited
   by the repulsive force only, LIGGGHTS' default ``tangential_reduce off``);
 - every wall as an STL mesh (`dem.walls.tessellate`, 96 segments around cones and discs) with
@@ -23,7 +23,8 @@ deck (`deck`):
 
 Refused, by name, because LIGGGHTS (the public 3.8) cannot express it: clumps (multi-sphere
 templates: multisphere is in the premium version only), EDEM's type A rolling friction (use
-``contact.rolling: cdt``), JKR surface energy, wall motion, a settling region other than ``all``;
+``contact.rolling: cdt``), tangential none (LIGGGHTS' no_history still damps), JKR surface
+energy, wall motion, a settling region other than ``all``;
 and the tests that have no deck yet (`SUPPORTED`).
 
 The run is serial (``liggghts -in``) or ``mpirun -np ranks``; its work folder holds the deck, the
@@ -35,7 +36,6 @@ from __future__ import annotations
 import math
 import re
 import shutil
-import subprocess
 import tempfile
 import time
 from dataclasses import dataclass
@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from core.errors import ConfigError, RunTimeLimitError, SimulationError
+from core.errors import ConfigError, SimulationError
 
 SUPPORTED = ("repose",)
 N_SEGMENTS = 96
@@ -61,14 +61,13 @@ def _next_prime(n: int) -> int:
     return n
 
 
-def seeds_for(seed: int) -> tuple[int, int, int]:
-    """Three distinct primes > 10000 (LIGGGHTS' rule for its random seeds) from a run's seed:
-    the particle templates', the distribution's and the insertion's."""
-    base = 15_485_863 + 104_729 * int(seed)
-    a = _next_prime(base)
-    b = _next_prime(a + 1)
-    c = _next_prime(b + 1)
-    return a, b, c
+def seeds_for(seed: int, n: int = 3) -> tuple[int, ...]:
+    """``n`` distinct primes > 10000 and below 2^31 (LIGGGHTS' rule for its random seeds) from a
+    run's seed: the insertion's, the distribution's, then one per particle template."""
+    out = [_next_prime(100_003 + (int(seed) * 104_729) % 2_000_000_000)]
+    while len(out) < n:
+        out.append(_next_prime(out[-1] + 1))
+    return tuple(out)
 
 
 def refuse(key: str, got, allowed: str, fix: str) -> None:
@@ -86,12 +85,16 @@ class Deck:
     types: dict
     dt: float
     check_steps: int
-    t_accept: float  # the settling rule is met at a check at or after this time
+    n_particles: int  # what the insertion places
 
 
 def check_expressible(cfg, sim) -> None:
     """Refuse what LIGGGHTS cannot express (module docstring), naming the key."""
     c = cfg.common
+    if c.contact.tangential == "none":
+        refuse("contact.tangential", "'none'", "mindlin (tangential history)",
+               "contact.tangential: mindlin (LIGGGHTS' tangential no_history still applies a damping force "
+               "limited by friction, where ours applies none)")
     if c.contact.rolling not in (*ROLLING, "none"):
         refuse("contact.rolling", repr(c.contact.rolling), "cdt (LIGGGHTS' rolling_friction cdt), type_c (epsd) or none",
                "contact.rolling: cdt (for equal spheres it gives half the torque of EDEM's type A at the same "
@@ -147,7 +150,7 @@ def model_string(cfg) -> tuple[str, str | None, bool]:
     c = cfg.common
     rolling = ROLLING.get(c.contact.rolling)
     cohesion = any(spec.cohesion for spec in c.interactions.values())
-    parts = ["model hertz", "tangential " + ("no_history" if c.contact.tangential == "none" else "history")]
+    parts = ["model hertz", "tangential history"]
     if cohesion:
         parts.append("cohesion sjkr")
     if rolling:
@@ -188,8 +191,8 @@ def deck(cfg, sim, settle, seed: int) -> Deck:
     gstring, rolling, cohesion = model_string(cfg)
     dt = float(sim.dt)
     lo, hi = sim.lower, sim.upper
-    s_tpl, s_dist, s_ins = seeds_for(seed)
     ins = sim.insertions[0]
+    s_ins, s_dist, *s_tpl = seeds_for(seed, 2 + len(ins.mixture))
     rho = mats[ins.material].density
     lines = [
         "# written by surrogate-cal (experiments.engines.liggghts) from the test's config; do not edit",
@@ -206,7 +209,7 @@ def deck(cfg, sim, settle, seed: int) -> Deck:
         f"fix m2 all property/global poissonsRatio peratomtype {' '.join(f'{v:.10g}' for v in nu)}",
         *_pair_lines(cfg, types, rolling, cohesion),
         f"pair_style gran {gstring}", "pair_coeff * *",
-        f"timestep {dt:.10g}",
+        f"timestep {dt!r}",  # exactly our step: the deck counts steps
     ]
     g = np.asarray(sim.gravity, float)
     gn = float(np.linalg.norm(g))
@@ -228,7 +231,7 @@ def deck(cfg, sim, settle, seed: int) -> Deck:
         t = sim.templates[sim.template_index[tname]]
         r = float(t.radii[0])
         tid = f"pts{j + 1}"
-        lines.append(f"fix {tid} all particletemplate/sphere {_next_prime(s_tpl + 2 * j)} atom_type {types[ins.material]} "
+        lines.append(f"fix {tid} all particletemplate/sphere {s_tpl[j]} atom_type {types[ins.material]} "
                      f"density constant {rho:.10g} radius constant {r:.10g}")
         tpl_ids.append(tid)
         weights.append(float(frac))
@@ -236,41 +239,53 @@ def deck(cfg, sim, settle, seed: int) -> Deck:
     pairs = " ".join(f"{t} {w:.10g}" for t, w in zip(tpl_ids, weights))
     lines.append(f"fix pdd all particledistribution/discrete {s_dist} {len(tpl_ids)} {pairs}")
     mean_mass = 1.0 / sum(w / m for w, m in zip(weights, masses) if w > 0)
-    total = ins.mass if ins.mass is not None else ins.count * mean_mass
-    every = max(1, int(round(ins.interval / dt))) if ins.rate else 1
-    massrate = ins.rate * mean_mass if ins.rate else total / dt
+    # as many particles as ours: the count, or the mass in particles of the mean mass (ours stops at
+    # the particle that brings the total nearest the target)
+    n_total = int(ins.count) if ins.count is not None else max(1, int(round(ins.mass / mean_mass)))
+    start_step = int(round(ins.start / dt))
+    check_steps = max(1, int(round(settle.check_interval / dt)))
+    max_checks = max(1, math.ceil((settle.max_time - 1e-12) / (check_steps * dt)))
+    if ins.rate:
+        every = max(1, int(round(ins.interval / dt)))
+        rate = float(ins.rate)
+    else:  # all at once: one batch, never retried (LIGGGHTS would retry every insert_every steps)
+        every = start_step + check_steps * max_checks + 1
+        rate = n_total / (every * dt)
     vx, vy, vz = ins.velocity
-    start = f" start {int(round(ins.start / dt))}" if ins.start > 0 else ""  # LIGGGHTS refuses start 0
+    start = f" start {start_step}" if start_step >= 1 else ""  # LIGGGHTS refuses start 0
     lines += [
         _region_line(ins.region),
-        f"fix ins all insert/rate/region seed {s_ins} distributiontemplate pdd mass {total:.10g} "
-        f"massrate {massrate:.10g} insert_every {every}{start} overlapcheck yes "
+        f"fix ins all insert/rate/region seed {s_ins} distributiontemplate pdd nparticles {n_total} "
+        f"particlerate {rate!r} insert_every {every}{start} overlapcheck yes maxattempt {int(ins.max_attempts)} "
         f"all_in yes vel constant {vx:.10g} {vy:.10g} {vz:.10g} region insreg",
         "fix integr all nve/sphere",
         "compute rke all erotate/sphere",
     ]
-    check_steps = max(1, int(round(settle.check_interval / dt)))
-    batches = max(1, math.ceil(total / (massrate * every * dt))) if ins.rate else 1
-    t_last = ins.start + (batches - 1) * every * dt
-    n_last_check = math.floor(t_last / (check_steps * dt) + 1e-9) + 1  # the first check after the last batch
-    t_accept = n_last_check * check_steps * dt + settle.min_time
-    max_checks = max(1, math.ceil(settle.max_time / settle.check_interval - 1e-9))
+    # the settling rule of experiments.setup.run_until_settled, in steps: a check every check_steps;
+    # 'done' is the first check at which LIGGGHTS has inserted all n_total (its own count, f_ins[1]);
+    # met at a check min_steps or more after that with KE per particle below the threshold; at most
+    # max_checks checks
+    min_steps = max(0, math.ceil((settle.min_time - 1e-12) / dt))
     energy = {"total": "(ke+c_rke)", "translational": "ke", "rotational": "c_rke"}[settle.energy]
     lines += [
         "thermo_style custom step time atoms ke c_rke cpu",
         f"thermo {check_steps}", "thermo_modify lost ignore norm no", "compute_modify thermo_temp dynamic yes",
-        "variable t equal time", "variable n equal atoms",
+        "variable s equal step", "variable n equal atoms",
+        "variable nins equal f_ins[1]", "variable mins equal f_ins[2]",
         f"variable kepp equal {energy}/(atoms+1e-300)",  # (max() is a vector function in LIGGGHTS)
+        "variable sdone equal -1",
+        f'variable met equal "v_sdone >= 0 && step >= v_sdone + {min_steps} && v_kepp < {settle.ke_per_particle!r}"',
         "label settle", f"variable k loop {max_checks}",
         f"  run {check_steps} post no",
-        f'  print "{CHECK} ${{t}} ${{kepp}} ${{n}}"',
-        f'  if "${{t}} >= {t_accept - 1e-12:.10g} && ${{kepp}} < {settle.ke_per_particle:.10g}" then "jump SELF done"',
+        f'  if "${{sdone}} < 0 && ${{nins}} >= {n_total}" then "variable sdone delete" "variable sdone equal ${{s}}"',
+        f'  print "{CHECK} ${{s}} ${{kepp}} ${{n}} ${{nins}} ${{mins}} ${{met}}"',
+        '  if "${met} == 1" then "jump SELF done"',
         "next k", "jump SELF settle",
         "label done",
         f"dump dfin all custom 1 {FINAL_DUMP} id type x y z vx vy vz radius mass",
         "run 0",
     ]
-    return Deck("\n".join(lines) + "\n", meshes, types, dt, check_steps, t_accept)
+    return Deck("\n".join(lines) + "\n", meshes, types, dt, check_steps, n_total)
 
 
 def read_dump(path: Path) -> dict[str, np.ndarray]:
@@ -285,10 +300,11 @@ def read_dump(path: Path) -> dict[str, np.ndarray]:
 
 
 def read_log(path: Path) -> dict:
-    """The settling checks (time, KE per particle, atoms), LIGGGHTS' version line and its ERROR
-    lines, from the log."""
+    """The settling checks (step, KE per particle, atoms, particles and mass inserted, rule met),
+    LIGGGHTS' version line and its ERROR lines, from the log."""
     text = Path(path).read_text(errors="replace") if Path(path).is_file() else ""
-    checks = [tuple(float(x) for x in ln.split()[1:4]) for ln in text.splitlines() if ln.startswith(CHECK + " ")]
+    # step, KE per particle, atoms, inserted (count, mass), rule met (1/0)
+    checks = [tuple(float(x) for x in ln.split()[1:7]) for ln in text.splitlines() if ln.startswith(CHECK + " ")]
     version = next((ln.strip() for ln in text.splitlines() if ln.startswith("LIGGGHTS")), None)
     return {"checks": checks, "version": version, "errors": [ln.strip() for ln in text.splitlines() if ln.startswith("ERROR")]}
 
@@ -303,7 +319,7 @@ def launcher(spec, deck_path: str) -> list[str]:
 def run_liggghts(exp, cfg, seed: int, out: Path | None, progress=None):
     """One run of ``exp`` on LIGGGHTS; returns its `ExperimentResult`."""
     from dem.walls.stl import write_stl
-    from experiments.engines.command import time_limit
+    from experiments.engines.command import run_process
     from experiments.setup import SettleOutcome
 
     if exp.name not in SUPPORTED:
@@ -325,49 +341,39 @@ def run_liggghts(exp, cfg, seed: int, out: Path | None, progress=None):
         for fname, tri in d.meshes.items():
             write_stl(work / fname, tri, binary=False, name=fname)
         argv = launcher(spec, DECK)
-        limit, setting = time_limit(spec)
         if progress is not None:
             progress("liggghts", 0.0, f"{spec.ranks} rank(s)")
-        try:
-            proc = subprocess.run(argv, cwd=work, capture_output=True, text=True, timeout=limit)
-        except FileNotFoundError:
-            raise ConfigError(f"engine: {argv[0]!r} was not found; fix: install it or set engine.executable / "
-                              "engine.mpirun") from None
-        except subprocess.TimeoutExpired:
-            raise RunTimeLimitError(f"LIGGGHTS ({' '.join(argv)}) was stopped after {limit:.6g} s of wall time, its "
-                                    f"limit ({setting}); fix: raise {setting}, or make the run cheaper") from None
+        code, stdout, stderr = run_process(argv, work, None, spec, "LIGGGHTS")
         log = read_log(work / LOG)
-        if proc.returncode != 0 or not (work / FINAL_DUMP).is_file():
-            msg = "; ".join(log["errors"]) or (proc.stderr or proc.stdout or "").strip()[-800:] or "(no message)"
-            raise SimulationError(f"LIGGGHTS failed (exit status {proc.returncode}; deck {work / DECK}): {msg}")
+        if code != 0 or not (work / FINAL_DUMP).is_file():
+            msg = "; ".join(log["errors"]) or (stderr or stdout or "").strip()[-800:] or "(no message)"
+            where = f"deck {work / DECK}" if out is not None or spec.keep_files else \
+                "set engine.keep_files: true to keep the deck and its log"
+            raise SimulationError(f"LIGGGHTS failed (exit status {code}; {where}): {msg}")
         atoms = read_dump(work / FINAL_DUMP)
         checks = log["checks"]
-        last = checks[-1] if checks else (0.0, math.nan, 0.0)
-        met = bool(checks) and last[0] >= d.t_accept - 1e-12 and last[1] < s.settle.ke_per_particle
-        settle = SettleOutcome(met, float(last[0]), float(last[1]), tuple((c[0], c[1]) for c in checks))
+        last = checks[-1] if checks else (0.0, math.nan, 0.0, 0.0, 0.0, 0.0)
+        settle = SettleOutcome(bool(last[5] == 1.0), float(last[0] * d.dt), float(last[1]),
+                               tuple((c[0] * d.dt, c[1]) for c in checks))
         pos = np.column_stack([atoms["x"], atoms["y"], atoms["z"]]) if len(atoms.get("x", [])) else np.zeros((0, 3))
         radii = atoms.get("radius", np.zeros(0))
-        inserted = _inserted_mass(work / LOG, atoms)
+        inserted = float(last[4])  # LIGGGHTS' own total (f_ins[2])
         from experiments.repose import PileState
 
         pile = PileState(pos, radii, atoms.get("id", np.arange(len(radii))).astype(np.int64), inserted,
                          float(np.sum(atoms.get("mass", np.zeros(0)))), settle)
-        steps = int(round(last[0] / d.dt)) if checks else 0
+        steps = int(last[0])
+        warnings = []
+        if int(last[3]) < d.n_particles:
+            warnings.append(f"LIGGGHTS inserted {int(last[3])} of {d.n_particles} particles (the insertion region "
+                            "was full); the pile is smaller than ours would be")
         details = {"engine": {"kind": "liggghts", "version": log["version"], "ranks": spec.ranks,
                               "argv": argv, "dt": d.dt, "steps": steps, "atom_types": d.types,
+                              "particles_inserted": int(last[3]),
                               "work": str(work) if out is not None or spec.keep_files else None}}
         if progress is not None:
             progress("liggghts", 1.0, f"{steps} steps")
-        return exp.read_out(cfg, seed, t0, pile, out, None, details)
+        return exp.read_out(cfg, seed, t0, pile, out, None, details, warnings)
     finally:
         if out is None and not spec.keep_files:
             shutil.rmtree(work, ignore_errors=True)
-
-
-def _inserted_mass(log_path: Path, atoms: dict) -> float:
-    """The mass LIGGGHTS inserted: the sum of its insertion reports ("inserted ... mass ..."), else
-    the mass left in the domain."""
-    text = Path(log_path).read_text(errors="replace") if Path(log_path).is_file() else ""
-    found = [float(m) for m in re.findall(r"INFO: Particle insertion ins: inserted \d+ particle templates \(mass "
-                                          r"([0-9.eE+-]+)\)", text)]
-    return float(sum(found)) if found else float(np.sum(atoms.get("mass", np.zeros(0))))

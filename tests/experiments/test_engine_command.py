@@ -71,6 +71,10 @@ def test_a_run_by_command_reads_its_value_details_and_warnings(script, tmp_path)
     assert again.value == res.value and again.config_hash == res.config_hash
     other, _ = command_raw(script, "ok", "{input}", version="v2")
     assert run_experiment(other, "analytic", None, [("soil_soil.static_friction", 0.6)], seed=2).config_hash != res.config_hash
+    # how a run is started is not part of its key
+    same, _ = command_raw(script, "ok", "{input}", keep_files=True, timeout_s=100.0)
+    assert run_experiment(same, "analytic", None, [("soil_soil.static_friction", 0.6)], seed=2,
+                          out=tmp_path / "kept").config_hash == res.config_hash
 
 
 @pytest.mark.parametrize("mode, error, words", [
@@ -98,7 +102,7 @@ def test_a_censored_value_and_bad_settings(script, tmp_path):
     assert res.censored_above == 45.0 and res.value != res.value  # NaN
     raw, _ = command_raw(tmp_path / "no_such_program", version="v1")
     raw["engine"]["command"] = [str(tmp_path / "no_such_program")]
-    with pytest.raises(ConfigError, match="engine.command: the program .* was not found"):
+    with pytest.raises(ConfigError, match="the program .* of engine.command was not found"):
         run_experiment(raw, "analytic", None, [], seed=1)
     raw["engine"] = {"kind": "command", "command": ["x"]}
     with pytest.raises(ConfigError, match="engine.version"):

@@ -56,12 +56,18 @@ def test_the_deck_states_the_configs_contact_model_materials_walls_and_insertion
     assert "timestep 5.9e-06" in lines and "hard_particles yes" in lines
     assert "region insreg cylinder z 0 0 0.028 0.14 0.158 units box" in lines
     ins = next(ln for ln in lines if ln.startswith("fix ins all insert/rate/region"))
-    assert "mass 0.12566371 massrate 0.25132741 insert_every 500 " in ins and "vel constant 0 0 -0.5" in ins
-    assert f"seed {seeds_for(3)[2]}" in ins and " start " not in ins
-    # the settling rule: a check every 0.05 s, met from min_time after the last batch, up to max_time
+    # 3000 spheres (0.12566371 kg of 4.18879e-5 kg each) at 6000 a second, in batches every 500 steps
+    assert "nparticles 3000 particlerate 5999.99994" in ins and " insert_every 500 " in ins
+    assert "maxattempt 1000" in ins and "vel constant 0 0 -0.5" in ins
+    assert f"seed {seeds_for(3, 3)[0]}" in ins and " start " not in ins and d.n_particles == 3000
+    # the settling rule: a check every 0.05 s (8475 steps), 'done' when LIGGGHTS' own count reaches
+    # 3000, met min_time (0 here) after that, at most max_time / 0.05 = 30 checks
     assert "thermo 8475" in lines and "variable k loop 30" in lines
-    assert any('if "${t} >= 0.500025' in ln and "< 1e-15" in ln for ln in lines)
-    assert len(set(seeds_for(3))) == 3 and all(s > 10000 for s in seeds_for(3))
+    assert 'variable met equal "v_sdone >= 0 && step >= v_sdone + 0 && v_kepp < 1e-15"' in lines
+    assert any(ln.strip().startswith('if "${sdone} < 0 && ${nins} >= 3000"') for ln in lines)
+    seeds = seeds_for(3, 5)
+    assert len(set(seeds)) == 5 and all(10000 < s < 2 ** 31 for s in seeds)
+    assert all(s < 2 ** 31 for s in seeds_for(10 ** 9, 3))
 
 
 def test_what_liggghts_cannot_express_is_refused_by_name():
