@@ -16,6 +16,11 @@ band of 2 x the target's std), for every strategy alike.
 DEM runs count every test run (a 6-factor point runs both tests) and the verification runs.
 
     python tools/bench_strategies.py --preset fast --out out/bench_strategies --markdown
+    python tools/bench_strategies.py --preset fast --seeds 1,2,3,4,5 --strategies ccd --markdown
+
+``--seeds``: repeat each strategy with other random draws: seed k gives the designs' DEM runs the
+seeds k, k+1, ... (calibration.designs.*.seed), the verification the seeds 100 k + 1, ... and
+adaptive its start design seed k + 2 and DEM seed k; the table gives each run and the medians.
 """
 
 from __future__ import annotations
@@ -66,6 +71,23 @@ def analytic_config(raw: dict, noise_sd: float) -> dict:
     return raw
 
 
+def with_draw(raw: dict, draw: int | None) -> dict:
+    """``raw`` with the random draws of seed ``draw`` (module docstring); None: as it is."""
+    import copy
+
+    if draw is None:
+        return raw
+    raw = copy.deepcopy(raw)
+    cal = raw["calibration"]
+    for d in cal["designs"].values():
+        d["seed"] = draw
+    cal["verify_seeds"] = [100 * draw + k for k in (1, 2, 3)]
+    ad = cal.setdefault("adaptive", {})
+    ad["seed"] = draw
+    ad["initial"] = {**(ad.get("initial") or {"kind": "latin_hypercube", "n": 12}), "seed": draw + 2}
+    return raw
+
+
 def main(argv=None) -> int:
     from experiments.config import load_config
     from surrogate_cal.chain.adaptive import adaptive_stage
@@ -82,6 +104,7 @@ def main(argv=None) -> int:
     ap.add_argument("--max-points", type=int, default=40)
     ap.add_argument("--strategies", default="ccd,adaptive-gp", help="comma list: ccd, adaptive-gp, adaptive-pce")
     ap.add_argument("--markdown", action="store_true", help="print the table as Markdown")
+    ap.add_argument("--seeds", default=None, help="comma list of draws (module docstring); default: the config's seeds")
     ap.add_argument("--analytic", type=float, default=None, metavar="NOISE_SD",
                     help="instead of the DEM: the analytic test (a known smooth response in the six parameters, "
                          "seeded noise of this sd per run, targets at a known optimum)")
@@ -95,25 +118,27 @@ def main(argv=None) -> int:
             args.workers = 1
     out = Path(args.out)
     rows = []
-    for strat in args.strategies.split(","):
+    draws = [None] if args.seeds is None else [int(k) for k in args.seeds.split(",")]
+    for strat, draw in [(s, k) for s in args.strategies.split(",") for k in draws]:
         t0 = time.perf_counter()
+        raw_k, sub = with_draw(raw, draw), out / (strat if draw is None else f"{strat}_seed{draw}")
         if strat == "ccd":
-            res = run_pipeline(Study(raw, args.preset, out / strat), workers=args.workers)
-            verification = json.loads((out / strat / "summary.json").read_text())["verification"]
+            res = run_pipeline(Study(raw_k, args.preset, sub), workers=args.workers)
+            verification = json.loads((sub / "summary.json").read_text())["verification"]
             runs = res["sweep"]["total"] + sum(len(r["seeds"]) for rws in verification.values() for r in rws)
             errs = {n: t["relative_error"] for n, t in res["targets"].items()}
-            rows.append({"strategy": strat, "dem_runs": runs, "status": "fixed budget",
+            rows.append({"strategy": strat, "seed": draw, "dem_runs": runs, "status": "fixed budget",
                          "errors": errs, "reached": all(t["decision"] == "met" for t in res["targets"].values()),
                          "decisions": {n: t["decision"] for n, t in res["targets"].items()},
                          "parameters": res["parameters"], "wall_s": time.perf_counter() - t0})
         elif strat.startswith("adaptive-"):
-            raw["calibration"].setdefault("adaptive", {})["surrogate"] = strat.split("-", 1)[1]
-            res = adaptive_stage(Study(raw, args.preset, out / strat), workers=args.workers,
+            raw_k["calibration"].setdefault("adaptive", {})["surrogate"] = strat.split("-", 1)[1]
+            res = adaptive_stage(Study(raw_k, args.preset, sub), workers=args.workers,
                                  max_points=args.max_points, tolerance=args.tolerance)
             last = res["rounds"][-1] if res["rounds"] else {}
             errs = (res["verified"] or {}).get("relative_error") or last.get("verified_relative_error") \
                 or last.get("checked_relative_error", {})
-            rows.append({"strategy": strat, "dem_runs": res["dem_runs"], "status": res["status"],
+            rows.append({"strategy": strat, "seed": draw, "dem_runs": res["dem_runs"], "status": res["status"],
                          "errors": errs, "reached": res["status"] == "converged", "parameters": res["parameters"],
                          "rounds": res["rounds"], "wall_s": time.perf_counter() - t0})
         else:
@@ -121,12 +146,19 @@ def main(argv=None) -> int:
         (out / "bench_strategies.json").write_text(json.dumps(rows, indent=1, default=float))
     if args.markdown:
         case = args.preset if args.analytic is None else f"analytic, noise sd {args.analytic:g}"
-        print(f"| strategy ({case}) | DEM runs | status | relative errors | verified (met) | wall (s) |")
-        print("|---|---|---|---|---|---|")
+        print(f"| strategy ({case}) | seed | DEM runs | status | relative errors | verified (met) | wall (s) |")
+        print("|---|---|---|---|---|---|---|")
         for r in rows:
             e = ", ".join(f"{k} {100 * v:+.1f} %" for k, v in r["errors"].items())
-            print(f"| {r['strategy']} | {r['dem_runs']} | {r['status']} | {e} | {'yes' if r['reached'] else 'no'} "
-                  f"| {r['wall_s']:.0f} |")
+            print(f"| {r['strategy']} | {r['seed'] if r['seed'] is not None else '-'} | {r['dem_runs']} | {r['status']} "
+                  f"| {e} | {'yes' if r['reached'] else 'no'} | {r['wall_s']:.0f} |")
+        import statistics
+
+        for strat in dict.fromkeys(r["strategy"] for r in rows):
+            rs = [r for r in rows if r["strategy"] == strat]
+            met = [r["dem_runs"] for r in rs if r["reached"]]
+            print(f"| {strat}: median | {len(rs)} draws | {statistics.median(r['dem_runs'] for r in rs):g} | "
+                  f"met in {len(met)} of {len(rs)} | | | |")
     else:
         print(json.dumps(rows, indent=1, default=float))
     return 0
