@@ -14,7 +14,11 @@ The study's preset (e.g. ``paper``) is the high fidelity, ``calibration.multi_fi
    the same measurements would give. Their difference per parameter is the **correction** of the
    fidelity gap, reported with the fitted rho and delta's size at the optimum;
 5. the multi-fidelity optimum verified by full DEM at the high preset, noise-aware
-   (surrogate_cal.chain.verification).
+   (surrogate_cal.chain.verification);
+6. ``refine`` rounds (adaptively chosen high points): while a design's verification is not "met",
+   its verification runs (full-fidelity runs at the optimum, every seed) join its high level, the
+   surrogate is fitted again, the search and the verification repeat. The few high points of
+   step 2 set the correction's shape; the runs at the optimum pin it where it matters.
 
 Every run goes to the study's store (one store for both presets: the preset is part of each run's
 config hash), so a rerun resumes. The report is ``multi_fidelity.html`` + ``multi_fidelity.json``.
@@ -43,6 +47,8 @@ class MultiFidelitySettings(Model):
                                                               "null = a quarter of the design's points, at least 4")
     surrogate: dict[str, Any] = Field(default_factory=lambda: {"kind": "multi_fidelity"},
                                       description="the two-level surrogate spec (kind multi_fidelity and its settings)")
+    refine: Int = Field(0, ge=0, description="rounds that add a design's verification runs to its high level and "
+                                             "search and verify again while it is not 'met' (0: none)")
 
 
 def nested_subset(X: np.ndarray, n: int) -> list[int]:
@@ -87,7 +93,7 @@ def multi_fidelity_stage(study: Study, workers: int | None = None, progress=None
                           "multi_fidelity; fix: set kind: multi_fidelity (and its settings)")
     cfg = cal.search.model_dump()
     t0 = time.perf_counter()
-    designs, search, fits = {}, {}, {}
+    data = {}  # per design: what the fits need, and the high level growing with the refinement
     for name, spec in study.designs.items():
         target = target_for(cal, high, name)
         if target is None:
@@ -104,49 +110,86 @@ def multi_fidelity_stage(study: Study, workers: int | None = None, progress=None
         if len(hi_ok) < 3 or len(lo_ok) < len(spec.factors) + 2:
             raise ConfigError(f"multi-fidelity {name}: {len(lo_ok)} low and {len(hi_ok)} high runs succeeded; "
                               "too few to fit; fix: see the failed runs in the store")
-        sur = make_surrogate(sspec, "calibration.multi_fidelity.surrogate").fit_levels(
-            X[lo_ok], np.array([y_lo[i] for i in lo_ok]), X[[pick[k] for k in hi_ok]],
-            np.array([y_hi[k] for k in hi_ok]), spec.factors)
-        low = sur.low_model()
-        sd_of = (lambda s: (lambda Xc: s.predict(Xc, return_std=True)[1]))
-        both = {}
-        for level, model in (("multi_fidelity", sur), ("low_only", low)):
-            both[level] = search_problem({name: model.predict}, {name: sd_of(model)}, {name: target},
-                                         list(design.factors), cfg, study.out, f"mf-{name}-{high}-{level}")
-        best, cheap = both["multi_fidelity"]["solutions"][0], both["low_only"]["solutions"][0]
-        x_best = np.array([[best["coded"][f] for f in spec.factors]])
-        correction = {p: best["parameters"][p] - cheap["parameters"][p] for p in spec.factors}
-        res = dict(both["multi_fidelity"])
-        res["responses"] = {name: spec.experiment}
-        res["targets"] = {name: {"value": target.value, "std": target.std, "note": target.note}}
-        for sol in res["solutions"]:
-            sol["predicted"] = sol["predictions"][name]
-        search[name] = res
-        fits[name] = sur
-        designs[name] = {
-            "experiment": spec.experiment, "factors": list(spec.factors), "low_preset": mf.low, "high_preset": high,
-            "low_runs": len(points), "low_failed": s_lo.failed, "high_runs": len(hi_pts), "high_failed": s_hi.failed,
-            "high_points": [points[i].param_dict for i in pick],
-            "rho": sur.describe().get("fitted_rho"), "surrogate": sur.describe(),
-            "multi_fidelity_optimum": best["parameters"], "low_only_optimum": cheap["parameters"],
-            "correction": correction,
-            "correction_relative": {p: correction[p] / (f.high - f.low) for p, f in zip(spec.factors, design.factors)},
-            "response_correction_at_optimum": float(sur.correction(x_best)[0]),
-            "predicted_high_at_optimum": float(sur.predict(x_best)[0]),
-            "predicted_low_at_optimum": float(low.predict(x_best)[0]),
-            "identifiability": res["identifiability"], "low_only_identifiability": both["low_only"]["identifiability"],
-        }
-    if not designs:
+        data[name] = {"spec": spec, "design": design, "target": target, "points": points, "pick": pick,
+                      "s_lo": s_lo, "s_hi": s_hi, "n_hi": len(hi_pts),
+                      "X_lo": X[lo_ok], "y_lo": np.array([y_lo[i] for i in lo_ok]),
+                      "X_hi": X[[pick[k] for k in hi_ok]], "y_hi": np.array([y_hi[k] for k in hi_ok])}
+    if not data:
         raise ConfigError(f"calibration.targets.{high}: no design has a target at the high preset {high!r}; "
                           "fix: give the designs targets for it")
-    verify = verify_stage(study, search, workers=workers, progress=progress)
-    for name, rows in verify.items():
-        designs[name]["verification"] = rows
-        designs[name]["high_runs_total"] = designs[name]["high_runs"] + len(rows[0]["seeds"])
-    return {"high_preset": high, "low_preset": mf.low, "designs": designs,
+    todo, rounds, designs = list(data), [], {}
+    for r in range(mf.refine + 1):
+        search = {}
+        for name in todo:
+            designs[name], search[name] = _fit_and_search(data[name], sspec, cfg, study.out, name, high, mf.low,
+                                                          search_problem, make_surrogate)
+        verify = verify_stage(study, search, workers=workers, progress=progress)
+        for name, rows in verify.items():
+            d = data[name]
+            d["verified_runs"] = d.get("verified_runs", 0) + len(rows[0]["seeds"])
+            designs[name]["verification"] = rows
+            designs[name]["refine_round"] = r
+            designs[name]["high_runs_total"] = d["n_hi"] + d["verified_runs"]
+        rounds.append({"round": r, "designs": {n: {"optimum": designs[n]["multi_fidelity_optimum"],
+                                                   "decision": designs[n]["verification"][0]["decision"],
+                                                   "mean": designs[n]["verification"][0]["simulated_mean"],
+                                                   "seeds": len(designs[n]["verification"][0]["seeds"])}
+                                               for n in todo}})
+        # refine what is not met and moved (an optimum where it was: its runs are in already)
+        todo = [n for n in todo if designs[n]["verification"][0]["decision"] != "met"
+                and designs[n]["multi_fidelity_coded"] != data[n].get("refined_at")]
+        if not todo or r == mf.refine:
+            break
+        for name in todo:  # the verification runs at the optimum join the high level
+            d, row = data[name], designs[name]["verification"][0]
+            d["refined_at"] = designs[name]["multi_fidelity_coded"]
+            x = np.array([[designs[name]["multi_fidelity_coded"][f] for f in d["spec"].factors]])
+            vals = np.array(row["values"], float)
+            d["X_hi"] = np.vstack([d["X_hi"], np.repeat(x, len(vals), axis=0)])
+            d["y_hi"] = np.concatenate([d["y_hi"], vals])
+    return {"high_preset": high, "low_preset": mf.low, "designs": designs, "rounds": rounds,
             "dem_runs": {"low": sum(d["low_runs"] for d in designs.values()),
                          "high": sum(d["high_runs_total"] for d in designs.values())},
             "wall_seconds": time.perf_counter() - t0}
+
+
+def _fit_and_search(d: dict, sspec: dict, cfg: dict, out, name: str, high: str, low_preset: str,
+                    search_problem, make_surrogate) -> tuple[dict, dict]:
+    """One design's two-level fit on its data ``d`` (low level, high level so far), the search on
+    it and on the low level alone; returns (the design's record, its search result)."""
+    spec, design, target = d["spec"], d["design"], d["target"]
+    sur = make_surrogate(sspec, "calibration.multi_fidelity.surrogate").fit_levels(
+        d["X_lo"], d["y_lo"], d["X_hi"], d["y_hi"], spec.factors)
+    low = sur.low_model()
+    sd_of = (lambda s: (lambda Xc: s.predict(Xc, return_std=True)[1]))
+    both = {}
+    for level, model in (("multi_fidelity", sur), ("low_only", low)):
+        both[level] = search_problem({name: model.predict}, {name: sd_of(model)}, {name: target},
+                                     list(design.factors), cfg, out, f"mf-{name}-{high}-{level}")
+    best, cheap = both["multi_fidelity"]["solutions"][0], both["low_only"]["solutions"][0]
+    x_best = np.array([[best["coded"][f] for f in spec.factors]])
+    correction = {p: best["parameters"][p] - cheap["parameters"][p] for p in spec.factors}
+    res = dict(both["multi_fidelity"])
+    res["responses"] = {name: spec.experiment}
+    res["targets"] = {name: {"value": target.value, "std": target.std, "note": target.note}}
+    for sol in res["solutions"]:
+        sol["predicted"] = sol["predictions"][name]
+    points, pick = d["points"], d["pick"]
+    record = {
+        "experiment": spec.experiment, "factors": list(spec.factors), "low_preset": low_preset, "high_preset": high,
+        "low_runs": len(points), "low_failed": d["s_lo"].failed, "high_runs": d["n_hi"],
+        "high_failed": d["s_hi"].failed, "high_points": [points[i].param_dict for i in pick],
+        "high_level_runs": int(len(d["y_hi"])),
+        "rho": sur.describe().get("fitted_rho"), "surrogate": sur.describe(),
+        "multi_fidelity_optimum": best["parameters"], "multi_fidelity_coded": best["coded"],
+        "low_only_optimum": cheap["parameters"], "correction": correction,
+        "correction_relative": {p: correction[p] / (f.high - f.low) for p, f in zip(spec.factors, design.factors)},
+        "response_correction_at_optimum": float(sur.correction(x_best)[0]),
+        "predicted_high_at_optimum": float(sur.predict(x_best)[0]),
+        "predicted_low_at_optimum": float(low.predict(x_best)[0]),
+        "identifiability": res["identifiability"], "low_only_identifiability": both["low_only"]["identifiability"],
+    }
+    return record, res
 
 
 def _rho_text(rho) -> str:
@@ -196,6 +239,13 @@ def write_multi_fidelity_report(out, res: dict, provenance: dict):
             f"<img src='{Path(png).name}' alt='the correction of each parameter'>{table(rows)}"
             f"<h3>Verified at {esc(d['high_preset'])}</h3>{table(v)}"
             f"<p>High-fidelity points: {esc('; '.join(named_values(p) for p in d['high_points']))}</p>")
+    if len(res.get("rounds") or []) > 1:
+        rr = pd.DataFrame([{"round": r["round"], "design": n, "optimum": named_values(v["optimum"]),
+                            "verified mean": v["mean"], "seeds": v["seeds"], "decision": v["decision"]}
+                           for r in res["rounds"] for n, v in r["designs"].items()]).set_index("round")
+        parts.append("<h2>Refinement rounds</h2><p>A design not met gets its verification runs (full-fidelity runs "
+                     "at the optimum) in its high level; the surrogate is fitted again, searched and verified.</p>"
+                     + table(rr))
     path = out / "multi_fidelity.html"
     path.write_text(page_head("surrogate-cal: multi-fidelity calibration") + "".join(parts)
                     + provenance_section(provenance) + "</body></html>", encoding="utf-8")

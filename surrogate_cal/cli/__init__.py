@@ -134,6 +134,9 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--low", default=None, help="the low-fidelity preset (default: calibration.multi_fidelity.low)")
     m.add_argument("--high-points", type=int, default=None,
                    help="design points re-run at the high preset (default: calibration.multi_fidelity.high_points)")
+    m.add_argument("--refine", type=int, default=None, metavar="N",
+                   help="rounds that add a design's verification runs to its high level and search and verify again "
+                        "while it is not met (default: calibration.multi_fidelity.refine)")
     m.add_argument("--out", default="out/multi_fidelity", help="output folder (store, multi_fidelity.html)")
     m.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
     m.add_argument("--json", action="store_true", help="print one JSON object")

@@ -150,9 +150,10 @@ def cmd_multi_fidelity(args) -> int:
     from surrogate_cal.chain.multi_fidelity import multi_fidelity_stage, write_multi_fidelity_report
 
     study = study_of(args)
-    if args.low:  # the command line's low preset, validated with the section
-        study.raw.setdefault("calibration", {}).setdefault("multi_fidelity", {})["low"] = args.low
-        study = type(study)(study.raw, study.preset, study.out, study.store_at)
+    for key, value in (("low", args.low), ("refine", getattr(args, "refine", None))):
+        if value is not None:  # the command line's value, validated with the section
+            study.raw.setdefault("calibration", {}).setdefault("multi_fidelity", {})[key] = value
+            study = type(study)(study.raw, study.preset, study.out, study.store_at)
     with progress_bars() as prog:
         res = multi_fidelity_stage(study, workers=args.workers, progress=sweep_bars(prog),
                                    high_points=args.high_points)

@@ -62,3 +62,19 @@ def test_cli_writes_the_report_and_refuses_a_bad_low_preset(tmp_path, capsys):
     assert "calibration.multi_fidelity.low: 'cheap' is not a preset" in capsys.readouterr().err
     with pytest.raises(ConfigError, match="is also the study's preset"):
         multi_fidelity_stage(Study(raw, "fast", tmp_path / "x"), workers=1)
+
+
+def test_refinement_adds_the_runs_at_the_optimum_until_it_is_met(tmp_path):
+    # the 5 full points leave the surrogate 0.31 off at its optimum: undecided at 12 seeds (above);
+    # one refinement round with those 12 runs in the high level moves the optimum onto the target
+    raw, static_truth = two_fidelity_config()
+    raw["calibration"]["multi_fidelity"]["refine"] = 2
+    res = multi_fidelity_stage(Study(raw, "paper", tmp_path), workers=1)
+    d = res["designs"]["toy"]
+    first, last = res["rounds"][0]["designs"]["toy"], res["rounds"][-1]["designs"]["toy"]
+    assert first["decision"] == "undecided" and first["seeds"] == 12
+    assert len(res["rounds"]) == 2 and last["decision"] == "met" and d["verification"][0]["decision"] == "met"
+    assert abs(last["mean"] - 31.73) < abs(first["mean"] - 31.73)
+    assert d["high_level_runs"] == 5 + 12  # the design's full points and the first verification's runs
+    assert res["dem_runs"]["high"] == 5 + 12 + last["seeds"]  # every full-fidelity run counted
+    assert d["multi_fidelity_optimum"]["soil_soil.static_friction"] == pytest.approx(static_truth, abs=0.03)
