@@ -24,7 +24,7 @@ import json
 import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -114,10 +114,18 @@ def main() -> int:
     ap.add_argument("--out", default=str(ROOT / "out" / "cross_engine.json"))
     args = ap.parse_args()
     tasks = [(c, e, s) for c in args.cases for s in range(1, args.seeds + 1) for e in ENGINES]
-    with ProcessPoolExecutor(args.jobs) as pool:
-        rows = list(pool.map(one, *zip(*tasks)))
-    summ = summary(rows)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    partial = Path(args.out).with_suffix(".rows.jsonl")  # each run as it ends: a killed tool keeps them
+    rows = []
+    with ProcessPoolExecutor(args.jobs) as pool, open(partial, "a") as fh:
+        futures = {pool.submit(one, *t): t for t in tasks}
+        for f in as_completed(futures):
+            rows.append(f.result())
+            fh.write(json.dumps(rows[-1], default=str) + "\n")
+            fh.flush()
+    order = {t: k for k, t in enumerate(tasks)}
+    rows.sort(key=lambda r: order[(r["case"], r["engine"], r["seed"])])
+    summ = summary(rows)
     Path(args.out).write_text(json.dumps({"rows": rows, "summary": summ}, indent=1, default=str))
     print(json.dumps({"summary": summ}, default=str))
     if args.markdown:
