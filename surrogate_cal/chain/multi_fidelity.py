@@ -53,16 +53,22 @@ class MultiFidelitySettings(Model):
 
 def nested_subset(X: np.ndarray, n: int) -> list[int]:
     """Indices of n rows of the coded design X chosen space-filling: nearest the centre first,
-    then repeatedly the row farthest from those chosen (ties: the first); duplicates (replicates)
-    are skipped while distinct rows remain."""
+    then repeatedly the row farthest from those chosen (maximin); among rows equally far (in a
+    central composite design every corner is as far from the centre as any other) the one least
+    crowded by the chosen rows (the least sum of 1 / d^2), then the first. Duplicates
+    (replicates) are skipped while distinct rows remain."""
     X = np.asarray(X, float)
     _, first = np.unique(np.round(X, 9), axis=0, return_index=True)
     distinct = sorted(first.tolist())
     n = min(n, len(distinct))
     chosen = [min(distinct, key=lambda i: float(np.sum(X[i] ** 2)))]
     while len(chosen) < n:
-        d = np.min(((X[distinct][:, None, :] - X[chosen][None, :, :]) ** 2).sum(-1), axis=1)
-        chosen.append(distinct[int(np.argmax(d))])
+        rest = [i for i in distinct if i not in chosen]
+        d2 = ((X[rest][:, None, :] - X[chosen][None, :, :]) ** 2).sum(-1)
+        far = np.round(d2.min(axis=1), 9)
+        crowd = np.round((1.0 / np.maximum(d2, 1e-300)).sum(axis=1), 9)
+        best = min(range(len(rest)), key=lambda k: (-far[k], crowd[k], k))
+        chosen.append(rest[best])
     return chosen
 
 

@@ -24,6 +24,22 @@ def test_nested_subset_is_space_filling_and_starts_at_the_centre():
     assert len(nested_subset(X, 20)) == 6  # the distinct rows only
 
 
+def test_nested_subset_of_a_central_composite_design_is_balanced_in_every_factor():
+    # every corner of a CCD is as far from the centre as any other: plain maximin took the first
+    # four in order, all at the top level of the last factor (the paper-preset sliding runs of
+    # 2026-12-21 had no full-fidelity point below soil-65Mn friction 0.54, the solution at 0.30)
+    from surrogate_cal.design.doe import make_design, make_factors
+
+    d = make_design({"kind": "central_composite", "alpha": "rotatable", "center": 6, "axial_within_range": True},
+                    make_factors({"a": (0.0, 1.0), "b": (0.0, 1.0), "c": (0.0, 1.0)}))
+    X = np.asarray(d.coded)
+    pick = nested_subset(X, 5)
+    assert np.allclose(X[pick[0]], 0.0)
+    corners = X[pick[1:]]
+    assert np.all(np.abs(corners).min(axis=1) > 0.5)  # four corners of the cube
+    assert np.allclose(np.sign(corners).sum(axis=0), 0.0)  # two low and two high in each factor
+
+
 def test_a_few_full_runs_correct_the_cheap_model(tmp_path):
     raw, static_truth = two_fidelity_config()
     res = multi_fidelity_stage(Study(raw, "paper", tmp_path), workers=1)
