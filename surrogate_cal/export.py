@@ -117,13 +117,11 @@ def _rolling_factor_for_cdt(cfg, spec) -> float:
 
 
 def to_liggghts(cfg, params, source) -> Export:
-    from experiments.engines.liggghts import model_string, _pair_lines
+    from experiments.engines.liggghts import atom_types, contact_lines
 
     c = cfg.common
     warnings = []
-    soil = c.soil.material
-    names = [soil] + [n for n in c.materials if n != soil]
-    types = {n: k + 1 for k, n in enumerate(names)}
+    types = atom_types(c)
     converted = c
     if c.contact.rolling == "type_a":
         warnings.append("contact.rolling type_a (EDEM's standard rolling friction) has no LIGGGHTS equivalent; written "
@@ -141,20 +139,13 @@ def to_liggghts(cfg, params, source) -> Export:
     if _has_clumps(cfg):
         warnings.append("the soil's particles are clumps: public LIGGGHTS has no multisphere (the premium version "
                         "has); the contact lines hold, the particle templates must be made another way")
-    shim = type("C", (), {"common": converted})()
-    gstring, rolling, cohesion = model_string(shim)
+    contact, gstring = contact_lines(converted, types)
     lines = [f"# calibrated by surrogate-cal ({source}); preset {cfg.preset}",
-             f"# atom types: {', '.join(f'{t} = {n}' for n, t in types.items())}"]
-    mats = c.materials
-    lines.append("fix m1 all property/global youngsModulus peratomtype "
-                 + " ".join(f"{2 * mats[n].shear_modulus * (1 + mats[n].poisson_ratio):.10g}" for n in names))
-    lines.append("fix m2 all property/global poissonsRatio peratomtype "
-                 + " ".join(f"{mats[n].poisson_ratio:.10g}" for n in names))
-    lines += _pair_lines(shim, types, rolling, cohesion)
-    lines += [f"pair_style gran {gstring}", "pair_coeff * *",
-              f"# walls: fix ... wall/gran {gstring} mesh n_meshes ... meshes ...",
-              "# particle densities (particletemplate/sphere ... density constant): "
-              + ", ".join(f"{n} {mats[n].density:g}" for n in names)]
+             f"# atom types: {', '.join(f'{t} = {n}' for n, t in types.items())}",
+             *contact,
+             f"# walls: fix ... wall/gran {gstring} mesh n_meshes ... meshes ...",
+             "# particle densities (particletemplate/sphere ... density constant): "
+             + ", ".join(f"{n} {c.materials[n].density:g}" for n in types)]
     return Export("\n".join(lines) + "\n", warnings)
 
 

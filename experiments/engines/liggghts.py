@@ -115,10 +115,10 @@ def check_expressible(cfg, sim) -> None:
                    "engine.kind: dem for tests with moving walls")
 
 
-def _coeff_matrix(cfg, types: dict, field: str, default: float) -> list[list[float]]:
+def _coeff_matrix(common, types: dict, field: str, default: float) -> list[list[float]]:
     n = len(types)
     mat = [[None] * n for _ in range(n)]
-    for spec in cfg.common.interactions.values():
+    for spec in common.interactions.values():
         a, b = spec.materials
         if a in types and b in types:
             v = float(getattr(spec, field))
@@ -127,7 +127,7 @@ def _coeff_matrix(cfg, types: dict, field: str, default: float) -> list[list[flo
     return [[default if v is None else v for v in row] for row in mat]
 
 
-def _pair_lines(cfg, types: dict, rolling: str | None, cohesion: bool) -> list[str]:
+def _pair_lines(common, types: dict, rolling: str | None, cohesion: bool) -> list[str]:
     n = len(types)
     rows = [("m3", "coefficientRestitution", "restitution", 0.5),
             ("m4", "coefficientFriction", "static_friction", 0.5)]
@@ -139,23 +139,45 @@ def _pair_lines(cfg, types: dict, rolling: str | None, cohesion: bool) -> list[s
         rows.append(("m7", "cohesionEnergyDensity", "cohesion", 0.0))
     out = []
     for fid, prop, field, default in rows:
-        m = _coeff_matrix(cfg, types, field, default)
+        m = _coeff_matrix(common, types, field, default)
         vals = " ".join(f"{m[i][j]:.10g}" for i in range(n) for j in range(n))
         out.append(f"fix {fid} all property/global {prop} peratomtypepair {n} {vals}")
     return out
 
 
-def model_string(cfg) -> tuple[str, str | None, bool]:
-    """(the ``gran`` model string, the rolling model or None, cohesion on)."""
-    c = cfg.common
-    rolling = ROLLING.get(c.contact.rolling)
-    cohesion = any(spec.cohesion for spec in c.interactions.values())
+def model_string(common) -> tuple[str, str | None, bool]:
+    """(the ``gran`` model string, the rolling model or None, cohesion on) of the shared config."""
+    rolling = ROLLING.get(common.contact.rolling)
+    cohesion = any(spec.cohesion for spec in common.interactions.values())
     parts = ["model hertz", "tangential history"]
     if cohesion:
         parts.append("cohesion sjkr")
     if rolling:
         parts.append(f"rolling_friction {rolling}")
     return " ".join(parts), rolling, cohesion
+
+
+def atom_types(common) -> dict[str, int]:
+    """LIGGGHTS atom type of each material: the soil's 1, the others in the config's order."""
+    soil = common.soil.material
+    return {n: k + 1 for k, n in enumerate([soil] + [n for n in common.materials if n != soil])}
+
+
+def contact_lines(common, types: dict[str, int]) -> tuple[list[str], str]:
+    """The lines that set the materials and the contact model (``fix m1 ... youngsModulus`` with
+    Y = 2 G (1 + nu), ``poissonsRatio``, the pair matrices, ``pair_style gran``), and the ``gran``
+    model string the walls repeat."""
+    mats = common.materials
+    gstring, rolling, cohesion = model_string(common)
+    young = [2.0 * mats[n].shear_modulus * (1.0 + mats[n].poisson_ratio) for n in types]
+    lines = ["hard_particles yes"] if max(young) > 1e9 else []
+    lines += [
+        f"fix m1 all property/global youngsModulus peratomtype {' '.join(f'{y:.10g}' for y in young)}",
+        f"fix m2 all property/global poissonsRatio peratomtype {' '.join(f'{mats[n].poisson_ratio:.10g}' for n in types)}",
+        *_pair_lines(common, types, rolling, cohesion),
+        f"pair_style gran {gstring}", "pair_coeff * *",
+    ]
+    return lines, gstring
 
 
 def _region_line(region) -> str:
@@ -181,14 +203,9 @@ def deck(cfg, sim, settle, seed: int) -> Deck:
         refuse("settle.region", repr(settle.region), "all", "set the test's settle.region: all for LIGGGHTS")
     if len(sim.insertions) != 1:
         refuse("insertions", f"{len(sim.insertions)} insertions", "one", "engine.kind: dem")
-    c = cfg.common
-    soil = c.soil.material
-    names = [soil] + [m.name for m in sim.materials if m.name != soil]
-    types = {n: k + 1 for k, n in enumerate(names)}
+    types = atom_types(cfg.common)
     mats = {m.name: m for m in sim.materials}
-    young = [2.0 * mats[n].shear_modulus * (1.0 + mats[n].poisson_ratio) for n in names]
-    nu = [mats[n].poisson_ratio for n in names]
-    gstring, rolling, cohesion = model_string(cfg)
+    contact, gstring = contact_lines(cfg.common, types)
     dt = float(sim.dt)
     lo, hi = sim.lower, sim.upper
     ins = sim.insertions[0]
@@ -201,14 +218,7 @@ def deck(cfg, sim, settle, seed: int) -> Deck:
         f"region domain block {lo[0]:.10g} {hi[0]:.10g} {lo[1]:.10g} {hi[1]:.10g} {lo[2]:.10g} {hi[2]:.10g} units box",
         f"create_box {len(types)} domain",
         f"neighbor {sim.skin:.10g} bin", "neigh_modify delay 0",
-    ]
-    if max(young) > 1e9:
-        lines.append("hard_particles yes")
-    lines += [
-        f"fix m1 all property/global youngsModulus peratomtype {' '.join(f'{y:.10g}' for y in young)}",
-        f"fix m2 all property/global poissonsRatio peratomtype {' '.join(f'{v:.10g}' for v in nu)}",
-        *_pair_lines(cfg, types, rolling, cohesion),
-        f"pair_style gran {gstring}", "pair_coeff * *",
+        *contact,
         f"timestep {dt!r}",  # exactly our step: the deck counts steps
     ]
     g = np.asarray(sim.gravity, float)

@@ -77,10 +77,9 @@ def multi_fidelity_stage(study: Study, workers: int | None = None, progress=None
     """Run the multi-fidelity calibration (module docstring); returns per design its runs at each
     level, rho, the two optima, the correction and the verification."""
     from surrogate_cal.chain.calibration import design_points, target_for
-    from surrogate_cal.chain.pipeline import run_values, search_problem, verify_stage
+    from surrogate_cal.chain.pipeline import run_values, verify_stage
     from surrogate_cal.design.doe import to_coded
     from surrogate_cal.runs.sweep import Point
-    from surrogate_cal.surrogates import make_surrogate
 
     cal = study.calibration
     mf = cal.multi_fidelity
@@ -127,8 +126,7 @@ def multi_fidelity_stage(study: Study, workers: int | None = None, progress=None
     for r in range(mf.refine + 1):
         search = {}
         for name in todo:
-            designs[name], search[name] = _fit_and_search(data[name], sspec, cfg, study.out, name, high, mf.low,
-                                                          search_problem, make_surrogate)
+            designs[name], search[name] = _fit_and_search(data[name], sspec, cfg, study.out, name, high, mf.low)
         verify = verify_stage(study, search, workers=workers, progress=progress)
         for name, rows in verify.items():
             d = data[name]
@@ -159,10 +157,12 @@ def multi_fidelity_stage(study: Study, workers: int | None = None, progress=None
             "wall_seconds": time.perf_counter() - t0}
 
 
-def _fit_and_search(d: dict, sspec: dict, cfg: dict, out, name: str, high: str, low_preset: str,
-                    search_problem, make_surrogate) -> tuple[dict, dict]:
+def _fit_and_search(d: dict, sspec: dict, cfg: dict, out, name: str, high: str, low_preset: str) -> tuple[dict, dict]:
     """One design's two-level fit on its data ``d`` (low level, high level so far), the search on
     it and on the low level alone; returns (the design's record, its search result)."""
+    from surrogate_cal.chain.pipeline import search_problem
+    from surrogate_cal.surrogates import make_surrogate
+
     spec, design, target = d["spec"], d["design"], d["target"]
     sur = make_surrogate(sspec, "calibration.multi_fidelity.surrogate").fit_levels(
         d["X_lo"], d["y_lo"], d["X_hi"], d["y_hi"], spec.factors)
