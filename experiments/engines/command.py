@@ -45,12 +45,27 @@ import shutil
 import subprocess
 import tempfile
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 from core.errors import ConfigError, RunTimeLimitError, SimulationError
 
 PROTOCOL = 1
 TAIL_LINES = 12
+
+
+@contextmanager
+def work_folder(folder: Path | None, spec, prefix: str):
+    """The folder a run works in: ``folder`` (kept), or a temporary one, removed afterwards unless
+    ``engine.keep_files``. Yields (path, kept)."""
+    kept = folder is not None or spec.keep_files
+    work = Path(folder) if folder is not None else Path(tempfile.mkdtemp(prefix=prefix))
+    work.mkdir(parents=True, exist_ok=True)
+    try:
+        yield work, kept
+    finally:
+        if not kept:
+            shutil.rmtree(work, ignore_errors=True)
 
 
 def command_input(exp, cfg, seed: int, work: Path) -> dict:
@@ -168,9 +183,7 @@ def run_command(exp, cfg, seed: int, out: Path | None, progress=None):
 
     spec = cfg.common.engine
     t0 = time.perf_counter()
-    work = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix=f"surrogate-cal-{exp.name}-"))
-    work.mkdir(parents=True, exist_ok=True)
-    try:
+    with work_folder(out, spec, f"surrogate-cal-{exp.name}-") as (work, kept):
         payload = command_input(exp, cfg, seed, work)
         inp = work / "input.json"
         inp.write_text(json.dumps(payload, indent=1) + "\n", encoding="utf-8")
@@ -188,13 +201,9 @@ def run_command(exp, cfg, seed: int, out: Path | None, progress=None):
         details = obj.get("details") if isinstance(obj.get("details"), dict) else {}
         warnings = [str(w) for w in obj.get("warnings") or []] if isinstance(obj.get("warnings"), list) else []
         details["engine"] = {"kind": "command", "command": argv, "version": spec.version, "cwd": str(cwd),
-                             "stderr_tail": _tail(stderr), "work": str(work) if out is not None or spec.keep_files
-                             else None}
+                             "stderr_tail": _tail(stderr), "work": str(work) if kept else None}
         if progress is not None:
             progress("command", 1.0, f"value {value:g}")
         files = {"input_json": str(inp)} if out is not None else {}
         return finish(exp, cfg, seed, t0, value, None, details, list(cfg.warnings) + warnings, files, out,
                       censored_above=censored)
-    finally:
-        if out is None and not spec.keep_files:
-            shutil.rmtree(work, ignore_errors=True)

@@ -36,7 +36,6 @@ from __future__ import annotations
 import math
 import re
 import shutil
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -329,7 +328,7 @@ def launcher(spec, deck_path: str) -> list[str]:
 def run_liggghts(exp, cfg, seed: int, out: Path | None, progress=None):
     """One run of ``exp`` on LIGGGHTS; returns its `ExperimentResult`."""
     from dem.walls.stl import write_stl
-    from experiments.engines.command import run_process
+    from experiments.engines.command import run_process, work_folder
     from experiments.setup import SettleOutcome
 
     if exp.name not in SUPPORTED:
@@ -344,9 +343,7 @@ def run_liggghts(exp, cfg, seed: int, out: Path | None, progress=None):
         raise ConfigError(f"engine.executable: {spec.executable!r} is not on PATH; allowed: the LIGGGHTS 3.8 "
                           "executable; fix: install it (Debian/Ubuntu: apt-get install liggghts openmpi-bin) or "
                           "set engine.executable to its path")
-    work = (Path(out) / "liggghts") if out is not None else Path(tempfile.mkdtemp(prefix="surrogate-cal-liggghts-"))
-    work.mkdir(parents=True, exist_ok=True)
-    try:
+    with work_folder(None if out is None else Path(out) / "liggghts", spec, "surrogate-cal-liggghts-") as (work, kept):
         (work / DECK).write_text(d.text, encoding="utf-8")
         for fname, tri in d.meshes.items():
             write_stl(work / fname, tri, binary=False, name=fname)
@@ -357,7 +354,7 @@ def run_liggghts(exp, cfg, seed: int, out: Path | None, progress=None):
         log = read_log(work / LOG)
         if code != 0 or not (work / FINAL_DUMP).is_file():
             msg = "; ".join(log["errors"]) or (stderr or stdout or "").strip()[-800:] or "(no message)"
-            where = f"deck {work / DECK}" if out is not None or spec.keep_files else \
+            where = f"deck {work / DECK}" if kept else \
                 "set engine.keep_files: true to keep the deck and its log"
             raise SimulationError(f"LIGGGHTS failed (exit status {code}; {where}): {msg}")
         atoms = read_dump(work / FINAL_DUMP)
@@ -380,10 +377,7 @@ def run_liggghts(exp, cfg, seed: int, out: Path | None, progress=None):
         details = {"engine": {"kind": "liggghts", "version": log["version"], "ranks": spec.ranks,
                               "argv": argv, "dt": d.dt, "steps": steps, "atom_types": d.types,
                               "particles_inserted": int(last[3]),
-                              "work": str(work) if out is not None or spec.keep_files else None}}
+                              "work": str(work) if kept else None}}
         if progress is not None:
             progress("liggghts", 1.0, f"{steps} steps")
         return exp.read_out(cfg, seed, t0, pile, out, None, details, warnings)
-    finally:
-        if out is None and not spec.keep_files:
-            shutil.rmtree(work, ignore_errors=True)
