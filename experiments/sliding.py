@@ -229,13 +229,6 @@ class Sliding:
         on_base = {"on_base": lambda x: (np.abs(x[:, 0]) <= 0.5 * L) & (np.abs(x[:, 1]) <= 0.5 * W) & (x[:, 2] >= 0.0)}
         settle = run_until_settled(sim, s.settle, progress, "deposit and settle", recorder, on_base,
                                    "experiments.sliding.settle")
-        warnings = list(cfg.warnings)
-        warnings += settle_warning("soil", s.settle, settle)
-        inserted = sim.inserted_mass
-        on_plate = float(np.sum(sim.bmass[sim.balive]))
-        if inserted - on_plate > 0.05 * inserted:
-            warnings.append(f"{(inserted - on_plate) * 1e3:.1f} g of {inserted * 1e3:.1f} g fell off the plate before "
-                            f"the tilt; enlarge the plate or lower experiments.sliding.deposit")
         files: dict[str, str] = {}
         if out is not None and s.vtk:
             files.update(write_state_vtk(sim, Path(out), "sliding_settled"))
@@ -243,44 +236,59 @@ class Sliding:
         # the tilt, from now on
         alive0 = sim.balive.copy()
         mass = sim.bmass[alive0]
-        total = float(mass.sum())
-        if total <= 0:
+        if float(mass.sum()) <= 0:
             raise MeasurementError(f"sliding (seed {seed}): no particles on the plate after settling; check "
                                    f"experiments.sliding.sample and .deposit")
-        thr = s.measure.threshold
-        if thr is None:
-            soil = soil_particles(cfg)
-            thr = default_threshold([soil.median_bounding_radius])
+        thr = threshold(cfg)
         tilt = _TiltRun(sim, s, thr, alive0, mass, self._local(sim)[alive0], recorder, progress)
         tilt.run()
         sim = tilt.sim  # the state the slow tilt ended in (a restored copy in the two-speed protocol)
-        warnings.extend(tilt.warnings)
-        angles, disp = tilt.angles, tilt.disp
-        angles_a, disp_a = np.asarray(angles), np.asarray(disp)
-        meas = sliding_angle(angles_a, disp_a, thr)
+        series = TiltSeries(np.asarray(tilt.angles), np.asarray(tilt.disp), thr, float(mass.sum()),
+                            int(alive0.sum()), sim.inserted_mass, settle, tilt.details(),
+                            tilt.slow_from_deg if tilt.two_speed else None, tuple(tilt.warnings))
+        if out is not None and s.vtk:
+            files.update(write_state_vtk(sim, Path(out), "sliding_final"))
+        return self.read_out(cfg, seed, t_start, series, out, sim, files=files)
+
+    def read_out(self, cfg: ResolvedConfig, seed: int, t_start: float, series: "TiltSeries", out: Path | None,
+                 sim=None, details: dict | None = None, warnings: list[str] | None = None,
+                 files: dict[str, str] | None = None) -> ExperimentResult:
+        """The result of a tilt, whichever engine ran it (``sim``: this package's simulation, for its
+        summary; None for another engine, whose ``details`` and ``warnings`` are added)."""
+        s: SlidingSettings = cfg.settings
+        warnings = list(cfg.warnings) + list(warnings or [])
+        warnings += settle_warning("soil", s.settle, series.settle)
+        inserted, on_plate = series.inserted_mass, series.mass
+        if inserted - on_plate > 0.05 * inserted:
+            warnings.append(f"{(inserted - on_plate) * 1e3:.1f} g of {inserted * 1e3:.1f} g fell off the plate before "
+                            f"the tilt; enlarge the plate or lower experiments.sliding.deposit")
+        warnings.extend(series.warnings)
+        angles_a, disp_a = series.angles, series.disp
+        meas = sliding_angle(angles_a, disp_a, series.threshold)
         warnings.extend(meas.warnings)
+        files = dict(files or {})
         if out is not None:
             out = Path(out)
             out.mkdir(parents=True, exist_ok=True)
             files["slip_png"] = str(plot_sliding(meas, angles_a, disp_a, out / "sliding_slip.png",
-                                                 slow_from_deg=tilt.slow_from_deg if tilt.two_speed else None))
+                                                 slow_from_deg=series.slow_from_deg))
             files["series_csv"] = str(_write_series(angles_a, disp_a, out / "sliding_series.csv"))
-            if s.vtk:
-                files.update(write_state_vtk(sim, out, "sliding_final"))
+        settle = series.settle
         details = {
-            "threshold_m": thr,
+            "threshold_m": series.threshold,
             "statistic": s.measure.statistic,
             "tilt_speed_deg_s": s.tilt.speed_deg_s,
-            **tilt.details(),
+            **series.protocol,
             "bracket_deg": meas.bracket_deg,
             "plate_angle_deg": angles_a,
             "displacement_m": disp_a,
-            "soil_mass_kg": total,
-            "n_particles": int(alive0.sum()),
+            "soil_mass_kg": series.mass,
+            "n_particles": series.n_particles,
             "settled": settle.settled,
             "settle_time_s": settle.time,
             "ke_per_particle_J": settle.ke_per_particle,
             "measurement": meas.to_dict(),
+            **(details or {}),
         }
         # no crossing up to the largest angle: the sliding angle lies above the angle reached (censored)
         censored = float(angles_a[-1]) if not np.isfinite(meas.angle_deg) else None
@@ -302,6 +310,33 @@ def hinge_x(s: "SlidingSettings") -> float:
         raise ConfigError(f"experiments.sliding.tilt.hinge_x: {hx:g} m is off the plate; allowed: -{0.5 * L:g} .. "
                           f"{0.5 * L:g} m (half the plate length either side of its centre); fix: a position on it")
     return hx
+
+
+def threshold(cfg: ResolvedConfig) -> float:
+    """The displacement threshold (m): ``measure.threshold``, else one median particle diameter."""
+    thr = cfg.settings.measure.threshold
+    if thr is None:
+        thr = default_threshold([soil_particles(cfg).median_bounding_radius])
+    return float(thr)
+
+
+@dataclass(frozen=True, eq=False)
+class TiltSeries:
+    """A tilt as any engine leaves it: the plate angles (deg) and the read-out's displacements (m)
+    from the start of the tilt, the threshold (m), the soil's mass (kg) and particle count on the
+    plate when the tilt began, the mass inserted, the settling, the protocol's details, where the
+    slow rate began (two-speed tilt; None otherwise) and the protocol's warnings."""
+
+    angles: np.ndarray
+    disp: np.ndarray
+    threshold: float
+    mass: float
+    n_particles: int
+    inserted_mass: float
+    settle: object  # SettleOutcome
+    protocol: dict
+    slow_from_deg: float | None = None
+    warnings: tuple[str, ...] = ()
 
 
 RAMP_STAIR_DEG_S = 0.1  # a change of tilt rate is run as steps of this many deg/s (tilt.acceleration_deg_s2)

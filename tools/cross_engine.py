@@ -7,9 +7,10 @@ Cases (single spheres, cdt rolling: what both engines express):
   through the funnel onto a plate, ended by the kinetic-energy settling rule);
 - ``base30``, ``base45``: the same pour onto a fixed-base disc of radius 30 and 45 mm;
 - ``pile``: configs/liggghts_pile.yaml, the peer case of docs/liggghts_pile.md (3000 spheres, 1.5 s);
-- ``sliding``: listed as refused (the back end has no sliding deck yet).
+- ``sliding``: configs/liggghts_sliding.yaml (40 g of single spheres on a 65Mn plate tilted at
+  5 deg/s at one speed).
 
-Every run's value is read by the same repose procedure. Prints one JSON object; ``--markdown``
+Every run's value is read by the test's own procedure (repose or sliding) on both engines. Prints one JSON object; ``--markdown``
 adds the table: per case and engine the seeds' values, mean and sd, the wall time, and the
 difference ours - LIGGGHTS with its standard error and in units of the seed spread.
 
@@ -30,11 +31,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-CASES = {
-    "funnel": ("configs/liggghts_repose.yaml", "settle", ()),
-    "base30": ("configs/liggghts_repose.yaml", "settle", (("experiments.repose.base", {"radius": 0.03}),)),
-    "base45": ("configs/liggghts_repose.yaml", "settle", (("experiments.repose.base", {"radius": 0.045}),)),
-    "pile": ("configs/liggghts_pile.yaml", None, ()),
+CASES = {  # case: (test, config, preset, settings)
+    "funnel": ("repose", "configs/liggghts_repose.yaml", "settle", ()),
+    "base30": ("repose", "configs/liggghts_repose.yaml", "settle", (("experiments.repose.base", {"radius": 0.03}),)),
+    "base45": ("repose", "configs/liggghts_repose.yaml", "settle", (("experiments.repose.base", {"radius": 0.045}),)),
+    "pile": ("repose", "configs/liggghts_pile.yaml", None, ()),
+    "sliding": ("sliding", "configs/liggghts_sliding.yaml", None, ()),
 }
 ENGINES = ("dem", "liggghts")
 
@@ -42,11 +44,11 @@ ENGINES = ("dem", "liggghts")
 def one(case: str, engine: str, seed: int) -> dict:
     from experiments.run import run_experiment
 
-    config, preset, sets = CASES[case]
+    test, config, preset, sets = CASES[case]
     sets = tuple(sets) + (("engine.kind", engine),)
     t0 = time.perf_counter()
     try:
-        r = run_experiment(str(ROOT / config), "repose", preset, sets, seed, None, threads=1)
+        r = run_experiment(str(ROOT / config), test, preset, sets, seed, None, threads=1)
     except Exception as exc:  # a failed run is a row of the table
         return {"case": case, "engine": engine, "seed": seed, "value": None, "error": f"{type(exc).__name__}: {exc}",
                 "wall_seconds": time.perf_counter() - t0}
@@ -54,7 +56,8 @@ def one(case: str, engine: str, seed: int) -> dict:
     return {"case": case, "engine": engine, "seed": seed, "value": r.value, "wall_seconds": r.wall_seconds,
             "readout": d.get("readout"), "pile_height_m": d.get("pile_height_m"),
             "n_spheres_on_pile": d.get("n_spheres_on_pile"), "mass_remaining_kg": d.get("mass_remaining_kg"),
-            "settled": d.get("settled"), "settle_time_s": d.get("settle_time_s"), "warnings": r.warnings}
+            "settled": d.get("settled"), "settle_time_s": d.get("settle_time_s"), "n_particles": d.get("n_particles"),
+            "warnings": r.warnings}
 
 
 def stats(vals: list[float]) -> tuple[float, float | None]:
@@ -75,7 +78,7 @@ def summary(rows: list[dict]) -> dict:
             per[eng] = {"values": vals, "mean": m, "sd": sd, "failed": [r for r in rs if r["value"] is None],
                         "wall_mean_s": sum(r["wall_seconds"] for r in rs) / max(len(rs), 1),
                         "height_mm": (1e3 * sum(r["pile_height_m"] for r in rs if r["value"] is not None)
-                                      / max(len(vals), 1)) if vals else None}
+                                      / max(len(vals), 1)) if vals and rs[0].get("pile_height_m") else None}
         a, b = per["dem"], per["liggghts"]
         if a["sd"] is not None and b["sd"] is not None:
             diff = a["mean"] - b["mean"]
@@ -88,7 +91,7 @@ def summary(rows: list[dict]) -> dict:
 
 
 def markdown(summ: dict) -> str:
-    lines = ["| case | engine | angle by seed (deg) | mean ± sd | pile height (mm) | wall time a run | "
+    lines = ["| case | engine | angle by seed (deg) | mean ± sd | pile height (mm; repose) | wall time a run | "
              "ours - LIGGGHTS ± SE (z; in seed sd) |", "|---|---|---|---|---|---|---|"]
     for case, per in summ.items():
         for eng in ENGINES:
@@ -101,7 +104,6 @@ def markdown(summ: dict) -> str:
                     if d and eng == "dem" else "")
             lines.append(f"| {case} | {'ours' if eng == 'dem' else 'LIGGGHTS'} | {vals} | {ms} | {h} | "
                          f"{p['wall_mean_s']:.0f} s | {diff} |")
-    lines.append("| sliding | both | refused by the LIGGGHTS back end (no sliding deck yet) | | | | |")
     return "\n".join(lines)
 
 

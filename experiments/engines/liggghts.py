@@ -19,12 +19,13 @@ deck (`deck`):
   ``check_interval`` the kinetic energy per particle is printed and compared, from
   ``min_time`` after the last insertion batch on, up to ``max_time``;
 - the final state dumped and read back; the test's own read-out measures it
-  (`experiments.measure`), so both engines are read the same way.
+  (`experiments.measure`), so both engines are read the same way; or, after the settling, the
+  test's own procedure in the deck (the sliding test's tilt: `experiments.engines.liggghts_sliding`).
 
 Refused, by name, because LIGGGHTS (the public 3.8) cannot express it: clumps (multi-sphere
 templates: multisphere is in the premium version only), EDEM's type A rolling friction (use
 ``contact.rolling: cdt``), tangential none (LIGGGHTS' no_history still damps), JKR surface
-energy, wall motion, a settling region other than ``all``;
+energy, walls moving during the settling, a settling region other than ``all``;
 and the tests that have no deck yet (`SUPPORTED`).
 
 The run is serial (``liggghts -in``) or ``mpirun -np ranks``; its work folder holds the deck, the
@@ -44,7 +45,7 @@ import numpy as np
 
 from core.errors import ConfigError, SimulationError
 
-SUPPORTED = ("repose",)
+SUPPORTED = ("repose", "sliding")
 N_SEGMENTS = 96
 DECK = "in.surrogate_cal"
 LOG = "log.liggghts"
@@ -191,9 +192,11 @@ def _region_line(region) -> str:
             "units box")
 
 
-def deck(cfg, sim, settle, seed: int) -> Deck:
+def deck(cfg, sim, settle, seed: int, tail=None) -> Deck:
     """The input deck of a built, prepared ``sim`` (one insertion, fixed walls) with the settling
-    rule ``settle`` (a `SettleSettings`)."""
+    rule ``settle`` (a `SettleSettings`). What follows the settling: the final state dumped, or
+    ``tail(context)``'s lines (a test's own procedure, e.g. the sliding test's tilt; ``context``: a
+    `DeckContext`)."""
     from dem.mass_properties import mass_properties
     from dem.walls.tessellate import elements_triangles
 
@@ -291,21 +294,49 @@ def deck(cfg, sim, settle, seed: int) -> Deck:
         '  if "${met} == 1" then "jump SELF done"',
         "next k", "jump SELF settle",
         "label done",
-        f"dump dfin all custom 1 {FINAL_DUMP} id type x y z vx vy vz radius mass",
-        "run 0",
     ]
+    if tail is None:
+        lines += dump_now("dfin", FINAL_DUMP)
+    else:
+        lines += tail(DeckContext(dt, {w.name: f"w{k}" for k, w in enumerate(sim.walls)}, types))
     return Deck("\n".join(lines) + "\n", meshes, types, dt, check_steps, n_total)
+
+
+@dataclass(frozen=True)
+class DeckContext:
+    """What a test's own deck lines need: the time step, the mesh fix of each wall ({wall name:
+    fix id}) and the atom types."""
+
+    dt: float
+    wall_fix: dict
+    types: dict
+
+
+def dump_now(dump_id: str, fname: str) -> list[str]:
+    """Lines that write the state now (a one-frame dump of every atom) and end that dump."""
+    return [f"dump {dump_id} all custom 1 {fname} id type x y z vx vy vz radius mass", "run 0", f"undump {dump_id}"]
+
+
+def read_frames(path: Path) -> list[tuple[int, dict[str, np.ndarray]]]:
+    """Every frame of a LIGGGHTS custom dump: (time step, {column name: array}), in file order."""
+    text = Path(path).read_text().splitlines()
+    frames, i = [], 0
+    while i < len(text):
+        if not text[i].startswith("ITEM: TIMESTEP"):
+            i += 1
+            continue
+        step, n = int(text[i + 1]), int(text[i + 3])
+        head = next(k for k in range(i, len(text)) if text[k].startswith("ITEM: ATOMS"))
+        cols = text[head].split()[2:]
+        rows = np.array([ln.split() for ln in text[head + 1: head + 1 + n]], dtype=float).reshape(n, len(cols))
+        frames.append((step, {c: rows[:, k] for k, c in enumerate(cols)}))
+        i = head + 1 + n
+    return frames
 
 
 def read_dump(path: Path) -> dict[str, np.ndarray]:
     """The columns of the last frame of a LIGGGHTS custom dump ({name: array})."""
-    text = Path(path).read_text().splitlines()
-    start = max(i for i, ln in enumerate(text) if ln.startswith("ITEM: TIMESTEP"))
-    n = int(text[start + 3])
-    head = next(i for i in range(start, len(text)) if text[i].startswith("ITEM: ATOMS"))
-    cols = text[head].split()[2:]
-    rows = np.array([ln.split() for ln in text[head + 1: head + 1 + n]], dtype=float).reshape(n, len(cols))
-    return {c: rows[:, k] for k, c in enumerate(cols)}
+    return read_frames(path)[-1][1]
 
 
 def read_log(path: Path) -> dict:
@@ -338,7 +369,15 @@ def run_liggghts(exp, cfg, seed: int, out: Path | None, progress=None):
     t0 = time.perf_counter()
     s = cfg.settings
     sim = exp.build(cfg, seed).prepare()
-    d = deck(cfg, sim, s.settle, seed)
+    tail, result_file = None, FINAL_DUMP
+    if exp.name == "sliding":
+        from experiments.engines.liggghts_sliding import SETTLED_DUMP, check_tilt, tilt_tail
+        from experiments.sliding import threshold
+
+        check_tilt(cfg)
+        thr = threshold(cfg)
+        tail, result_file = tilt_tail(cfg, thr), SETTLED_DUMP
+    d = deck(cfg, sim, s.settle, seed, tail)
     if shutil.which(spec.executable) is None:
         raise ConfigError(f"engine.executable: {spec.executable!r} is not on PATH; allowed: the LIGGGHTS 3.8 "
                           "executable; fix: install it (Debian/Ubuntu: apt-get install liggghts openmpi-bin) or "
@@ -352,32 +391,44 @@ def run_liggghts(exp, cfg, seed: int, out: Path | None, progress=None):
             progress("liggghts", 0.0, f"{spec.ranks} rank(s)")
         code, stdout, stderr = run_process(argv, work, None, spec, "LIGGGHTS")
         log = read_log(work / LOG)
-        if code != 0 or not (work / FINAL_DUMP).is_file():
+        if code != 0 or not (work / result_file).is_file():
             msg = "; ".join(log["errors"]) or (stderr or stdout or "").strip()[-800:] or "(no message)"
             where = f"deck {work / DECK}" if kept else \
                 "set engine.keep_files: true to keep the deck and its log"
             raise SimulationError(f"LIGGGHTS failed (exit status {code}; {where}): {msg}")
-        atoms = read_dump(work / FINAL_DUMP)
         checks = log["checks"]
         last = checks[-1] if checks else (0.0, math.nan, 0.0, 0.0, 0.0, 0.0)
         settle = SettleOutcome(bool(last[5] == 1.0), float(last[0] * d.dt), float(last[1]),
                                tuple((c[0] * d.dt, c[1]) for c in checks))
-        pos = np.column_stack([atoms["x"], atoms["y"], atoms["z"]]) if len(atoms.get("x", [])) else np.zeros((0, 3))
-        radii = atoms.get("radius", np.zeros(0))
         inserted = float(last[4])  # LIGGGHTS' own total (f_ins[2])
-        from experiments.repose import PileState
-
-        pile = PileState(pos, radii, atoms.get("id", np.arange(len(radii))).astype(np.int64), inserted,
-                         float(np.sum(atoms.get("mass", np.zeros(0)))), settle)
-        steps = int(last[0])
         warnings = []
         if int(last[3]) < d.n_particles:
             warnings.append(f"LIGGGHTS inserted {int(last[3])} of {d.n_particles} particles (the insertion region "
-                            "was full); the pile is smaller than ours would be")
+                            f"was full); the sample is smaller than ours would be")
         details = {"engine": {"kind": "liggghts", "version": log["version"], "ranks": spec.ranks,
-                              "argv": argv, "dt": d.dt, "steps": steps, "atom_types": d.types,
+                              "argv": argv, "dt": d.dt, "steps": int(last[0]), "atom_types": d.types,
                               "particles_inserted": int(last[3]),
                               "work": str(work) if kept else None}}
+        if exp.name == "sliding":
+            from experiments.engines.liggghts_sliding import read_tilt, tilt_log
+
+            state, _ = read_tilt(work, cfg, d.dt, thr, settle, inserted)
+            crossing, last_step = tilt_log((work / LOG).read_text(errors="replace"))
+            details["engine"]["steps"] = last_step if last_step is not None else int(last[0])
+            details["engine"]["deck_crossing_deg"] = crossing
+        else:
+            state = _pile(work / result_file, inserted, settle)
         if progress is not None:
-            progress("liggghts", 1.0, f"{steps} steps")
-        return exp.read_out(cfg, seed, t0, pile, out, None, details, warnings)
+            progress("liggghts", 1.0, f"{details['engine']['steps']} steps")
+        return exp.read_out(cfg, seed, t0, state, out, None, details, warnings)
+
+
+def _pile(path: Path, inserted: float, settle):
+    """The `PileState` of a LIGGGHTS run's final dump."""
+    from experiments.repose import PileState
+
+    atoms = read_dump(path)
+    pos = np.column_stack([atoms["x"], atoms["y"], atoms["z"]]) if len(atoms.get("x", [])) else np.zeros((0, 3))
+    radii = atoms.get("radius", np.zeros(0))
+    return PileState(pos, radii, atoms.get("id", np.arange(len(radii))).astype(np.int64), inserted,
+                     float(np.sum(atoms.get("mass", np.zeros(0)))), settle)

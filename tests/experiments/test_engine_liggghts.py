@@ -1,6 +1,7 @@
 """The LIGGGHTS back end (experiments.engines.liggghts): the deck written from a test's config, what
 it refuses, and a tiny LIGGGHTS run read by the repose test's own procedure."""
 
+import math
 import os
 import shutil
 
@@ -16,6 +17,7 @@ from helpers.paths import ROOT
 
 PILE = os.path.join(ROOT, "configs", "liggghts_pile.yaml")
 PAPER = os.path.join(ROOT, "configs", "paper.yaml")
+SLIDING = os.path.join(ROOT, "configs", "liggghts_sliding.yaml")
 HAVE_LIGGGHTS = shutil.which("liggghts") is not None
 NO_LIGGGHTS = ("LIGGGHTS is not installed (Debian/Ubuntu: apt-get install liggghts openmpi-bin; .ci/run installs it "
                "as root): the tiny LIGGGHTS runs are skipped")
@@ -92,8 +94,16 @@ def test_what_liggghts_cannot_express_is_refused_by_name():
         deck(cfg, sim, cfg.settings.settle, 1)
     raw = load_config(PAPER)
     raw["engine"] = {"kind": "liggghts"}
-    with pytest.raises(ConfigError, match="the sliding test has no LIGGGHTS deck yet"):
-        run_experiment(raw, "sliding", "fast", (), seed=1)
+    with pytest.raises(ConfigError, match="the draft test has no LIGGGHTS deck yet; allowed: repose, sliding"):
+        run_experiment(raw, "draft", "fast", (), seed=1)
+    # the sliding test: the two-speed tilt, a ramp of the rate, the mean
+    for key, value, match in [("tilt.fast_speed_deg_s", 40.0, "tilt.fast_speed_deg_s: 40.0 cannot be expressed"),
+                              ("tilt.acceleration_deg_s2", 400.0, "tilt.acceleration_deg_s2: 400.0 cannot be"),
+                              ("measure.statistic", "mean", "measure.statistic: 'mean' cannot be expressed")]:
+        raw = load_config(SLIDING)
+        raw["engine"] = {"kind": "liggghts"}
+        with pytest.raises(ConfigError, match=match):
+            run_experiment(raw, "sliding", None, ((f"experiments.sliding.{key}", value),), seed=1)
 
 
 def test_read_dump_takes_the_last_frame(tmp_path):
@@ -126,3 +136,66 @@ def test_the_engine_flag_picks_the_back_end_on_the_command_line(capsys):
     assert main(["experiment", "repose", "--config", PAPER, "--preset", "fast", "--engine", "liggghts"]) == 2
     err = capsys.readouterr().err
     assert "engine.kind liggghts: contact.rolling: 'type_a' cannot be expressed" in err and "fix: contact.rolling: cdt" in err
+
+
+def test_the_sliding_deck_tilts_the_plate_about_its_hinge_and_decides_on_the_median():
+    from experiments.engines.liggghts_sliding import tilt_tail
+
+    raw = load_config(SLIDING)
+    exp = get_experiment("sliding")
+    cfg = resolve(raw, "sliding", None, (), exp.Settings)
+    sim = exp.build(cfg, 1).prepare()
+    lines = deck(cfg, sim, cfg.settings.settle, 1, tilt_tail(cfg, 0.002)).text.splitlines()
+    # 5 deg/s about the lower edge (x = -0.125 m), the +x end up: axis -y, one turn in 72 s
+    assert "fix tilt all move/mesh mesh w0 rotate origin -0.125 0 0 axis 0 -1 0 period 72.0" in lines
+    # a sample every 0.1 deg: 0.02 s = 852 steps of 2.347e-5 s; 45 deg = 450 samples and 56 steps
+    assert "thermo 852" in lines and "dump dtilt all custom 852 tilt.dump id x y z" in lines
+    assert "variable j loop 450" in lines and "run 56 post no" in lines
+    assert "variable mv atom v_ma*(v_dl>0.002)" in lines and "fix x0 all store/state 0 v_xl" in lines
+    assert 'variable stop equal "v_cross >= 0 && v_thd >= v_cross + 0.199999999"' in lines
+    # the settling comes first, the tilt after it
+    assert lines.index("label done") < lines.index("variable S0 equal ${s}") < lines.index("label tilted")
+
+
+def one_sphere_on_the_plate(engine: str, mu: float = 0.3) -> dict:
+    """One sphere (r 2.5 mm) on the plate, held from rolling by an elastic-plastic rolling spring
+    (type C / epsd, mu_r 0.6 > mu): it slides at atan(mu)."""
+    raw = load_config(SLIDING)
+    raw["engine"] = {"kind": engine}
+    raw["contact"]["rolling"] = "type_c"
+    raw["interactions"]["soil_steel"].update(static_friction=mu, rolling_friction=0.6, rolling_damping=0.3)
+    raw["experiments"]["sliding"].update(
+        sample={"mass": None, "count": 1, "random_orientation": False},
+        deposit={"size": [0.01, 0.01], "bottom_height": 0.0, "height": 0.006, "rate": None},
+        settle={"ke_per_particle": 1e-12, "check_interval": 0.05, "min_time": 0.1, "max_time": 1.0},
+        measure={"threshold": 0.0002, "sample_every_deg": 0.05, "stop_after_deg": 0.2})
+    return raw
+
+
+def coulomb_lag_deg(distance: float, mu: float, rate_deg_s: float) -> float:
+    """How far (deg) a plate tilting at ``rate_deg_s`` turns past atan(mu) while a Coulomb block
+    (static = kinetic friction) slides ``distance`` m: s = g sqrt(1 + mu^2) omega t^3 / 6."""
+    omega = math.radians(rate_deg_s)
+    return rate_deg_s * (6.0 * distance / (9.81 * math.sqrt(1.0 + mu * mu) * omega)) ** (1.0 / 3.0)
+
+
+def test_one_sphere_slides_at_atan_mu_on_our_engine():
+    res = run_experiment(one_sphere_on_the_plate("dem"), "sliding", None, (), seed=1)
+    expected = math.degrees(math.atan(0.3)) + coulomb_lag_deg(0.0002, 0.3, 5.0)  # 16.70 + 0.55
+    assert res.details["n_particles"] == 1 and res.value == pytest.approx(expected, abs=0.1)
+
+
+@pytest.mark.skipif(not HAVE_LIGGGHTS, reason=NO_LIGGGHTS)
+def test_one_sphere_slides_at_atan_mu_on_liggghts_after_rolling_back_with_the_plate():
+    """LIGGGHTS resists a sphere's own spin at a wall (its mesh walls have no angular velocity in
+    the rolling model): the sphere keeps its orientation while the plate turns under it and rolls
+    back R theta up the slope before it slides, so it must slide R atan(mu) further to pass the
+    threshold (docs/engines.md)."""
+    res = run_experiment(one_sphere_on_the_plate("liggghts"), "sliding", None, (), seed=1)
+    theta0 = math.atan(0.3)
+    a, d = np.asarray(res.details["plate_angle_deg"]), np.asarray(res.details["displacement_m"])
+    before = a < math.degrees(theta0) - 1.0
+    assert np.allclose(d[before], -0.0025 * np.radians(a[before]), atol=2e-5)  # -R theta: rolled back
+    expected = math.degrees(theta0) + coulomb_lag_deg(0.0002 + 0.0025 * theta0, 0.3, 5.0)  # 16.70 + 0.92
+    assert res.details["n_particles"] == 1 and res.value == pytest.approx(expected, abs=0.1)
+    assert res.details["engine"]["deck_crossing_deg"] == pytest.approx(res.value, abs=0.05 + 1e-9)
