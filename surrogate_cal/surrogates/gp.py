@@ -5,9 +5,10 @@ noise (the DEM's run-to-run scatter, learnt from the data; replicated centre poi
 Outputs are normalised; hyperparameters by maximum marginal likelihood with seeded restarts.
 Predictive std includes the learnt noise, so it is the spread of a new DEM run at X.
 
-Predictions are scikit-learn's arithmetic without its per-call input checks (`_posterior`): the
-posterior sampler predicts at every one of its thousands of steps, where those checks cost 3-8x
-the prediction itself on this project's small designs. The fitted model is checked once to give
+Predictions are scikit-learn's arithmetic without its per-call input checks and kernel objects
+(`_posterior`, `_cross`: the same operations on the fitted constant, length scales and training
+points, scaled once): the posterior sampler predicts at every one of its thousands of steps, where
+those layers cost 3-8x the prediction itself on this project's small designs. The fitted model is checked once to give
 bit-identical numbers to ``GaussianProcessRegressor.predict`` (at its training points and at
 random ones); where it does not (another scikit-learn), predictions go through ``predict``.
 """
@@ -58,6 +59,10 @@ class GP(Surrogate):
         self.length_scales = np.atleast_1d(params["k1__k2__length_scale"]).astype(float)
         self.noise_sd = float(np.sqrt(params["k2__noise_level"])) * scale
         self._direct = False
+        self._constant = float(params["k1__k1__constant_value"])
+        self._train_scaled = self.model.X_train_ / self.length_scales  # as Matern.__call__ scales it
+        L = self.model.L_  # the triangular solve as scipy.linalg.solve_triangular calls LAPACK's trtrs
+        self._trtrs = (L, 1, 0) if L.flags.f_contiguous else (L.T, 0, 1)
         probe = np.vstack([X, np.random.default_rng(0).uniform(-1.0, 1.0, (8, X.shape[1]))])
         ref_mean, ref_std = self.model.predict(probe, return_std=True)
         try:
@@ -70,21 +75,40 @@ class GP(Surrogate):
     def _posterior(self, X, std: bool = True):
         """(mean, std or None) as ``GaussianProcessRegressor.predict`` computes them (Algorithm
         2.1 of Rasmussen & Williams with normalised outputs), without its input validation."""
-        from scipy.linalg import solve_triangular
+        from scipy.linalg.lapack import dtrtrs
 
         m = self.model
-        K_trans = m.kernel_(X, m.X_train_)
+        K_trans = self._cross(X)
         mean = m._y_train_std * (K_trans @ m.alpha_) + m._y_train_mean
         if not std:
             return mean, None
-        V = solve_triangular(m.L_, K_trans.T, lower=True, check_finite=False)
-        var = m.kernel_.diag(X).copy()
+        A, lower, trans = self._trtrs
+        V, info = dtrtrs(A, K_trans.T, lower=lower, trans=trans)
+        if info != 0:
+            raise ValueError(f"triangular solve failed (LAPACK info {info})")
+        var = np.full(len(X), self._constant) + m.kernel_.k2.noise_level  # (constant x Matern + white) on X
         var -= np.einsum("ij,ji->i", V.T, V)
         var[var < 0] = 0.0
-        var = np.outer(var, m._y_train_std ** 2).reshape(*var.shape, -1)
-        if var.shape[1] == 1:
-            var = np.squeeze(var, axis=1)
-        return mean, np.sqrt(var)
+        return mean, np.sqrt(var * m._y_train_std ** 2)  # (one output: outer(var, std^2) is this)
+
+    def _cross(self, X):
+        """k(X, X_train) of the fitted kernel: constant x Matern (the white noise is 0 between
+        distinct points), in the operations of scikit-learn's kernels."""
+        import math
+
+        from scipy.spatial.distance import cdist
+
+        d = cdist(X / self.length_scales, self._train_scaled, metric="euclidean")
+        nu = self.settings.nu
+        if nu == 0.5:
+            K = np.exp(-d)
+        elif nu == 1.5:
+            K = d * math.sqrt(3)
+            K = (1.0 + K) * np.exp(-K)
+        else:
+            K = d * math.sqrt(5)
+            K = (1.0 + K + K ** 2 / 3.0) * np.exp(-K)
+        return np.full(K.shape, self._constant) * K
 
     def noise_std(self):
         return self.noise_sd
