@@ -187,10 +187,10 @@ def test_one_sphere_slides_at_atan_mu_on_our_engine():
 
 @pytest.mark.skipif(not HAVE_LIGGGHTS, reason=NO_LIGGGHTS)
 def test_one_sphere_slides_at_atan_mu_on_liggghts_after_rolling_back_with_the_plate():
-    """LIGGGHTS resists a sphere's own spin at a wall (its mesh walls have no angular velocity in
-    the rolling model): the sphere keeps its orientation while the plate turns under it and rolls
-    back R theta up the slope before it slides, so it must slide R atan(mu) further to pass the
-    threshold (docs/engines.md)."""
+    """LIGGGHTS' epsd resists a sphere's own spin at a wall (its mesh walls have no angular velocity
+    in the rolling model; our type C takes the rotation relative to the wall): the sphere keeps its
+    orientation while the plate turns under it and rolls back R theta up the slope before it
+    slides, so it must slide R atan(mu) further to pass the threshold (docs/engines.md)."""
     res = run_experiment(one_sphere_on_the_plate("liggghts"), "sliding", None, (), seed=1)
     theta0 = math.atan(0.3)
     a, d = np.asarray(res.details["plate_angle_deg"]), np.asarray(res.details["displacement_m"])
