@@ -417,10 +417,15 @@ class ResolvedConfig:
         out = {k: v for k, v in self.data.items() if k not in skip}
         from experiments.engines import RUN_ONLY
 
-        engine = {k: v for k, v in (out.get("engine") or {}).items() if k not in RUN_ONLY}
+        spec = out.get("engine") or {}
+        engine = {k: v for k, v in spec.items() if k not in RUN_ONLY}
         if engine in ({}, {"kind": "dem"}):  # the default engine spelt out: the same runs
             out.pop("engine", None)
         else:
+            if engine.get("kind") == "liggghts":  # another LIGGGHTS build is another engine: its runs are new
+                from experiments.engines.liggghts import liggghts_version
+
+                engine["liggghts_version"] = liggghts_version(spec.get("executable") or "liggghts")
             out["engine"] = engine
         return out
 

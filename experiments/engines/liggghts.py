@@ -34,6 +34,7 @@ meshes, the log and the dumps (kept under the run's output folder, or with ``eng
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import shutil
@@ -68,6 +69,23 @@ def seeds_for(seed: int, n: int = 3) -> tuple[int, ...]:
     while len(out) < n:
         out.append(_next_prime(out[-1] + 1))
     return tuple(out)
+
+
+@functools.cache
+def liggghts_version(executable: str) -> str:
+    """The version line LIGGGHTS prints (``liggghts -h``: "LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0,
+    compiled ...)"), part of every LIGGGHTS run's key, so that runs of another build are not reused;
+    "not found" where the executable is missing (such runs fail, and are keyed apart from real ones)."""
+    import subprocess
+
+    path = shutil.which(executable)
+    if path is None:
+        return f"not found: {executable}"
+    try:
+        text = subprocess.run([path, "-h"], capture_output=True, text=True, timeout=30, stdin=subprocess.DEVNULL).stdout
+    except (OSError, subprocess.SubprocessError) as exc:
+        return f"unknown ({type(exc).__name__})"
+    return next((ln.strip() for ln in text.splitlines() if ln.startswith("LIGGGHTS")), "unknown (no version line)")
 
 
 def refuse(key: str, got, allowed: str, fix: str) -> None:

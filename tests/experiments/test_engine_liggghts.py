@@ -199,3 +199,26 @@ def test_one_sphere_slides_at_atan_mu_on_liggghts_after_rolling_back_with_the_pl
     expected = math.degrees(theta0) + coulomb_lag_deg(0.0002 + 0.0025 * theta0, 0.3, 5.0)  # 16.70 + 0.92
     assert res.details["n_particles"] == 1 and res.value == pytest.approx(expected, abs=0.1)
     assert res.details["engine"]["deck_crossing_deg"] == pytest.approx(res.value, abs=0.05 + 1e-9)
+
+
+def test_another_liggghts_build_keys_its_runs_apart(tmp_path):
+    """The LIGGGHTS version line is part of a run's config hash: runs of another build are new runs;
+    the same build under another path keeps the key (the executable's path is not part of it)."""
+    def fake(name, line):
+        exe = tmp_path / name
+        exe.write_text(f"#!/bin/sh\necho '{line}'\n")
+        exe.chmod(0o755)
+        return str(exe)
+
+    exp = get_experiment("repose")
+
+    def key(executable):
+        raw = pile_raw()
+        raw["engine"]["executable"] = executable
+        return resolve(raw, "repose", None, (), exp.Settings).config_hash
+
+    v38 = "LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0, compiled 2022-01-26)"
+    a, b = fake("a", v38), fake("b", v38)
+    c = fake("c", "LIGGGHTS (Version LIGGGHTS-PUBLIC 3.7.0, compiled 2017-11-02)")
+    assert key(a) == key(b) != key(c)
+    assert key(str(tmp_path / "missing")) not in (key(a), key(c))
