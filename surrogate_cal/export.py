@@ -133,6 +133,11 @@ def to_liggghts(cfg, params, source) -> Export:
                  for n, s in c.interactions.items()}
         converted = c.model_copy(update={"interactions": inter,
                                          "contact": c.contact.model_copy(update={"rolling": "cdt"})})
+    if c.contact.rolling == "type_c":
+        warnings.append("contact.rolling type_c is written as rolling_friction epsd: the same spring-dashpot between "
+                        "particles, but at a wall LIGGGHTS' epsd resists the particle's own rotation, where type C "
+                        "resists its rotation relative to the wall: on walls that turn (a tilting plate, a rotating "
+                        "drum) the two differ (docs/engines.md)")
     if any(s.surface_energy for s in c.interactions.values()):
         warnings.append("surface_energy (JKR) has no equivalent in public LIGGGHTS 3.8 (cohesion sjkr is linear): "
                         "the lines below leave it out")

@@ -49,6 +49,14 @@ def test_liggghts_lines_are_those_of_the_back_ends_deck_and_type_a_is_converted(
     assert "fix m5 all property/global coefficientRollingFriction peratomtypepair 2 0.48 0.1 0.1 0" in res.text.splitlines()
     assert any("type_a" in w and "cdt" in w for w in res.warnings)
     assert any("clumps" in w for w in res.warnings)
+    # type C -> epsd: the same law between particles, not at turning walls (said)
+    with open(os.path.join(ROOT, "configs", "liggghts_sliding.yaml")) as fh:
+        raw = yaml.safe_load(fh)
+    raw["contact"]["rolling"] = "type_c"
+    (tmp_path / "type_c.yaml").write_text(yaml.safe_dump(raw))
+    res = export(run_dir(tmp_path / "c", str(tmp_path / "type_c.yaml"), {"soil_soil.rolling_friction": 0.2}), "liggghts")
+    assert "pair_style gran model hertz tangential history rolling_friction epsd" in res.text.splitlines()
+    assert len(res.warnings) == 1 and "epsd resists the particle's own rotation" in res.warnings[0]
 
 
 def test_the_edem_table_converts_cdt_and_cohesion(tmp_path):
