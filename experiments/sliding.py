@@ -240,11 +240,12 @@ class Sliding:
             raise MeasurementError(f"sliding (seed {seed}): no particles on the plate after settling; check "
                                    f"experiments.sliding.sample and .deposit")
         thr = threshold(cfg)
+        inserted = sim.inserted_mass  # (before the tilt, as the warning on soil fallen off it says)
         tilt = _TiltRun(sim, s, thr, alive0, mass, self._local(sim)[alive0], recorder, progress)
         tilt.run()
         sim = tilt.sim  # the state the slow tilt ended in (a restored copy in the two-speed protocol)
         series = TiltSeries(np.asarray(tilt.angles), np.asarray(tilt.disp), thr, float(mass.sum()),
-                            int(alive0.sum()), sim.inserted_mass, settle, tilt.details(),
+                            int(alive0.sum()), inserted, settle, tilt.details(),
                             tilt.slow_from_deg if tilt.two_speed else None, tuple(tilt.warnings))
         if out is not None and s.vtk:
             files.update(write_state_vtk(sim, Path(out), "sliding_final"))

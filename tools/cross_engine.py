@@ -78,7 +78,7 @@ def summary(rows: list[dict]) -> dict:
             per[eng] = {"values": vals, "mean": m, "sd": sd, "failed": [r for r in rs if r["value"] is None],
                         "wall_mean_s": sum(r["wall_seconds"] for r in rs) / max(len(rs), 1),
                         "height_mm": (1e3 * sum(r["pile_height_m"] for r in rs if r["value"] is not None)
-                                      / max(len(vals), 1)) if vals and rs[0].get("pile_height_m") else None}
+                                      / max(len(vals), 1)) if vals and any(r.get("pile_height_m") for r in rs) else None}
         a, b = per["dem"], per["liggghts"]
         if a["sd"] is not None and b["sd"] is not None:
             diff = a["mean"] - b["mean"]

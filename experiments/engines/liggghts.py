@@ -74,18 +74,29 @@ def seeds_for(seed: int, n: int = 3) -> tuple[int, ...]:
 @functools.cache
 def liggghts_version(executable: str) -> str:
     """The version line LIGGGHTS prints (``liggghts -h``: "LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0,
-    compiled ...)"), part of every LIGGGHTS run's key, so that runs of another build are not reused;
-    "not found" where the executable is missing (such runs fail, and are keyed apart from real ones)."""
+    compiled ...)"), part of every LIGGGHTS run's key, so that runs of another build are not reused.
+    Run in a temporary folder with ``-log none`` (it writes nothing). An executable that is missing or
+    prints no version line is an error: a key made without the version would not find the stored runs."""
     import subprocess
+    import tempfile
 
     path = shutil.which(executable)
+    fix = ("install LIGGGHTS (Debian/Ubuntu: apt-get install liggghts openmpi-bin) or set engine.executable to its "
+           "path; LIGGGHTS runs are keyed by its version line, so even reading their store needs it")
     if path is None:
-        return f"not found: {executable}"
+        raise ConfigError(f"engine.executable: {executable!r} is not on PATH; allowed: the LIGGGHTS executable; fix: {fix}")
     try:
-        text = subprocess.run([path, "-h"], capture_output=True, text=True, timeout=30, stdin=subprocess.DEVNULL).stdout
+        with tempfile.TemporaryDirectory(prefix="surrogate-cal-liggghts-version-") as tmp:
+            text = subprocess.run([path, "-log", "none", "-h"], capture_output=True, text=True, timeout=120,
+                                  stdin=subprocess.DEVNULL, cwd=tmp).stdout
     except (OSError, subprocess.SubprocessError) as exc:
-        return f"unknown ({type(exc).__name__})"
-    return next((ln.strip() for ln in text.splitlines() if ln.startswith("LIGGGHTS")), "unknown (no version line)")
+        raise ConfigError(f"engine.executable: {executable!r} ({path}) did not print its version ({type(exc).__name__}: "
+                          f"{exc}); allowed: a LIGGGHTS executable that answers -h; fix: {fix}") from None
+    line = next((ln.strip() for ln in text.splitlines() if ln.startswith("LIGGGHTS")), None)
+    if line is None:
+        raise ConfigError(f"engine.executable: {executable!r} ({path}) printed no 'LIGGGHTS (Version ...)' line for -h; "
+                          f"allowed: a LIGGGHTS executable; fix: {fix}")
+    return line
 
 
 def refuse(key: str, got, allowed: str, fix: str) -> None:
@@ -129,8 +140,9 @@ def check_expressible(cfg, sim) -> None:
                    "use a config of single-sphere templates for the LIGGGHTS back end, or engine.kind: dem")
     for w in sim.walls:
         if w.motion:
-            refuse(f"walls.{w.name}", "a moving wall", "fixed walls (this back end writes no move/mesh yet)",
-                   "engine.kind: dem for tests with moving walls")
+            refuse(f"walls.{w.name}", "a wall moving during the settling", "fixed walls while the soil settles (a "
+                   "test's own motion after it, such as the sliding test's tilt, is written by that test's deck)",
+                   "engine.kind: dem for tests whose walls move from the start")
 
 
 def _coeff_matrix(common, types: dict, field: str, default: float) -> list[list[float]]:

@@ -6,7 +6,8 @@ about the hinge line (``fix move/mesh ... rotate``), the single-speed tilt of th
 samples every ``measure.sample_every_deg``. Every sample the deck dumps the soil and decides, from
 the displacements along the plate it computes itself, whether the mass-weighted median has passed
 the threshold (more than half of the soil's mass moved further than it; a particle that left the
-domain counts as moved); it stops ``measure.stop_after_deg`` past that, or at ``max_angle_deg``.
+domain is left out, so the deck's decision never comes before the read-out's); it stops
+``measure.stop_after_deg`` past that, or at ``max_angle_deg``.
 The dumps are then read back here and measured by the sliding test's own read-out
 (`experiments.sliding.Sliding.read_out`, `experiments.measure.sliding.sliding_angle`), so both
 engines are read alike; the deck's own decision only ends the run.
@@ -26,7 +27,10 @@ from core.errors import SimulationError
 
 SETTLED_DUMP = "settled.dump"
 TILT_DUMP = "tilt.dump"
+END_DUMP = "tilt_end.dump"
 TILT = "SURROGATE_CAL_TILT"
+FMT_TILT = "%d %.12g %.12g %.12g"  # (LIGGGHTS' default %g keeps 6 digits)
+FMT_SETTLED = "%d %d %.12g %.12g %.12g %.12g %.12g %.12g %.12g %.12g"
 
 
 def check_tilt(cfg) -> None:
@@ -76,6 +80,7 @@ def tilt_tail(cfg, threshold: float):
             '  if "${stop} == 1" then "jump SELF tilted"',
         ]
         lines = [
+            "unfix ins",  # nothing is inserted during the tilt (ours inserts none after the settling either)
             # the tilt begins at a multiple of the sample interval: dumps, thermo and checks on the same steps
             f"variable rr equal step-floor(step/{n})*{n}",
             f"variable pad equal ({n}-v_rr)-floor(({n}-v_rr)/{n})*{n}",
@@ -93,24 +98,31 @@ def tilt_tail(cfg, threshold: float):
             "compute cmv all reduce sum v_mv",
             "compute cma all reduce sum v_ma",
             "thermo_style custom step time atoms ke c_rke c_cmv c_cma cpu",
+            "thermo_modify lost ignore norm no",  # (a new thermo_style resets it: lost atoms would be an error)
             f"thermo {n}",
             f"dump dset all custom 1 {SETTLED_DUMP} id type x y z vx vy vz radius mass",
+            f'dump_modify dset format "{FMT_SETTLED}"',
             "run 0",
             "undump dset",
             "variable mnow equal c_cma",
             "variable M0 equal ${mnow}",
-            "variable moved equal (c_cmv+v_M0-c_cma)/v_M0",  # (a particle lost from the domain moved)
+            # the mass moved past the threshold of the particles still in the domain: a lost particle does
+            # not count, so the deck never sees the crossing before the read-out does (which keeps a lost
+            # particle's last displacement); it only decides when to stop
+            "variable moved equal c_cmv/v_M0",
             f"fix tilt all move/mesh mesh {ctx.wall_fix['plate']} rotate origin {hx!r} 0 0 axis 0 -1 0 "
             f"period {360.0 / t.speed_deg_s!r}",
             f"dump dtilt all custom {n} {TILT_DUMP} id x y z",
+            f'dump_modify dtilt format "{FMT_TILT}"',
             "variable cross equal -1",
             f'variable stop equal "v_cross >= 0 && v_thd >= v_cross + {stop!r}"',
             "label tilt", f"variable j loop {n_full}",
             f"  run {n} post no", *check,
             "next j", "jump SELF tilt",
         ]
-        if rest:
-            lines += [f"run {rest} post no", *check]
+        if rest:  # the last part sample, to max_angle_deg, dumped too
+            lines += [f"run {rest} post no", *check, "undump dtilt",
+                      f"dump dend all custom 1 {END_DUMP} id x y z", f'dump_modify dend format "{FMT_TILT}"', "run 0"]
         return lines + ["label tilted"]
 
     return tail
@@ -133,7 +145,8 @@ def read_tilt(work: Path, cfg, dt: float, threshold: float, settle, inserted_mas
     local0 = start["x"][order] - hx
     last = np.zeros(len(ids0))
     angles, disp = [0.0], [0.0]
-    frames = read_frames(work / TILT_DUMP) if (work / TILT_DUMP).is_file() else []
+    frames = [f for name in (TILT_DUMP, END_DUMP) if (work / name).is_file() for f in read_frames(work / name)]
+    frames.sort(key=lambda f: f[0])
     seen = set()
     for step, cols in frames:
         if step <= step0 or step in seen:

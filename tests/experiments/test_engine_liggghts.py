@@ -153,6 +153,15 @@ def test_the_sliding_deck_tilts_the_plate_about_its_hinge_and_decides_on_the_med
     assert "variable j loop 450" in lines and "run 56 post no" in lines
     assert "variable mv atom v_ma*(v_dl>0.002)" in lines and "fix x0 all store/state 0 v_xl" in lines
     assert 'variable stop equal "v_cross >= 0 && v_thd >= v_cross + 0.199999999"' in lines
+    # lost particles are not counted by the deck (the read-out keeps their last displacement) and
+    # are no error: a new thermo_style resets thermo_modify
+    assert "variable moved equal c_cmv/v_M0" in lines
+    k = lines.index("thermo_style custom step time atoms ke c_rke c_cmv c_cma cpu")
+    assert lines[k + 1] == "thermo_modify lost ignore norm no"
+    assert lines[lines.index("label done") + 1] == "unfix ins"  # nothing inserted during the tilt
+    # the last part sample (56 steps to 45 deg) is dumped too
+    assert lines[lines.index("run 56 post no") + 4:][:3] == ["undump dtilt", "dump dend all custom 1 tilt_end.dump id x y z",
+                                                            'dump_modify dend format "%d %.12g %.12g %.12g"']
     # the settling comes first, the tilt after it
     assert lines.index("label done") < lines.index("variable S0 equal ${s}") < lines.index("label tilted")
 
@@ -221,4 +230,54 @@ def test_another_liggghts_build_keys_its_runs_apart(tmp_path):
     a, b = fake("a", v38), fake("b", v38)
     c = fake("c", "LIGGGHTS (Version LIGGGHTS-PUBLIC 3.7.0, compiled 2017-11-02)")
     assert key(a) == key(b) != key(c)
-    assert key(str(tmp_path / "missing")) not in (key(a), key(c))
+    # without the version no key: a clear error instead of keys that find no stored run
+    with pytest.raises(ConfigError, match=r"engine.executable: '.*missing' is not on PATH.*fix: install LIGGGHTS"):
+        key(str(tmp_path / "missing"))
+    with pytest.raises(ConfigError, match="printed no 'LIGGGHTS \\(Version"):
+        key(fake("d", "hello"))
+
+
+def test_the_tilts_dumps_are_read_as_our_engine_reads_its_samples(tmp_path):
+    """read_tilt: the plate frame at each dump's step, particles by id in any order, a frame written
+    twice counted once, a particle lost from the domain keeping its last displacement, the last
+    part sample from its own file; the read-out the lower mass-weighted median."""
+    from experiments.engines.liggghts_sliding import read_tilt
+    from experiments.setup import SettleOutcome
+
+    raw = load_config(SLIDING)
+    exp = get_experiment("sliding")
+    cfg = resolve(raw, "sliding", None, (), exp.Settings)
+    dt, hx = 1e-3, -0.125  # 5 deg/s: a step turns the plate 0.005 deg
+    theta = lambda step: math.radians(5.0 * (step - 100) * dt)  # noqa: E731
+
+    def frame(step, rows, cols="id x y z"):
+        body = "\n".join(" ".join(f"{v!r}" for v in r) for r in rows)
+        return (f"ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{len(rows)}\nITEM: BOX BOUNDS ff ff ff\n0 1\n0 1\n"
+                f"0 1\nITEM: ATOMS {cols}\n{body}\n")
+
+    def on_plate(step, ident, along, height=0.0025):  # a particle at `along` m from the hinge, R above the plate
+        t = theta(step)
+        return (ident, hx + along * math.cos(t) - height * math.sin(t), 0.0, along * math.sin(t) + height * math.cos(t))
+
+    start = {1: 0.10, 2: 0.12, 3: 0.14}
+    masses = {1: 1.0, 2: 1.0, 3: 2.0}
+    (tmp_path / "settled.dump").write_text(frame(100, [(i, 1, hx + x, 0.0, 0.0025, 0, 0, 0, 0.0025, masses[i])
+                                                       for i, x in start.items()], "id type x y z vx vy vz radius mass"))
+    moved = {120: {1: 0.004, 2: 0.0, 3: 0.001}, 140: {2: 0.0, 3: 0.003}}
+    f120 = frame(120, [on_plate(120, i, start[i] - moved[120][i]) for i in (3, 1, 2)])
+    f140 = frame(140, [on_plate(140, i, start[i] - moved[140][i]) for i in (2, 3)])  # 1 was lost after 120...
+    (tmp_path / "tilt.dump").write_text(f120 + f120 + f140)  # (a frame written twice)
+    (tmp_path / "tilt_end.dump").write_text(frame(150, [on_plate(150, 3, start[3] - 0.005)]))
+    settle = SettleOutcome(True, 0.1, 1e-9, ())
+    series, step0 = read_tilt(tmp_path, cfg, dt, 0.002, settle, 4.0)
+    assert step0 == 100 and series.n_particles == 3 and series.mass == 4.0
+    assert np.allclose(series.angles, [0.0, 0.1, 0.2, 0.25])
+    # the lower weighted median of (1: d1, 2: d2, 3 (mass 2): d3): half of the mass 4 at or below it
+    # 120: (4, 0, 1 mm) -> 1 mm; 140: 1 lost, keeping 4 mm, (4, 0, 3) -> 3 mm; 150: 2 absent, keeping
+    # 0, (4, 0, 5) -> 4 mm
+    assert np.allclose(series.disp, [0.0, 0.001, 0.003, 0.004], atol=1e-9)
+    moved2 = frame(160, [on_plate(160, 2, start[2] - 0.006), on_plate(160, 3, start[3] - 0.006)])
+    (tmp_path / "tilt_end.dump").write_text(moved2)
+    series, _ = read_tilt(tmp_path, cfg, dt, 0.002, settle, 4.0)
+    # 160: 1 keeps 4 mm (lost), 2 and 3 at 6 mm: the median 6 mm
+    assert np.allclose(series.angles, [0.0, 0.1, 0.2, 0.3]) and series.disp[-1] == pytest.approx(0.006, abs=1e-9)

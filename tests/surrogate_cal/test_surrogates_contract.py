@@ -86,3 +86,21 @@ def test_gp_reproduces_a_smooth_function_and_its_intervals_cover():
     cover = np.mean(np.abs(yt - mean) <= 1.96 * sd)
     assert 0.88 <= cover <= 0.99, cover  # stated rate 95 %
     assert s.noise_sd == pytest.approx(noise, rel=0.4)  # it learns the run-to-run scatter
+
+
+@pytest.mark.parametrize("nu", [0.5, 1.5, 2.5])
+def test_the_gps_own_prediction_path_is_scikit_learns_bit_for_bit(nu):
+    """GP predicts through its own arithmetic (no input checks, no kernel objects) only where it equals
+    GaussianProcessRegressor.predict exactly; here it must, at points it was not checked at."""
+    from surrogate_cal.surrogates.gp import GP
+
+    rng = np.random.default_rng(5)
+    X = rng.uniform(-1.0, 1.0, (14, 3))
+    y = np.sin(2.0 * X[:, 0]) + X[:, 1] * X[:, 2] + 0.05 * rng.normal(size=14)
+    g = GP(GP.Settings(nu=nu)).fit(X, y)
+    assert g._direct  # else the fast path would be silently off
+    Z = rng.uniform(-1.0, 1.0, (40, 3))
+    mean, std = g.model.predict(Z, return_std=True)
+    m2, s2 = g._posterior(Z)
+    np.testing.assert_array_equal(m2, mean)
+    np.testing.assert_array_equal(s2, std)
