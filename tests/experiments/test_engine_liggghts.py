@@ -281,3 +281,16 @@ def test_the_tilts_dumps_are_read_as_our_engine_reads_its_samples(tmp_path):
     series, _ = read_tilt(tmp_path, cfg, dt, 0.002, settle, 4.0)
     # 160: 1 keeps 4 mm (lost), 2 and 3 at 6 mm: the median 6 mm
     assert np.allclose(series.angles, [0.0, 0.1, 0.2, 0.3]) and series.disp[-1] == pytest.approx(0.006, abs=1e-9)
+
+
+@pytest.mark.skipif(not HAVE_LIGGGHTS, reason=NO_LIGGGHTS)
+def test_a_sphere_that_slides_off_the_plate_and_leaves_the_domain_ends_no_liggghts_run():
+    """Tilted on for 8 deg past the crossing, the sphere slides off the plate's lower edge and falls
+    out of the domain: LIGGGHTS goes on (lost atoms are ignored), the read-out keeps the sphere's last
+    displacement, the angle is the one read before."""
+    raw = one_sphere_on_the_plate("liggghts")
+    raw["experiments"]["sliding"]["measure"]["stop_after_deg"] = 8.0
+    res = run_experiment(raw, "sliding", None, (), seed=1)
+    d = np.asarray(res.details["displacement_m"])
+    assert d.max() > 0.125 and d[-1] == d.max()  # past the lower edge (0.125 m from the centre), then gone
+    assert res.value == pytest.approx(17.669, abs=0.01)
