@@ -525,7 +525,8 @@ def resolve(raw: Mapping, experiment: str, preset: str | None = None, overrides=
                     "numeric shared setting (e.g. soil.size_spread)"
                 ) from None
         v = values[name]
-        if not (rng.low <= v <= rng.high):
+        eps = 1e-9 * abs(rng.high - rng.low)  # a bound mapped back from coded units (0.29999999999999993) is on it
+        if not (rng.low - eps <= v <= rng.high + eps):
             warnings.append(f"{name} = {v:g} lies outside its calibration range [{rng.low:g}, {rng.high:g}]")
     return ResolvedConfig(experiment, chosen, common, settings, data, tuple(overrides), source, tuple(warnings))
 

@@ -244,3 +244,15 @@ def test_a_tied_parameter_sets_every_setting_it_drives(raw):
     set_value(raw, "soil_soil.cohesion", 100.0)
     with pytest.raises(ConfigError, match=r"parameters.cohesion_all: its settings differ.*fix: give them the same value"):
         resolve(raw, "sliding")
+
+
+def test_a_value_outside_its_calibration_range_is_warned_but_a_bound_mapped_back_is_not(raw):
+    exp = get_experiment("sliding")
+
+    def warned(v):
+        cfg = resolve(raw, "sliding", "fast", (("soil_steel.static_friction", v),), exp.Settings)
+        return [w for w in cfg.warnings if "calibration range" in w]
+
+    assert warned(0.29) == ["soil_steel.static_friction = 0.29 lies outside its calibration range [0.3, 0.6]"]
+    # the low bound as the search maps it back from coded -1 (rounding): on the bound
+    assert warned(0.29999999999999993) == [] and warned(0.6000000000000001) == []
