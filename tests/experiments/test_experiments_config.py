@@ -246,11 +246,12 @@ def test_a_tied_parameter_sets_every_setting_it_drives(raw):
         resolve(raw, "sliding")
 
 
-def test_a_value_outside_its_calibration_range_is_warned_but_a_bound_mapped_back_is_not(raw):
+def test_a_value_outside_its_calibration_range_is_warned_but_a_bound_mapped_back_is_not():
     exp = get_experiment("sliding")
+    paper = load_config(PAPER)  # (not the module's shared `raw`: a test above changes it)
 
     def warned(v):
-        cfg = resolve(raw, "sliding", "fast", (("soil_steel.static_friction", v),), exp.Settings)
+        cfg = resolve(paper, "sliding", "fast", (("soil_steel.static_friction", v),), exp.Settings)
         return [w for w in cfg.warnings if "calibration range" in w]
 
     assert warned(0.29) == ["soil_steel.static_friction = 0.29 lies outside its calibration range [0.3, 0.6]"]
