@@ -26,7 +26,7 @@ Refused, by name, because LIGGGHTS (the public 3.8) cannot express it: clumps (m
 templates: multisphere is in the premium version only), EDEM's type A rolling friction (use
 ``contact.rolling: cdt``), tangential none (LIGGGHTS' no_history still damps), JKR surface
 energy, walls moving during the settling, a settling region other than ``all``;
-and the tests that have no deck yet (`SUPPORTED`).
+and the tests that have no deck yet (`PROCEDURES`).
 
 The run is serial (``liggghts -in``) or ``mpirun -np ranks``; its work folder holds the deck, the
 meshes, the log and the dumps (kept under the run's output folder, or with ``engine.keep_files``).
@@ -46,7 +46,6 @@ import numpy as np
 
 from core.errors import ConfigError, SimulationError
 
-SUPPORTED = ("repose", "sliding")
 N_SEGMENTS = 96
 DECK = "in.surrogate_cal"
 LOG = "log.liggghts"
@@ -392,22 +391,15 @@ def run_liggghts(exp, cfg, seed: int, out: Path | None, progress=None):
     from experiments.engines.command import run_process, work_folder
     from experiments.setup import SettleOutcome
 
-    if exp.name not in SUPPORTED:
+    if exp.name not in PROCEDURES:
         raise ConfigError(f"engine.kind liggghts: the {exp.name} test has no LIGGGHTS deck yet; allowed: "
-                          f"{', '.join(SUPPORTED)}; fix: engine.kind: dem for {exp.name}")
+                          f"{', '.join(PROCEDURES)}; fix: engine.kind: dem for {exp.name}")
     spec = cfg.common.engine
     t0 = time.perf_counter()
     s = cfg.settings
     sim = exp.build(cfg, seed).prepare()
-    tail, result_file = None, FINAL_DUMP
-    if exp.name == "sliding":
-        from experiments.engines.liggghts_sliding import SETTLED_DUMP, check_tilt, tilt_tail
-        from experiments.sliding import threshold
-
-        check_tilt(cfg)
-        thr = threshold(cfg)
-        tail, result_file = tilt_tail(cfg, thr), SETTLED_DUMP
-    d = deck(cfg, sim, s.settle, seed, tail)
+    proc = PROCEDURES[exp.name](cfg)
+    d = deck(cfg, sim, s.settle, seed, proc.tail)
     if shutil.which(spec.executable) is None:
         raise ConfigError(f"engine.executable: {spec.executable!r} is not on PATH; allowed: the LIGGGHTS 3.8 "
                           "executable; fix: install it (Debian/Ubuntu: apt-get install liggghts openmpi-bin) or "
@@ -421,7 +413,7 @@ def run_liggghts(exp, cfg, seed: int, out: Path | None, progress=None):
             progress("liggghts", 0.0, f"{spec.ranks} rank(s)")
         code, stdout, stderr = run_process(argv, work, None, spec, "LIGGGHTS")
         log = read_log(work / LOG)
-        if code != 0 or not (work / result_file).is_file():
+        if code != 0 or not (work / proc.result_file).is_file():
             msg = "; ".join(log["errors"]) or (stderr or stdout or "").strip()[-800:] or "(no message)"
             where = f"deck {work / DECK}" if kept else \
                 "set engine.keep_files: true to keep the deck and its log"
@@ -439,26 +431,41 @@ def run_liggghts(exp, cfg, seed: int, out: Path | None, progress=None):
                               "argv": argv, "dt": d.dt, "steps": int(last[0]), "atom_types": d.types,
                               "particles_inserted": int(last[3]),
                               "work": str(work) if kept else None}}
-        if exp.name == "sliding":
-            from experiments.engines.liggghts_sliding import read_tilt, tilt_log
-
-            state, _ = read_tilt(work, cfg, d.dt, thr, settle, inserted)
-            crossing, last_step = tilt_log((work / LOG).read_text(errors="replace"))
-            details["engine"]["steps"] = last_step if last_step is not None else int(last[0])
-            details["engine"]["deck_crossing_deg"] = crossing
-        else:
-            state = _pile(work / result_file, inserted, settle)
+        state = proc.read(work, d, settle, inserted, details["engine"])
         if progress is not None:
             progress("liggghts", 1.0, f"{details['engine']['steps']} steps")
         return exp.read_out(cfg, seed, t0, state, out, None, details, warnings)
 
 
-def _pile(path: Path, inserted: float, settle):
-    """The `PileState` of a LIGGGHTS run's final dump."""
-    from experiments.repose import PileState
+@dataclass(frozen=True)
+class Procedure:
+    """How a test runs on LIGGGHTS after the settling: the deck's lines (``tail``, a function of a
+    `DeckContext`; None = dump the final state), the file whose presence shows the run got there,
+    and ``read(work, deck, settle, inserted, engine_details)``: the state the test's ``read_out``
+    measures (it may add to the engine's details)."""
 
-    atoms = read_dump(path)
-    pos = np.column_stack([atoms["x"], atoms["y"], atoms["z"]]) if len(atoms.get("x", [])) else np.zeros((0, 3))
-    radii = atoms.get("radius", np.zeros(0))
-    return PileState(pos, radii, atoms.get("id", np.arange(len(radii))).astype(np.int64), inserted,
-                     float(np.sum(atoms.get("mass", np.zeros(0)))), settle)
+    tail: object
+    result_file: str
+    read: object
+
+
+def _repose(cfg) -> Procedure:
+    def read(work, d, settle, inserted, engine):
+        from experiments.repose import PileState
+
+        atoms = read_dump(work / FINAL_DUMP)
+        pos = np.column_stack([atoms["x"], atoms["y"], atoms["z"]]) if len(atoms.get("x", [])) else np.zeros((0, 3))
+        radii = atoms.get("radius", np.zeros(0))
+        return PileState(pos, radii, atoms.get("id", np.arange(len(radii))).astype(np.int64), inserted,
+                         float(np.sum(atoms.get("mass", np.zeros(0)))), settle)
+
+    return Procedure(None, FINAL_DUMP, read)
+
+
+def _sliding(cfg) -> Procedure:
+    from experiments.engines.liggghts_sliding import procedure
+
+    return procedure(cfg)
+
+
+PROCEDURES = {"repose": _repose, "sliding": _sliding}  # the tests with a LIGGGHTS deck

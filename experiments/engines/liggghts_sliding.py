@@ -178,3 +178,24 @@ def tilt_log(log_text: str) -> tuple[float | None, int | None]:
             if crossing is None and float(moved) > 0.5:
                 crossing = float(deg)
     return crossing, step
+
+
+def procedure(cfg):
+    """The sliding test's `experiments.engines.liggghts.Procedure`: refused parts checked, the tilt's
+    lines, its dumps read into a `TiltSeries`; the deck's own crossing and the last step go into the
+    engine's details."""
+    from experiments.engines.liggghts import LOG, Procedure
+    from experiments.sliding import threshold
+
+    check_tilt(cfg)
+    thr = threshold(cfg)
+
+    def read(work, d, settle, inserted, engine):
+        series, _ = read_tilt(work, cfg, d.dt, thr, settle, inserted)
+        crossing, last_step = tilt_log((work / LOG).read_text(errors="replace"))
+        if last_step is not None:
+            engine["steps"] = last_step
+        engine["deck_crossing_deg"] = crossing
+        return series
+
+    return Procedure(tilt_tail(cfg, thr), SETTLED_DUMP, read)
