@@ -4,9 +4,14 @@ The study's preset (e.g. ``paper``) is the high fidelity, ``calibration.multi_fi
 ``fast``) the low one. Per design with a target at the high preset:
 
 1. every design point at the low preset (the design the chain would run, at the cheap fidelity);
-2. a nested subset of ``high_points`` of those points at the high preset, chosen space-filling
+2. ``high_points`` runs at the high preset: a nested subset of those points chosen space-filling
    (the design point nearest the centre first, then each next point the one farthest from those
-   chosen: greedy maximin in coded units), each with the design point's own seed;
+   chosen: greedy maximin in coded units), each with the design point's own seed, and (with
+   ``high_at_low_optimum``, the default) in place of the subset's last point one run at the low
+   level's own optimum for the high preset's targets: the calibration of the cheap model, the best
+   guess before any full run of where the full model's solution lies. A subset of the design
+   alone need not come near it (a central composite design's corners sit at coded +-1/alpha; the
+   solution may lie at a bound), and the correction is then extrapolated where it matters most;
 3. a two-level co-kriging surrogate (`surrogate_cal.surrogates.multi_fidelity`:
    y_hi = rho y_lo + delta) per response, and the low level alone;
 4. the search (as `run`'s) on the multi-fidelity surrogate against the high preset's targets, and
@@ -34,7 +39,7 @@ import numpy as np
 from pydantic import Field
 
 from core.errors import ConfigError
-from core.validation import Int, Model
+from core.validation import Bool, Int, Model
 
 from surrogate_cal.study import Study
 
@@ -47,6 +52,8 @@ class MultiFidelitySettings(Model):
                                                               "null = a quarter of the design's points, at least 4")
     surrogate: dict[str, Any] = Field(default_factory=lambda: {"kind": "multi_fidelity"},
                                       description="the two-level surrogate spec (kind multi_fidelity and its settings)")
+    high_at_low_optimum: Bool = Field(True, description="one of the high_points at the low level's own "
+                                      "optimum for the high preset's targets instead of the subset's last")
     refine: Int = Field(0, ge=0, description="rounds that add a design's verification runs to its high level and "
                                              "search and verify again while it is not 'met' (0: none)")
 
@@ -107,18 +114,32 @@ def multi_fidelity_stage(study: Study, workers: int | None = None, progress=None
         X = to_coded(np.array([[p.param_dict[f] for f in spec.factors] for p in points], float), design.factors)
         y_lo, s_lo = run_values(low_study, points, workers, progress, f"{name} low ({mf.low})")
         n_hi = high_points or mf.high_points or max(4, int(np.ceil(len(points) / 4)))
-        pick = nested_subset(X, n_hi)
-        hi_pts = [Point.make(spec.experiment, points[i].param_dict, points[i].seed) for i in pick]
-        y_hi, s_hi = run_values(study, hi_pts, workers, progress, f"{name} high ({high})")
         lo_ok = [i for i, v in enumerate(y_lo) if v is not None]
+        if len(lo_ok) < len(spec.factors) + 2:
+            raise ConfigError(f"multi-fidelity {name}: {len(lo_ok)} low runs succeeded; too few to fit; fix: see "
+                              "the failed runs in the store")
+        X_lo, Y_lo = X[lo_ok], np.array([y_lo[i] for i in lo_ok])
+        anchor = (_low_optimum(X_lo, Y_lo, sspec, cfg, study.out, name, high, design, target)
+                  if mf.high_at_low_optimum else None)
+        pick = nested_subset(X, n_hi)
+        if anchor is not None:
+            pick = nested_subset(X, n_hi - 1)
+            if np.min(np.abs(X[pick] - anchor["x"]).max(axis=1)) < 1e-6:  # a subset point already is the optimum
+                pick, anchor = nested_subset(X, n_hi), None
+        hi_pts = [Point.make(spec.experiment, points[i].param_dict, points[i].seed) for i in pick]
+        X_pts = X[pick]
+        if anchor is not None:
+            hi_pts.append(Point.make(spec.experiment, anchor["parameters"], spec.seed))
+            X_pts = np.vstack([X_pts, anchor["x"]])
+        y_hi, s_hi = run_values(study, hi_pts, workers, progress, f"{name} high ({high})")
         hi_ok = [k for k, v in enumerate(y_hi) if v is not None]
-        if len(hi_ok) < 3 or len(lo_ok) < len(spec.factors) + 2:
-            raise ConfigError(f"multi-fidelity {name}: {len(lo_ok)} low and {len(hi_ok)} high runs succeeded; "
-                              "too few to fit; fix: see the failed runs in the store")
-        data[name] = {"spec": spec, "design": design, "target": target, "points": points, "pick": pick,
-                      "s_lo": s_lo, "s_hi": s_hi, "n_hi": len(hi_pts),
-                      "X_lo": X[lo_ok], "y_lo": np.array([y_lo[i] for i in lo_ok]),
-                      "X_hi": X[[pick[k] for k in hi_ok]], "y_hi": np.array([y_hi[k] for k in hi_ok])}
+        if len(hi_ok) < 3:
+            raise ConfigError(f"multi-fidelity {name}: {len(hi_ok)} high runs succeeded; too few to fit; fix: see "
+                              "the failed runs in the store")
+        data[name] = {"spec": spec, "design": design, "target": target, "points": points, "hi_pts": hi_pts,
+                      "anchor": anchor["parameters"] if anchor is not None else None,
+                      "s_lo": s_lo, "s_hi": s_hi, "n_hi": len(hi_pts), "X_lo": X_lo, "y_lo": Y_lo,
+                      "X_hi": X_pts[hi_ok], "y_hi": np.array([y_hi[k] for k in hi_ok])}
     if not data:
         raise ConfigError(f"calibration.targets.{high}: no design has a target at the high preset {high!r}; "
                           "fix: give the designs targets for it")
@@ -157,6 +178,25 @@ def multi_fidelity_stage(study: Study, workers: int | None = None, progress=None
             "wall_seconds": time.perf_counter() - t0}
 
 
+def _low_optimum(X_lo, y_lo, sspec: dict, cfg: dict, out, name: str, high: str, design, target) -> dict | None:
+    """The low level's own optimum for the high preset's target (its GP, as the two-level surrogate
+    fits it, searched as `run` searches): {"x": coded (k,), "parameters": {factor: value}}, or None
+    if the search found no solution."""
+    from surrogate_cal.chain.pipeline import search_problem
+    from surrogate_cal.surrogates import make_surrogate
+    from surrogate_cal.surrogates.gp import GP
+
+    names = [f.name for f in design.factors]
+    settings = make_surrogate(sspec, "calibration.multi_fidelity.surrogate").settings.low
+    low = GP(settings).fit(X_lo, y_lo, names)
+    found = search_problem({name: low.predict}, {name: lambda Xc: low.predict(Xc, return_std=True)[1]},
+                           {name: target}, list(design.factors), cfg, out, f"mf-{name}-{high}-anchor")
+    if not found["solutions"]:
+        return None
+    best = found["solutions"][0]
+    return {"x": np.array([best["coded"][f] for f in names]), "parameters": best["parameters"]}
+
+
 def _fit_and_search(d: dict, sspec: dict, cfg: dict, out, name: str, high: str, low_preset: str) -> tuple[dict, dict]:
     """One design's two-level fit on its data ``d`` (low level, high level so far), the search on
     it and on the low level alone; returns (the design's record, its search result)."""
@@ -180,11 +220,11 @@ def _fit_and_search(d: dict, sspec: dict, cfg: dict, out, name: str, high: str, 
     res["targets"] = {name: {"value": target.value, "std": target.std, "note": target.note}}
     for sol in res["solutions"]:
         sol["predicted"] = sol["predictions"][name]
-    points, pick = d["points"], d["pick"]
     record = {
         "experiment": spec.experiment, "factors": list(spec.factors), "low_preset": low_preset, "high_preset": high,
-        "low_runs": len(points), "low_failed": d["s_lo"].failed, "high_runs": d["n_hi"],
-        "high_failed": d["s_hi"].failed, "high_points": [points[i].param_dict for i in pick],
+        "low_runs": len(d["points"]), "low_failed": d["s_lo"].failed, "high_runs": d["n_hi"],
+        "high_failed": d["s_hi"].failed, "high_points": [p.param_dict for p in d["hi_pts"]],
+        "high_at_low_optimum": d["anchor"],
         "high_level_runs": int(len(d["y_hi"])),
         "rho": sur.describe().get("fitted_rho"), "surrogate": sur.describe(),
         "multi_fidelity_optimum": best["parameters"], "multi_fidelity_coded": best["coded"],
@@ -235,10 +275,13 @@ def write_multi_fidelity_report(out, res: dict, provenance: dict):
         v = pd.DataFrame([{"response": r["response"], "mean": r["simulated_mean"], "interval": r["interval"],
                            "target": r["target"], "band": r["band"], "decision": r["decision"],
                            "seeds": len(r["seeds"])} for r in d["verification"]]).set_index("response")
+        anchor = d.get("high_at_low_optimum")
+        anchor_text = (f"{d['high_runs'] - 1} design points and one at the cheap model's own optimum, "
+                       f"{esc(named_values(anchor))}" if anchor else "design points")
         parts.append(
             f"<h2>{esc(name)} ({esc(d['experiment'])})</h2>"
-            f"<p>{d['low_runs']} runs at {esc(d['low_preset'])}, {d['high_runs']} of those points at "
-            f"{esc(d['high_preset'])} (+ verification). Fitted rho = {esc(_rho_text(d['rho']))}; at the optimum the model "
+            f"<p>{d['low_runs']} runs at {esc(d['low_preset'])}, {d['high_runs']} at {esc(d['high_preset'])} "
+            f"({anchor_text}; + verification). Fitted rho = {esc(_rho_text(d['rho']))}; at the optimum the model "
             f"predicts {d['predicted_high_at_optimum']:.4g} at {esc(d['high_preset'])} against "
             f"{d['predicted_low_at_optimum']:.4g} at {esc(d['low_preset'])} (correction "
             f"{d['response_correction_at_optimum']:+.4g}).</p>"

@@ -53,9 +53,9 @@ def test_a_few_full_runs_correct_the_cheap_model(tmp_path):
     assert abs(cheap["soil_soil.static_friction"] - static_truth) > 0.1  # the cheap model alone cannot reach it
     assert d["correction"]["soil_soil.static_friction"] == pytest.approx(mf["soil_soil.static_friction"]
                                                                          - cheap["soil_soil.static_friction"])
-    # verified at the full fidelity: the DEM mean inside the band (2 x the target's std 0.2). Measured:
-    # 32.04 against 31.73 +- 0.4 with 5 full points (the surrogate's error at its optimum 0.31), which
-    # 12 seeds of sd 0.2 cannot show to be inside (undecided); with 6 points 31.75, "met" at 5 seeds
+    # verified at the full fidelity: the DEM mean inside the band (2 x the target's std 0.2). Measured
+    # 2026-12-21: 31.69 against 31.73 +- 0.4, "met" at 5 seeds (four design points and one at the cheap
+    # model's optimum); with five design points alone 32.10, which 12 seeds cannot show inside
     (v,) = d["verification"]
     assert v["band"][0] <= v["simulated_mean"] <= v["band"][1] and v["decision"] in ("met", "undecided")
     assert res["dem_runs"]["high"] == 5 + len(v["seeds"]) and res["dem_runs"]["low"] == 20
@@ -81,10 +81,11 @@ def test_cli_writes_the_report_and_refuses_a_bad_low_preset(tmp_path, capsys):
 
 
 def test_refinement_adds_the_runs_at_the_optimum_until_it_is_met(tmp_path):
-    # the 5 full points leave the surrogate 0.31 off at its optimum: undecided at 12 seeds (above);
-    # one refinement round with those 12 runs in the high level moves the optimum onto the target
+    # five full points of the design alone (no run at the cheap model's optimum) leave the surrogate
+    # 0.37 off at its optimum: undecided at 12 seeds; one refinement round with those 12 runs in the
+    # high level moves the optimum onto the target
     raw, static_truth = two_fidelity_config()
-    raw["calibration"]["multi_fidelity"]["refine"] = 2
+    raw["calibration"]["multi_fidelity"].update(refine=2, high_at_low_optimum=False)
     res = multi_fidelity_stage(Study(raw, "paper", tmp_path), workers=1)
     d = res["designs"]["toy"]
     first, last = res["rounds"][0]["designs"]["toy"], res["rounds"][-1]["designs"]["toy"]
@@ -94,3 +95,42 @@ def test_refinement_adds_the_runs_at_the_optimum_until_it_is_met(tmp_path):
     assert d["high_level_runs"] == 5 + 12  # the design's full points and the first verification's runs
     assert res["dem_runs"]["high"] == 5 + 12 + last["seeds"]  # every full-fidelity run counted
     assert d["multi_fidelity_optimum"]["soil_soil.static_friction"] == pytest.approx(static_truth, abs=0.03)
+
+
+
+def corner_config():
+    """`two_fidelity_config` with the solution near a bound, outside the hull of the design's
+    subset, and a correction that changes across the box: the full model's static friction truth at
+    coded -0.9 (0.32); the cheap model = full + 2 x^2 - 1 (x: static friction coded), so the
+    correction is +1 at the centre, +0.3 at the subset's corners (coded +-1/alpha) and -0.6 at the
+    solution. The DEM's paper-preset sliding runs of 2026-12-21 were laid out so (the target at
+    soil-65Mn friction 0.30, the subset's points at 0.36-0.54)."""
+    raw, _ = two_fidelity_config()
+    hi = raw["experiments"]["analytic"]
+    x_true, q = -0.9, hi["quadratic"]["soil_soil.static_friction"]
+    raw["calibration"]["targets"]["paper"]["toy"]["value"] = hi["intercept"] + 6.0 * x_true + q * x_true ** 2
+    raw["presets"]["fast"].update({"experiments.analytic.intercept": hi["intercept"] - 1.0,
+                                   "experiments.analytic.linear": dict(hi["linear"]),
+                                   "experiments.analytic.quadratic": {"soil_soil.static_friction": q + 2.0},
+                                   "experiments.analytic.noise_sd": hi["noise_sd"]})
+    return raw, 0.5 + 0.2 * x_true
+
+
+def test_one_full_run_at_the_cheap_models_optimum_pins_the_correction_where_the_solution_lies(tmp_path):
+    # five other design draws measured 2026-12-21 (design seeds 100..500): with the subset alone the
+    # verified mean was 0.74-1.63 below the target (all "not met": the correction extrapolated from
+    # the subset, +0.3, where it is -0.6); with one of the five full runs at the cheap model's
+    # optimum 0.03-0.91 off (mean |error| 0.45 against 1.32; 1 met, 3 undecided, 1 not met)
+    raw, static_truth = corner_config()
+    res = multi_fidelity_stage(Study(raw, "paper", tmp_path / "with"), workers=1)
+    d = res["designs"]["toy"]
+    anchor = d["high_at_low_optimum"]
+    assert anchor == d["low_only_optimum"] and anchor in d["high_points"] and d["high_runs"] == 5
+    raw["calibration"]["multi_fidelity"]["high_at_low_optimum"] = False
+    alone = multi_fidelity_stage(Study(raw, "paper", tmp_path / "without"), workers=1)["designs"]["toy"]
+    assert alone["high_at_low_optimum"] is None and alone["high_runs"] == 5
+    assert d["low_only_optimum"] not in alone["high_points"]
+    (v,), (v_alone,) = d["verification"], alone["verification"]
+    # this draw: 23.46 undecided at 12 seeds without, 23.72 met at 5 with (target 23.95, band +-0.4)
+    assert v_alone["decision"] != "met" and v["decision"] == "met"
+    assert abs(v["simulated_mean"] - v["target"]) < abs(v_alone["simulated_mean"] - v["target"])
