@@ -98,7 +98,8 @@ def replay(batches: list[list[dict]], targets: dict, ev: Evaluator, tests: int) 
             "parameters": best["params"] if best else None, "checks": checks}
 
 
-def run_grainlearning(prob: dict, ev: Evaluator, seed: int, budget: int, samples: int, workers: int) -> list:
+def run_grainlearning(prob: dict, ev: Evaluator, seed: int, budget: int, samples: int, workers: int,
+                      crashes: list) -> list:
     """GrainLearning 2.0.5's iterative Bayesian filter with a callback that runs each iteration's
     samples (``samples`` per iteration, its defaults otherwise) until ``budget`` parameter sets."""
     import numpy as np
@@ -112,6 +113,10 @@ def run_grainlearning(prob: dict, ev: Evaluator, seed: int, budget: int, samples
         pass
 
     def callback(calib):
+        # GrainLearning 2.0.5's resampling sizes its next draw from num_samples_max, which its secant
+        # search can leave below num_samples (even <= 0: scikit-learn then refuses to sample, seen on
+        # seed 2); keeping it at least num_samples only restores the draw it intends
+        calib.system.num_samples_max = max(int(calib.system.num_samples_max), int(calib.system.num_samples))
         P = calib.system.param_data
         with ThreadPoolExecutor(workers) as pool:
             vals = list(pool.map(lambda row: ev.evaluate(dict(zip(names, map(float, row)))), P))
@@ -142,6 +147,8 @@ def run_grainlearning(prob: dict, ev: Evaluator, seed: int, budget: int, samples
         calib.run()
     except Budget:
         pass
+    except Exception as exc:  # the peer's own failure: reported with the batches it ran
+        crashes.append(f"{type(exc).__name__}: {exc} (after {len(batches)} iterations)")
     return batches
 
 
@@ -212,6 +219,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="out/peers")
     ap.add_argument("--markdown", action="store_true")
     args = ap.parse_args(argv)
+    # absolute: ACCES runs its script in a folder of its own, where a relative path would not resolve
+    args.surrogate_cal = str(Path(args.surrogate_cal).absolute())
     out = Path(args.out).absolute()
     out.mkdir(parents=True, exist_ok=True)
     rows = []
@@ -220,22 +229,23 @@ def main(argv=None) -> int:
             ev = Evaluator(args.surrogate_cal, str(Path(args.config).absolute()), args.preset, out / "store", args.run_seed)
             prob = ev.describe()
             t0 = time.perf_counter()
+            crashes: list[str] = []
             if peer == "grainlearning":
-                batches = run_grainlearning(prob, ev, seed, args.budget, args.batch, args.workers)
+                batches = run_grainlearning(prob, ev, seed, args.budget, args.batch, args.workers, crashes)
             elif peer == "acces":
                 batches = run_acces(prob, ev, seed, args.budget, args.batch, out / f"acces_{seed}")
             else:
                 ap.error(f"--peers: {peer!r}; allowed: acces, grainlearning")
             res = replay(batches, prob["targets"], ev, len(prob["targets"]))
             rows.append({"peer": peer, "seed": seed, **res, "sets_run": sum(len(b) for b in batches),
-                         "wall_s": time.perf_counter() - t0})
+                         "crashed": crashes[0] if crashes else None, "wall_s": time.perf_counter() - t0})
             (out / "peer_benchmark.json").write_text(json.dumps(rows, indent=1))
     if args.markdown:
-        print("| peer | seed | verified | DEM runs to it | parameter sets run | wall (s) |")
-        print("|---|---|---|---|---|---|")
+        print("| peer | seed | verified | DEM runs to it | parameter sets run | wall (s) | crashed |")
+        print("|---|---|---|---|---|---|---|")
         for r in rows:
             print(f"| {r['peer']} | {r['seed']} | {'yes' if r['verified'] else 'no'} | {r['dem_runs']} | "
-                  f"{r['sets_run']} | {r['wall_s']:.0f} |")
+                  f"{r['sets_run']} | {r['wall_s']:.0f} | {r['crashed'] or ''} |")
     else:
         print(json.dumps(rows, indent=1))
     return 0
