@@ -209,7 +209,7 @@ def run_bench(
 
         extra["kernel_us"] = kernel_times(sim)
     return {
-        "case": "peers/liggghts/in.bench",
+        "case": "tools/liggghts/in.bench",
         "spheres": alive,
         "steps": timed["steps"],
         "threads": sim.threads_used if sim.threads_used is not None else _threads_in_use(),

@@ -18,7 +18,7 @@ import numpy as np
 from .forces import PJ_WIDTH, body_forces, sphere_pair_forces, wall_totals
 from .integrate import drift, kick
 from .jit import kernel
-from .neighbors import build_sphere_pairs, build_wall_pairs, grid_dims, reverse_index, transfer_history
+from .neighbors import bin_spheres, grid_dims, reverse_index, sphere_pairs_in_cells, transfer_history, wall_pairs_in_cells
 from .walls.motion import advance_walls, max_wall_displacement
 
 # names of the entries of the neighbour state tuple, in order (the docstring above explains them)
@@ -91,12 +91,14 @@ def rebuild(nl, xs, rs, sbody, salive, skin, lower, upper, cell_size, r_max, ety
     (start, nbr, hist, _rs, _rp, _pj, _pt, _fs, _ts, _trs, _ms,
      wstart, welem, whist, _wt, _wf, _wcp, _xr, _qr, _tr) = nl
     ns = xs.shape[0]
-    n_start, n_nbr = build_sphere_pairs(xs, rs, sbody, salive, skin, lower, cell_size, dims)
+    cell_start, cell_items, sphere_cell = bin_spheres(xs, salive, lower, cell_size, dims)
+    n_start, n_nbr = sphere_pairs_in_cells(xs, rs, sbody, salive, skin, dims, cell_start, cell_items, sphere_cell)
     n_hist = np.empty((n_nbr.shape[0], hist.shape[1]))
     transfer_history(start, nbr, hist, n_start, n_nbr, n_hist)
     rstart, rslot = reverse_index(n_start, n_nbr, ns)
     np_ = n_nbr.shape[0]
-    w_start, w_elem = build_wall_pairs(xs, rs, salive, skin, etype, geo, lower, upper, cell_size, dims, r_max)
+    w_start, w_elem = wall_pairs_in_cells(xs, rs, salive, skin, etype, geo, lower, upper, cell_size, dims, r_max,
+                                          sphere_cell)
     w_hist = np.empty((w_elem.shape[0], whist.shape[1]))
     transfer_history(wstart, welem, whist, w_start, w_elem, w_hist)
     nw_ = w_elem.shape[0]

@@ -86,16 +86,21 @@ def _owns(i, j):
     holds about half of its pairs whatever its index. (With "the lower index owns", the first
     spheres would hold most pairs and the parallel pair loop would split its work 3:1.)
     """
-    return (i < j) == ((i + j) % 2 == 0)
+    return (i < j) == ((i + j) & 1 == 0)  # (indices are >= 0: the parity by a mask)
 
 
 @kernel
-def _visit_pairs(i, xs, rs, body, alive, skin, dims, cell_start, cell_items, sphere_cell, out, write_at):
-    """Count (write_at < 0) or write the partners j of the pairs sphere i owns; returns the count."""
+def _visit_pairs(i, xs, rs, body, skin, dims, cell_start, cell_items, cpos, cbody, sphere_cell, out, write_at, cap):
+    """Count the partners j of the pairs sphere i owns and (write_at >= 0) write the first ``cap``
+    of them at out[write_at:], ascending; returns the count (a count above ``cap``: the row
+    written is incomplete). The candidates are read in cell order (``cpos``: x, y, z, r and
+    ``cbody`` of ``cell_items``, `cell_ordered`), the three cells of a stencil row as one run."""
     c = sphere_cell[i]
     cx = c % dims[0]
     cy = (c // dims[0]) % dims[1]
     cz = c // (dims[0] * dims[1])
+    x_lo = max(cx - 1, 0)
+    x_hi = min(cx + 1, dims[0] - 1)
     n = 0
     xi, yi, zi, ri, bi = xs[i, 0], xs[i, 1], xs[i, 2], rs[i], body[i]
     for dz in range(-1, 2):
@@ -106,26 +111,23 @@ def _visit_pairs(i, xs, rs, body, alive, skin, dims, cell_start, cell_items, sph
             y = cy + dy
             if y < 0 or y >= dims[1]:
                 continue
-            for dx in range(-1, 2):
-                x = cx + dx
-                if x < 0 or x >= dims[0]:
+            row = (z * dims[1] + y) * dims[0]
+            for k in range(cell_start[row + x_lo], cell_start[row + x_hi + 1]):
+                j = cell_items[k]
+                # (the binned spheres are the live ones)
+                if j == i or not _owns(i, j) or cbody[k] == bi:
                     continue
-                cc = (z * dims[1] + y) * dims[0] + x
-                for k in range(cell_start[cc], cell_start[cc + 1]):
-                    j = cell_items[k]
-                    if j == i or not _owns(i, j) or body[j] == bi or not alive[j]:
-                        continue
-                    ddx = xs[j, 0] - xi
-                    ddy = xs[j, 1] - yi
-                    ddz = xs[j, 2] - zi
-                    cut = ri + rs[j] + skin
-                    if ddx * ddx + ddy * ddy + ddz * ddz < cut * cut:
-                        if write_at >= 0:
-                            out[write_at + n] = j
-                        n += 1
+                ddx = cpos[k, 0] - xi
+                ddy = cpos[k, 1] - yi
+                ddz = cpos[k, 2] - zi
+                cut = ri + cpos[k, 3] + skin
+                if ddx * ddx + ddy * ddy + ddz * ddz < cut * cut:
+                    if write_at >= 0 and n < cap:
+                        out[write_at + n] = j
+                    n += 1
     if write_at >= 0:
         # insertion sort of the (short) row so rows are ascending for history merging
-        for a in range(write_at + 1, write_at + n):
+        for a in range(write_at + 1, write_at + min(n, cap)):
             v = out[a]
             b = a - 1
             while b >= write_at and out[b] > v:
@@ -136,36 +138,75 @@ def _visit_pairs(i, xs, rs, body, alive, skin, dims, cell_start, cell_items, sph
 
 
 @parallel_kernel
-def _count_sphere_pairs(xs, rs, body, alive, skin, dims, cell_start, cell_items, sphere_cell, counts):
-    dummy = np.empty(0, dtype=np.int64)
+def cell_ordered(xs, rs, body, cell_items):
+    """Positions and radii (n_live, 4) and bodies (n_live,) of the binned spheres in cell order, so
+    that a stencil's candidates are read in sequence."""
+    m = cell_items.shape[0]
+    cpos = np.empty((m, 4))
+    cbody = np.empty(m, dtype=np.int64)
+    for k in prange(m):
+        j = cell_items[k]
+        cpos[k, 0] = xs[j, 0]
+        cpos[k, 1] = xs[j, 1]
+        cpos[k, 2] = xs[j, 2]
+        cpos[k, 3] = rs[j]
+        cbody[k] = body[j]
+    return cpos, cbody
+
+
+# partners a row holds in the one-pass build's buffer; a longer row is found again in the second
+# pass (same result, one more visit of that sphere's cells)
+PAIR_ROW_CAP = 16
+WALL_ROW_CAP = 8
+
+
+@parallel_kernel
+def _gather_sphere_pairs(xs, rs, body, alive, skin, dims, cell_start, cell_items, cpos, cbody, sphere_cell, cap, buf,
+                         counts):
     for i in prange(xs.shape[0]):
         if alive[i]:
             counts[i + 1] = _visit_pairs(
-                i, xs, rs, body, alive, skin, dims, cell_start, cell_items, sphere_cell, dummy, -1
+                i, xs, rs, body, skin, dims, cell_start, cell_items, cpos, cbody, sphere_cell, buf, i * cap, cap
             )
         else:
             counts[i + 1] = 0
 
 
 @parallel_kernel
-def _fill_sphere_pairs(xs, rs, body, alive, skin, dims, cell_start, cell_items, sphere_cell, start, nbr):
+def _place_sphere_pairs(xs, rs, body, skin, dims, cell_start, cell_items, cpos, cbody, sphere_cell, cap, buf, start, nbr):
     for i in prange(xs.shape[0]):
-        if alive[i]:
-            _visit_pairs(i, xs, rs, body, alive, skin, dims, cell_start, cell_items, sphere_cell, nbr, start[i])
+        n = start[i + 1] - start[i]
+        if n <= cap:
+            for k in range(n):
+                nbr[start[i] + k] = buf[i * cap + k]
+        else:
+            _visit_pairs(i, xs, rs, body, skin, dims, cell_start, cell_items, cpos, cbody, sphere_cell, nbr, start[i], n)
+
+
+@kernel
+def sphere_pairs_in_cells(xs, rs, body, alive, skin, dims, cell_start, cell_items, sphere_cell):
+    """`build_sphere_pairs` on spheres already binned (`bin_spheres`): one visit of each sphere's
+    cells into a buffer of PAIR_ROW_CAP partners a sphere, then the rows packed (a longer row is
+    visited again). Returns (start (ns+1,), nbr (n_pairs,))."""
+    ns = xs.shape[0]
+    cap = PAIR_ROW_CAP
+    buf = np.empty(ns * cap, dtype=np.int64)
+    start = np.zeros(ns + 1, dtype=np.int64)
+    cpos, cbody = cell_ordered(xs, rs, body, cell_items)
+    _gather_sphere_pairs(xs, rs, body, alive, skin, dims, cell_start, cell_items, cpos, cbody, sphere_cell, cap, buf,
+                         start)
+    for i in range(ns):
+        start[i + 1] += start[i]
+    nbr = np.empty(start[ns], dtype=np.int64)
+    _place_sphere_pairs(xs, rs, body, skin, dims, cell_start, cell_items, cpos, cbody, sphere_cell, cap, buf, start, nbr)
+    return start, nbr
 
 
 @kernel
 def build_sphere_pairs(xs, rs, body, alive, skin, lower, cell_size, dims):
     """Half Verlet list of sphere pairs (CSR, each pair once). Returns (start (ns+1,), nbr (n_pairs,))."""
     cell_start, cell_items, sphere_cell = bin_spheres(xs, alive, lower, cell_size, dims)
-    ns = xs.shape[0]
-    start = np.zeros(ns + 1, dtype=np.int64)
-    _count_sphere_pairs(xs, rs, body, alive, skin, dims, cell_start, cell_items, sphere_cell, start)
-    for i in range(ns):
-        start[i + 1] += start[i]
-    nbr = np.empty(start[ns], dtype=np.int64)
-    _fill_sphere_pairs(xs, rs, body, alive, skin, dims, cell_start, cell_items, sphere_cell, start, nbr)
-    return start, nbr
+    return sphere_pairs_in_cells(xs, rs, body, alive, skin, dims, cell_start, cell_items, sphere_cell)
 
 
 @kernel
@@ -259,7 +300,9 @@ def bin_elements(etype, geo, lower, upper, cell_size, dims, margin):
 
 
 @kernel
-def _visit_walls(i, xs, rs, skin, etype, geo, sphere_cell, cell_start, cell_elems, out, write_at):
+def _visit_walls(i, xs, rs, skin, etype, geo, sphere_cell, cell_start, cell_elems, out, write_at, cap):
+    """Count the elements near sphere i and (write_at >= 0) write the first ``cap`` of them at
+    out[write_at:], ascending (cells list their elements ascending); returns the count."""
     c = sphere_cell[i]
     n = 0
     for k in range(cell_start[c], cell_start[c + 1]):
@@ -267,41 +310,53 @@ def _visit_walls(i, xs, rs, skin, etype, geo, sphere_cell, cell_start, cell_elem
         res = closest_point(etype[e], geo[e], xs[i, 0], xs[i, 1], xs[i, 2])
         d = res[6]
         if d < rs[i] + skin and (etype[e] != PLANE or d > -rs[i] - skin):
-            if write_at >= 0:
+            if write_at >= 0 and n < cap:
                 out[write_at + n] = e
             n += 1
     return n
 
 
 @parallel_kernel
-def _count_wall_pairs(xs, rs, alive, skin, etype, geo, sphere_cell, cell_start, cell_elems, counts):
-    dummy = np.empty(0, dtype=np.int64)
+def _gather_wall_pairs(xs, rs, alive, skin, etype, geo, sphere_cell, cell_start, cell_elems, cap, buf, counts):
     for i in prange(xs.shape[0]):
         if alive[i]:
-            counts[i + 1] = _visit_walls(i, xs, rs, skin, etype, geo, sphere_cell, cell_start, cell_elems, dummy, -1)
+            counts[i + 1] = _visit_walls(i, xs, rs, skin, etype, geo, sphere_cell, cell_start, cell_elems, buf, i * cap, cap)
         else:
             counts[i + 1] = 0
 
 
 @parallel_kernel
-def _fill_wall_pairs(xs, rs, alive, skin, etype, geo, sphere_cell, cell_start, cell_elems, start, nbr):
+def _place_wall_pairs(xs, rs, skin, etype, geo, sphere_cell, cell_start, cell_elems, cap, buf, start, nbr):
     for i in prange(xs.shape[0]):
-        if alive[i]:
-            _visit_walls(i, xs, rs, skin, etype, geo, sphere_cell, cell_start, cell_elems, nbr, start[i])
+        n = start[i + 1] - start[i]
+        if n <= cap:
+            for k in range(n):
+                nbr[start[i] + k] = buf[i * cap + k]
+        else:
+            _visit_walls(i, xs, rs, skin, etype, geo, sphere_cell, cell_start, cell_elems, nbr, start[i], n)
+
+
+@kernel
+def wall_pairs_in_cells(xs, rs, alive, skin, etype, geo, lower, upper, cell_size, dims, r_max, sphere_cell):
+    """`build_wall_pairs` on spheres already binned (``sphere_cell`` from `bin_spheres`), one visit a
+    sphere as `sphere_pairs_in_cells`. Returns (start (ns+1,), elems (n_pairs,))."""
+    ns = xs.shape[0]
+    start = np.zeros(ns + 1, dtype=np.int64)
+    if etype.shape[0] == 0:
+        return start, np.empty(0, dtype=np.int64)
+    cell_start, cell_elems = bin_elements(etype, geo, lower, upper, cell_size, dims, r_max + skin)
+    cap = WALL_ROW_CAP
+    buf = np.empty(ns * cap, dtype=np.int64)
+    _gather_wall_pairs(xs, rs, alive, skin, etype, geo, sphere_cell, cell_start, cell_elems, cap, buf, start)
+    for i in range(ns):
+        start[i + 1] += start[i]
+    nbr = np.empty(start[ns], dtype=np.int64)
+    _place_wall_pairs(xs, rs, skin, etype, geo, sphere_cell, cell_start, cell_elems, cap, buf, start, nbr)
+    return start, nbr
 
 
 @kernel
 def build_wall_pairs(xs, rs, alive, skin, etype, geo, lower, upper, cell_size, dims, r_max):
     """Sphere-element Verlet list (CSR by sphere). Returns (start (ns+1,), elems (n_pairs,))."""
-    ns = xs.shape[0]
-    start = np.zeros(ns + 1, dtype=np.int64)
-    if etype.shape[0] == 0:
-        return start, np.empty(0, dtype=np.int64)
     _, _, sphere_cell = bin_spheres(xs, alive, lower, cell_size, dims)
-    cell_start, cell_elems = bin_elements(etype, geo, lower, upper, cell_size, dims, r_max + skin)
-    _count_wall_pairs(xs, rs, alive, skin, etype, geo, sphere_cell, cell_start, cell_elems, start)
-    for i in range(ns):
-        start[i + 1] += start[i]
-    nbr = np.empty(start[ns], dtype=np.int64)
-    _fill_wall_pairs(xs, rs, alive, skin, etype, geo, sphere_cell, cell_start, cell_elems, start, nbr)
-    return start, nbr
+    return wall_pairs_in_cells(xs, rs, alive, skin, etype, geo, lower, upper, cell_size, dims, r_max, sphere_cell)

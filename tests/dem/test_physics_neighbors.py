@@ -82,6 +82,45 @@ def test_sphere_pairs_equal_brute_force(seed, skin):
         assert _pairs_from_csr(start, nbr) == ref
 
 
+def test_rows_longer_than_the_build_buffer_equal_brute_force():
+    """The one-pass build keeps PAIR_ROW_CAP partners (WALL_ROW_CAP elements) a sphere in its
+    buffer and visits a longer row again: a 6 mm sphere among 300 spheres of 0.5 mm (it holds about
+    half of its ~100 pairs) and a sphere inside 20 discs round it give rows far over the caps; both
+    lists equal brute force."""
+    from dem.neighbors import PAIR_ROW_CAP, WALL_ROW_CAP
+
+    rng = np.random.default_rng(7)
+    n = 301
+    xs = np.empty((n, 3))
+    xs[0] = (0.0, -0.005, 0.01)
+    d = rng.normal(size=(n - 1, 3))
+    xs[1:] = xs[0] + d / np.linalg.norm(d, axis=1)[:, None] * rng.uniform(0.0062, 0.009, (n - 1, 1))
+    rs = np.full(n, 5e-4)
+    rs[0] = 6e-3
+    body = np.arange(n, dtype=np.int64)
+    alive = np.ones(n, dtype=bool)
+    skin = 5e-4
+    ref = _brute_sphere_pairs(xs, rs, body, alive, skin)
+    cell = 2 * rs.max() + skin
+    start, nbr = build_sphere_pairs(xs, rs, body, alive, skin, LOWER, cell, grid_dims(LOWER, UPPER, cell))
+    assert int(start[1] - start[0]) > 2 * PAIR_ROW_CAP
+    assert _pairs_from_csr(start, nbr) == ref
+
+    centre = np.array([0.0, -0.005, 0.01])
+    walls = [P.disc(f"d{k}", "steel", tuple(centre + 0.0012 * np.array([np.cos(a), np.sin(a), 0.3])),
+                    (np.cos(a), np.sin(a), 0.3), 0.003)
+             for k, a in enumerate(np.linspace(0.0, 2 * np.pi, 20, endpoint=False))]
+    etype, geo = _stack(walls)
+    xw, rw, aw = centre[None, :].copy(), np.array([1e-3]), np.ones(1, dtype=bool)
+    ref = _brute_wall_pairs(xw, rw, aw, skin, etype, geo)
+    assert len(ref) > 2 * WALL_ROW_CAP
+    r_max = 1e-3
+    cell = 2 * r_max + skin
+    start, elems = build_wall_pairs(xw, rw, aw, skin, etype, geo, LOWER, UPPER, cell, grid_dims(LOWER, UPPER, cell), r_max)
+    assert {(0, int(e)) for e in elems} == ref and elems.shape[0] == len(ref)
+    assert np.all(np.diff(elems) > 0)
+
+
 def _walls():
     return [
         P.plane("floor", "steel", (0, 0, 0), (0, 0, 1)),
