@@ -41,6 +41,10 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 
+class EvaluationError(RuntimeError):
+    """`surrogate-cal evaluate` itself failed (our side, not the peer's)."""
+
+
 class Evaluator:
     """The lab tests behind ``surrogate-cal evaluate`` (another venv's executable)."""
 
@@ -54,7 +58,7 @@ class Evaluator:
         got = subprocess.run(cmd, input=None if params is None else json.dumps(params), capture_output=True,
                              text=True)
         if got.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)} failed ({got.returncode}): {got.stderr.strip()[-500:]}")
+            raise EvaluationError(f"{' '.join(cmd)} failed ({got.returncode}): {got.stderr.strip()[-500:]}")
         return json.loads(got.stdout.strip().splitlines()[-1])
 
     def describe(self) -> dict:
@@ -101,7 +105,9 @@ def replay(batches: list[list[dict]], targets: dict, ev: Evaluator, tests: int) 
 def run_grainlearning(prob: dict, ev: Evaluator, seed: int, budget: int, samples: int, workers: int,
                       crashes: list) -> list:
     """GrainLearning 2.0.5's iterative Bayesian filter with a callback that runs each iteration's
-    samples (``samples`` per iteration, its defaults otherwise) until ``budget`` parameter sets."""
+    samples (``samples`` per iteration, its defaults otherwise) until ``budget`` parameter sets. An
+    exception inside GrainLearning ends it: the message goes to ``crashes``, the iterations run are
+    kept (a failure of `surrogate-cal evaluate` itself is raised)."""
     import numpy as np
     from grainlearning import BayesianCalibration
 
@@ -147,6 +153,8 @@ def run_grainlearning(prob: dict, ev: Evaluator, seed: int, budget: int, samples
         calib.run()
     except Budget:
         pass
+    except EvaluationError:
+        raise
     except Exception as exc:  # the peer's own failure: reported with the batches it ran
         crashes.append(f"{type(exc).__name__}: {exc} (after {len(batches)} iterations)")
     return batches
@@ -175,10 +183,11 @@ if n >= {budget}:
 '''
 
 
-def run_acces(prob: dict, ev: Evaluator, seed: int, budget: int, batch: int, workdir: Path) -> list:
+def run_acces(prob: dict, ev: Evaluator, seed: int, budget: int, batch: int, workdir: Path, crashes: list) -> list:
     """ACCES (coexist 0.3.2, CMA-ES) on a script that runs the tests through `surrogate-cal evaluate`
     and logs each evaluation; stopped once ``budget`` parameter sets ran (it would go on until
-    its own sigma target)."""
+    its own sigma target). ACCES ending with an error before that goes to ``crashes`` (the last
+    line of its acces.err), the epochs run are kept."""
     workdir.mkdir(parents=True, exist_ok=True)
     log, stop = workdir / "evaluations.jsonl", workdir / "STOP"
     for f in (log, stop):
@@ -201,6 +210,9 @@ def run_acces(prob: dict, ev: Evaluator, seed: int, budget: int, batch: int, wor
             break
         time.sleep(1.0)
     p.wait()
+    if p.returncode != 0 and not stop.exists():
+        err = (workdir / "acces.err").read_text().strip().splitlines()
+        crashes.append(f"ACCES exited with {p.returncode}: {err[-1] if err else '(no message)'}")
     rows = [json.loads(x) for x in log.read_text().splitlines()] if log.exists() else []
     return [rows[i:i + batch] for i in range(0, len(rows), batch)]  # one epoch per batch of solutions
 
@@ -233,7 +245,7 @@ def main(argv=None) -> int:
             if peer == "grainlearning":
                 batches = run_grainlearning(prob, ev, seed, args.budget, args.batch, args.workers, crashes)
             elif peer == "acces":
-                batches = run_acces(prob, ev, seed, args.budget, args.batch, out / f"acces_{seed}")
+                batches = run_acces(prob, ev, seed, args.budget, args.batch, out / f"acces_{seed}", crashes)
             else:
                 ap.error(f"--peers: {peer!r}; allowed: acces, grainlearning")
             res = replay(batches, prob["targets"], ev, len(prob["targets"]))

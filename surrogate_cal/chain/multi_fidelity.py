@@ -119,13 +119,15 @@ def multi_fidelity_stage(study: Study, workers: int | None = None, progress=None
             raise ConfigError(f"multi-fidelity {name}: {len(lo_ok)} low runs succeeded; too few to fit; fix: see "
                               "the failed runs in the store")
         X_lo, Y_lo = X[lo_ok], np.array([y_lo[i] for i in lo_ok])
-        anchor = (_low_optimum(X_lo, Y_lo, sspec, cfg, study.out, name, high, design, target)
-                  if mf.high_at_low_optimum else None)
-        pick = nested_subset(X, n_hi)
-        if anchor is not None:
-            pick = nested_subset(X, n_hi - 1)
-            if np.min(np.abs(X[pick] - anchor["x"]).max(axis=1)) < 1e-6:  # a subset point already is the optimum
-                pick, anchor = nested_subset(X, n_hi), None
+        # the cheap model calibrated alone (its data never change: searched once, reported every round)
+        low_only = _low_only_search(X_lo, Y_lo, sspec, cfg, study.out, name, high, design, target)
+        anchor = None
+        if mf.high_at_low_optimum and low_only["solutions"]:
+            best = low_only["solutions"][0]
+            anchor = {"x": np.array([best["coded"][f] for f in spec.factors]), "parameters": best["parameters"]}
+        pick = nested_subset(X, n_hi - (anchor is not None))
+        if anchor is not None and np.min(np.abs(X[pick] - anchor["x"]).max(axis=1)) < 1e-6:
+            pick, anchor = nested_subset(X, n_hi), None  # a subset point already is the optimum
         hi_pts = [Point.make(spec.experiment, points[i].param_dict, points[i].seed) for i in pick]
         X_pts = X[pick]
         if anchor is not None:
@@ -138,7 +140,7 @@ def multi_fidelity_stage(study: Study, workers: int | None = None, progress=None
                               "the failed runs in the store")
         data[name] = {"spec": spec, "design": design, "target": target, "points": points, "hi_pts": hi_pts,
                       "anchor": anchor["parameters"] if anchor is not None else None,
-                      "s_lo": s_lo, "s_hi": s_hi, "n_hi": len(hi_pts), "X_lo": X_lo, "y_lo": Y_lo,
+                      "s_lo": s_lo, "s_hi": s_hi, "n_hi": len(hi_pts), "X_lo": X_lo, "y_lo": Y_lo, "low_only": low_only,
                       "X_hi": X_pts[hi_ok], "y_hi": np.array([y_hi[k] for k in hi_ok])}
     if not data:
         raise ConfigError(f"calibration.targets.{high}: no design has a target at the high preset {high!r}; "
@@ -178,28 +180,24 @@ def multi_fidelity_stage(study: Study, workers: int | None = None, progress=None
             "wall_seconds": time.perf_counter() - t0}
 
 
-def _low_optimum(X_lo, y_lo, sspec: dict, cfg: dict, out, name: str, high: str, design, target) -> dict | None:
-    """The low level's own optimum for the high preset's target (its GP, as the two-level surrogate
-    fits it, searched as `run` searches): {"x": coded (k,), "parameters": {factor: value}}, or None
-    if the search found no solution."""
+def _low_only_search(X_lo, y_lo, sspec: dict, cfg: dict, out, name: str, high: str, design, target) -> dict:
+    """The low level alone (its GP, as the two-level surrogate fits it) searched as `run` searches
+    against the high preset's target: what calibrating the cheap model to the same measurements
+    gives."""
     from surrogate_cal.chain.pipeline import search_problem
     from surrogate_cal.surrogates import make_surrogate
     from surrogate_cal.surrogates.gp import GP
 
-    names = [f.name for f in design.factors]
     settings = make_surrogate(sspec, "calibration.multi_fidelity.surrogate").settings.low
-    low = GP(settings).fit(X_lo, y_lo, names)
-    found = search_problem({name: low.predict}, {name: lambda Xc: low.predict(Xc, return_std=True)[1]},
-                           {name: target}, list(design.factors), cfg, out, f"mf-{name}-{high}-anchor")
-    if not found["solutions"]:
-        return None
-    best = found["solutions"][0]
-    return {"x": np.array([best["coded"][f] for f in names]), "parameters": best["parameters"]}
+    low = GP(settings).fit(X_lo, y_lo, [f.name for f in design.factors])
+    return search_problem({name: low.predict}, {name: lambda Xc: low.predict(Xc, return_std=True)[1]},
+                          {name: target}, list(design.factors), cfg, out, f"mf-{name}-{high}-low_only")
 
 
 def _fit_and_search(d: dict, sspec: dict, cfg: dict, out, name: str, high: str, low_preset: str) -> tuple[dict, dict]:
     """One design's two-level fit on its data ``d`` (low level, high level so far), the search on
-    it and on the low level alone; returns (the design's record, its search result)."""
+    it (the low level's own search, ``d["low_only"]``, made once); returns (the design's record, its
+    search result)."""
     from surrogate_cal.chain.pipeline import search_problem
     from surrogate_cal.surrogates import make_surrogate
 
@@ -207,11 +205,10 @@ def _fit_and_search(d: dict, sspec: dict, cfg: dict, out, name: str, high: str, 
     sur = make_surrogate(sspec, "calibration.multi_fidelity.surrogate").fit_levels(
         d["X_lo"], d["y_lo"], d["X_hi"], d["y_hi"], spec.factors)
     low = sur.low_model()
-    sd_of = (lambda s: (lambda Xc: s.predict(Xc, return_std=True)[1]))
-    both = {}
-    for level, model in (("multi_fidelity", sur), ("low_only", low)):
-        both[level] = search_problem({name: model.predict}, {name: sd_of(model)}, {name: target},
-                                     list(design.factors), cfg, out, f"mf-{name}-{high}-{level}")
+    both = {"multi_fidelity": search_problem({name: sur.predict},
+                                             {name: lambda Xc: sur.predict(Xc, return_std=True)[1]}, {name: target},
+                                             list(design.factors), cfg, out, f"mf-{name}-{high}-multi_fidelity"),
+            "low_only": d["low_only"]}
     best, cheap = both["multi_fidelity"]["solutions"][0], both["low_only"]["solutions"][0]
     x_best = np.array([[best["coded"][f] for f in spec.factors]])
     correction = {p: best["parameters"][p] - cheap["parameters"][p] for p in spec.factors}
