@@ -241,3 +241,16 @@ presets:
     templates.straight_four.scale: 1.25
     neighbor.skin: 0.002
     experiments.sliding.tilt.speed_deg_s: 4.0
+  coarse:
+    # The cheap level below fast, for a multi-fidelity calibration at the fast preset
+    # (tools/bench_strategies.py --strategies multi-fidelity): fast's soft soil with particles 1.5x the
+    # paper's (0.58x fast's sphere count), 35 % of the Rayleigh step and the sliding tilt at 8 deg/s;
+    # about 0.4-0.5x a fast run. Seed 1 at the printed optimum: repose 27.7 deg (fast 24.1), sliding
+    # 15.16 deg (fast 15.45). Not for calibrating on its own: a biased level that the co-kriging corrects.
+    materials.soil.shear_modulus: 3.0e6
+    time_step.rayleigh_fraction: 0.35
+    templates.dual_sphere.scale: 1.5
+    templates.square_four.scale: 1.5
+    templates.straight_four.scale: 1.5
+    neighbor.skin: 0.0024
+    experiments.sliding.tilt.speed_deg_s: 8.0

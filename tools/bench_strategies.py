@@ -8,7 +8,13 @@ Strategies, each on its own results store under OUT/<strategy> so none reuses an
 - ``adaptive-<surrogate>`` (`surrogate-cal adaptive`): joint 6-factor calibration, a 12-point Latin
   hypercube, then GP- (or PCE-) guided batches until a solution is verified (noise-aware,
   surrogate_cal.chain.verification) to meet every target within its band, or the budget of points
-  is spent.
+  is spent;
+- ``multi-fidelity`` (`surrogate-cal multi-fidelity`): each design's 20 points at the cheap preset
+  ``--low`` (default ``coarse``), a quarter of them (one at the cheap model's own optimum) at
+  ``--preset``, the two-level surrogate, search, verification at ``--preset`` and up to ``--refine``
+  rounds that add the verification runs to the high level while a design is not met. Its DEM runs
+  are the runs at ``--preset`` plus the cheap ones counted at their measured cost (the mean wall time
+  of a cheap run over a full one, per test, from the store: both ran in the same sweep).
 
 "Reached" is the verification's decision "met" for every target (the mean's interval inside the
 band of 2 x the target's std), for every strategy alike.
@@ -71,6 +77,27 @@ def analytic_config(raw: dict, noise_sd: float) -> dict:
     return raw
 
 
+def _low_cost_share(store_path, low: str, high: str) -> float:
+    """The mean wall time of a finished run at the ``low`` preset over one at ``high``, per experiment
+    and averaged over the experiments weighted by their low runs, from the store's own records: what
+    one cheap run costs in full runs (both measured in the same sweep, under the same load)."""
+    import sqlite3
+
+    con = sqlite3.connect(str(store_path))
+    try:
+        rows = con.execute("SELECT experiment, preset, AVG(wall_seconds), COUNT(*) FROM runs WHERE status = 'done' "
+                           "GROUP BY experiment, preset").fetchall()
+    finally:
+        con.close()
+    by = {(e, p): (w, n) for e, p, w, n in rows}
+    num = den = 0.0
+    for (exp, preset), (w, n) in by.items():
+        if preset == low and (exp, high) in by:
+            num += n * w / by[(exp, high)][0]
+            den += n
+    return num / den if den else float("nan")
+
+
 def with_draw(raw: dict, draw: int | None) -> dict:
     """``raw`` with the random draws of seed ``draw`` (module docstring); None: as it is."""
     import copy
@@ -91,6 +118,7 @@ def with_draw(raw: dict, draw: int | None) -> dict:
 def main(argv=None) -> int:
     from experiments.config import load_config
     from surrogate_cal.chain.adaptive import adaptive_stage
+    from surrogate_cal.chain.multi_fidelity import multi_fidelity_stage
     from surrogate_cal.chain.pipeline import run_pipeline
     from surrogate_cal.study import Study
 
@@ -103,6 +131,9 @@ def main(argv=None) -> int:
                     "(default: the config's)")
     ap.add_argument("--max-points", type=int, default=40)
     ap.add_argument("--strategies", default="ccd,adaptive-gp", help="comma list: ccd, adaptive-gp, adaptive-pce")
+    ap.add_argument("--low", default="coarse", help="multi-fidelity: the low-fidelity preset (default coarse)")
+    ap.add_argument("--refine", type=int, default=2, help="multi-fidelity: refinement rounds while a design is not "
+                    "met (calibration.multi_fidelity.refine; default 2)")
     ap.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     ap.add_argument("--seeds", default=None, help="comma list of draws (module docstring); default: the config's seeds")
     ap.add_argument("--analytic", type=float, default=None, metavar="NOISE_SD",
@@ -141,8 +172,25 @@ def main(argv=None) -> int:
             rows.append({"strategy": strat, "seed": draw, "dem_runs": res["dem_runs"], "status": res["status"],
                          "errors": errs, "reached": res["status"] == "converged", "parameters": res["parameters"],
                          "rounds": res["rounds"], "wall_s": time.perf_counter() - t0})
+        elif strat == "multi-fidelity":
+            mf = raw_k["calibration"].setdefault("multi_fidelity", {})
+            mf.update({"low": args.low, "refine": args.refine})
+            study = Study(raw_k, args.preset, sub)
+            res = multi_fidelity_stage(study, workers=args.workers)
+            designs = res["designs"]
+            decisions = {r["response"]: r["decision"] for d in designs.values() for r in d["verification"]}
+            errs = {r["response"]: (r["simulated_mean"] - r["target"]) / r["target"]
+                    for d in designs.values() for r in d["verification"]}
+            cost = _low_cost_share(study.store_path, args.low, args.preset)
+            runs = res["dem_runs"]
+            rows.append({"strategy": strat, "seed": draw, "dem_runs": runs["high"], "low_runs": runs["low"],
+                         "low_cost_share": cost, "dem_runs_equivalent": runs["high"] + runs["low"] * cost,
+                         "status": f"{len(res['rounds'])} round(s)", "errors": errs,
+                         "reached": all(v == "met" for v in decisions.values()), "decisions": decisions,
+                         "parameters": {k: v for d in designs.values() for k, v in d["multi_fidelity_optimum"].items()},
+                         "wall_s": time.perf_counter() - t0})
         else:
-            ap.error(f"--strategies: {strat!r} is not known; allowed: ccd, adaptive-gp, adaptive-pce")
+            ap.error(f"--strategies: {strat!r} is not known; allowed: ccd, adaptive-gp, adaptive-pce, multi-fidelity")
         (out / "bench_strategies.json").write_text(json.dumps(rows, indent=1, default=float))
     if args.markdown:
         case = args.preset if args.analytic is None else f"analytic, noise sd {args.analytic:g}"
@@ -150,14 +198,17 @@ def main(argv=None) -> int:
         print("|---|---|---|---|---|---|---|")
         for r in rows:
             e = ", ".join(f"{k} {100 * v:+.1f} %" for k, v in r["errors"].items())
-            print(f"| {r['strategy']} | {r['seed'] if r['seed'] is not None else '-'} | {r['dem_runs']} | {r['status']} "
+            runs = r["dem_runs"] if "low_runs" not in r else (
+                f"{r['dem_runs']} + {r['low_runs']} {args.low} (= {r['dem_runs_equivalent']:.0f})")
+            print(f"| {r['strategy']} | {r['seed'] if r['seed'] is not None else '-'} | {runs} | {r['status']} "
                   f"| {e} | {'yes' if r['reached'] else 'no'} | {r['wall_s']:.0f} |")
         import statistics
 
         for strat in dict.fromkeys(r["strategy"] for r in rows):
             rs = [r for r in rows if r["strategy"] == strat]
             met = [r["dem_runs"] for r in rs if r["reached"]]
-            print(f"| {strat}: median | {len(rs)} draws | {statistics.median(r['dem_runs'] for r in rs):g} | "
+            n = [r.get("dem_runs_equivalent", r["dem_runs"]) for r in rs]
+            print(f"| {strat}: median | {len(rs)} draws | {statistics.median(n):.0f} | "
                   f"met in {len(met)} of {len(rs)} | | | |")
     else:
         print(json.dumps(rows, indent=1, default=float))
