@@ -31,7 +31,7 @@ from .contact.rolling import type_a_magnitude
 from .jit import kernel, parallel_kernel
 from .materials import P_COH, P_MU_R
 from .walls.elements import TRIANGLE
-from .integrate_math import half_kick, omega_from_l
+from .integrate_math import omega_from_l
 from .walls.geometry import FEATURE_EDGE, closest_point
 
 # error codes (bit flags) reported by kernels; the Python side turns them into SimulationError
@@ -349,12 +349,9 @@ def body_forces(
     rstart, fs, ts, trs, ms, pj, ptouch,
     wstart, welem, whist, wtouch, wf, wcp, etype, geo, ewall, wmat, wvel, wom, wpivot,
     xs, vs, ws, rs, smat, salive, table, tang_code, roll_code, dt, max_overlap,
-    fb, tb, err, vb, kick_half_dt,
+    fb, tb, err,
 ):
-    """Gather pair slots, evaluate wall contacts, add gravity and rolling; write body F and T;
-    then, where ``kick_half_dt`` > 0, the step's closing half kick of the body with them
-    (`dem.integrate_math.half_kick`: a body's kick reads only its own data, so doing it here is
-    the separate `dem.integrate.kick` bit for bit, one parallel region and one pass fewer).
+    """Gather pair slots, evaluate wall contacts, add gravity and rolling; write body F and T.
 
     fb, tb (nb, 3) : force (N) and torque about the centre of mass (N m) on each body.
     wtouch (n_wall_pairs,) uint8 : 1 where a wall pair is in contact (after mesh de-duplication).
@@ -503,8 +500,6 @@ def body_forces(
         tb[b, 0] = tx
         tb[b, 1] = ty
         tb[b, 2] = tz
-        if kick_half_dt > 0.0:
-            half_kick(b, vb, lb, wb, fb, tb, bmass, bprin, bq, bclump, kick_half_dt)
 
 
 @kernel

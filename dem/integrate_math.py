@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 
-from .jit import inline_kernel, kernel
+from .jit import kernel
 
 
 @kernel
@@ -67,22 +67,3 @@ def quat_matrix(q0, q1, q2, q3, out):
     out[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
     out[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
     out[2, 2] = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
-
-
-@inline_kernel
-def half_kick(b, vb, lb, wb, fb, tb, bmass, bprin, bq, bclump, half_dt):
-    """Body b's half kick: v += F/m dt/2, L += T dt/2, then omega from L (inlined where a loop over
-    the bodies does it beside other per-body work: `dem.integrate.kick`, `kick_drift`,
-    `dem.forces.body_forces`)."""
-    im = half_dt / bmass[b]
-    for c in range(3):
-        vb[b, c] += fb[b, c] * im
-        lb[b, c] += tb[b, c] * half_dt
-    if bclump[b]:
-        wb[b, 0], wb[b, 1], wb[b, 2] = omega_from_l(
-            bq[b, 0], bq[b, 1], bq[b, 2], bq[b, 3], bprin[b, 0], bprin[b, 1], bprin[b, 2],
-            lb[b, 0], lb[b, 1], lb[b, 2],
-        )
-    else:
-        for c in range(3):
-            wb[b, c] = lb[b, c] / bprin[b, 0]

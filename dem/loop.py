@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .forces import PJ_WIDTH, body_forces, sphere_pair_forces, wall_totals
-from .integrate import kick_drift
+from .integrate import drift, kick
 from .jit import kernel
 from .neighbors import bin_spheres, grid_dims, reverse_index, sphere_pairs_in_cells, transfer_history, wall_pairs_in_cells
 from .walls.motion import advance_walls, max_wall_displacement
@@ -138,10 +138,10 @@ def run_segment(
         t = t0 + it * dt
         (start, nbr, hist, rstart, rslot, pj, ptouch, fs, ts, trs, ms,
          wstart, welem, whist, wtouch, wf, wcp, xs_ref, wq_ref, wt_ref) = nl
-        # the half kick and the drift in one pass; the closing half kick in body_forces
-        removed = kick_drift(
-            xb, vb, lb, wb, fb, tb, bmass, bq, bprin, bclump, balive, bstart, boff, xs, vs, ws, salive, xs_ref,
-            disp2, half, dt, lower, upper, max_speed2, err,
+        kick(vb, lb, wb, fb, tb, bmass, bprin, bq, bclump, balive, half)
+        removed = drift(
+            xb, vb, lb, wb, bq, bprin, bclump, balive, bstart, boff, xs, vs, ws, salive, xs_ref,
+            disp2, dt, lower, upper, max_speed2, err,
         )
         if err[0] != 0:
             err[2] = it
@@ -172,8 +172,9 @@ def run_segment(
             rstart, fs, ts, trs, ms, pj, ptouch,
             wstart, welem, whist, wtouch, wf, wcp, etype, geo, ewall, wmat, wvel, wom, wpivot,
             xs, vs, ws, rs, smat, salive, table, tang_code, roll_code, dt, max_overlap,
-            fb, tb, err, vb, half,
+            fb, tb, err,
         )
+        kick(vb, lb, wb, fb, tb, bmass, bprin, bq, bclump, balive, half)
         if n_walls > 0:
             wall_totals(welem, wtouch, wf, wcp, ewall, wref, n_walls, wall_f, wall_t)
             for w in range(n_walls):

@@ -61,7 +61,7 @@ def kernel_times(sim, calls: int = 50, rounds: int = 7) -> dict[str, float]:
             f["rstart"], f["fs"], f["ts"], f["trs"], f["ms"], f["pj"], f["ptouch"],
             f["wstart"], f["welem"], f["whist"], f["wtouch"], f["wf"], f["wcp"], s.etype, s.geo, s.ewall,
             s.wmat, s.wvel, s.wom, s.wpivot, s.xs, s.vs, s.ws, s.rs, s.smat, s.salive, s.table, tang, roll,
-            dt, s.safety.max_overlap_fraction, s.fb, s.tb, err, s.vb, 0.0,
+            dt, s.safety.max_overlap_fraction, s.fb, s.tb, err,
         )
 
     def check():
