@@ -8,7 +8,9 @@ Strategies, each on its own results store under OUT/<strategy> so none reuses an
 - ``adaptive-<surrogate>`` (`surrogate-cal adaptive`): joint 6-factor calibration, a 12-point Latin
   hypercube, then GP- (or PCE-) guided batches until a solution is verified (noise-aware,
   surrogate_cal.chain.verification) to meet every target within its band, or the budget of points
-  is spent;
+  is spent; ``adaptive-multi_fidelity``: the same with the two-level guide, its start design run at
+  the cheap preset ``--low`` and a nested half of it at ``--preset`` (its cheap runs counted as
+  below);
 - ``multi-fidelity`` (`surrogate-cal multi-fidelity`): each design's 20 points at the cheap preset
   ``--low`` (default ``coarse``), a quarter of them (one at the cheap model's own optimum) at
   ``--preset``, the two-level surrogate, search, verification at ``--preset`` and up to ``--refine``
@@ -130,7 +132,8 @@ def main(argv=None) -> int:
     ap.add_argument("--tolerance", type=float, default=None, help="relative floor of the verification band "
                     "(default: the config's)")
     ap.add_argument("--max-points", type=int, default=40)
-    ap.add_argument("--strategies", default="ccd,adaptive-gp", help="comma list: ccd, adaptive-gp, adaptive-pce")
+    ap.add_argument("--strategies", default="ccd,adaptive-gp", help="comma list: ccd, adaptive-gp, adaptive-pce, "
+                    "adaptive-multi_fidelity (its start design at --low), multi-fidelity")
     ap.add_argument("--low", default="coarse", help="multi-fidelity: the low-fidelity preset (default coarse)")
     ap.add_argument("--refine", type=int, default=2, help="multi-fidelity: refinement rounds while a design is not "
                     "met (calibration.multi_fidelity.refine; default 2)")
@@ -163,15 +166,23 @@ def main(argv=None) -> int:
                          "decisions": {n: t["decision"] for n, t in res["targets"].items()},
                          "parameters": res["parameters"], "wall_s": time.perf_counter() - t0})
         elif strat.startswith("adaptive-"):
-            raw_k["calibration"].setdefault("adaptive", {})["surrogate"] = strat.split("-", 1)[1]
-            res = adaptive_stage(Study(raw_k, args.preset, sub), workers=args.workers,
-                                 max_points=args.max_points, tolerance=args.tolerance)
+            ad = raw_k["calibration"].setdefault("adaptive", {})
+            ad["surrogate"] = strat.split("-", 1)[1]
+            if ad["surrogate"] == "multi_fidelity":
+                ad["low"] = args.low
+            study = Study(raw_k, args.preset, sub)
+            res = adaptive_stage(study, workers=args.workers, max_points=args.max_points, tolerance=args.tolerance)
             last = res["rounds"][-1] if res["rounds"] else {}
             errs = (res["verified"] or {}).get("relative_error") or last.get("verified_relative_error") \
                 or last.get("checked_relative_error", {})
-            rows.append({"strategy": strat, "seed": draw, "dem_runs": res["dem_runs"], "status": res["status"],
-                         "errors": errs, "reached": res["status"] == "converged", "parameters": res["parameters"],
-                         "rounds": res["rounds"], "wall_s": time.perf_counter() - t0})
+            row = {"strategy": strat, "seed": draw, "dem_runs": res["dem_runs"], "status": res["status"],
+                   "errors": errs, "reached": res["status"] == "converged", "parameters": res["parameters"],
+                   "rounds": res["rounds"], "wall_s": time.perf_counter() - t0}
+            if res.get("low_runs"):
+                cost = _low_cost_share(study.store_path, args.low, args.preset)
+                row.update({"low_runs": res["low_runs"], "low_cost_share": cost,
+                            "dem_runs_equivalent": res["dem_runs"] + res["low_runs"] * cost})
+            rows.append(row)
         elif strat == "multi-fidelity":
             mf = raw_k["calibration"].setdefault("multi_fidelity", {})
             mf.update({"low": args.low, "refine": args.refine})
@@ -190,7 +201,8 @@ def main(argv=None) -> int:
                          "parameters": {k: v for d in designs.values() for k, v in d["multi_fidelity_optimum"].items()},
                          "wall_s": time.perf_counter() - t0})
         else:
-            ap.error(f"--strategies: {strat!r} is not known; allowed: ccd, adaptive-gp, adaptive-pce, multi-fidelity")
+            ap.error(f"--strategies: {strat!r} is not known; allowed: ccd, adaptive-gp, adaptive-pce, "
+                     "adaptive-multi_fidelity, multi-fidelity")
         (out / "bench_strategies.json").write_text(json.dumps(rows, indent=1, default=float))
     if args.markdown:
         case = args.preset if args.analytic is None else f"analytic, noise sd {args.analytic:g}"

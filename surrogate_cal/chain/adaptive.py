@@ -5,7 +5,12 @@ six parameters into two 3-factor problems; here every test runs at every sampled
 six parameters set). Procedure:
 
 1. a small space-filling start design (``adaptive.initial``, e.g. a Latin hypercube);
-2. each round: fit the guiding surrogate (``adaptive.surrogate``, a GP by default) per response;
+   with a two-level guide (``adaptive.surrogate: multi_fidelity``) the start design runs at the
+   cheap preset ``adaptive.low`` and a nested, space-filling ``high_initial`` of its points (the
+   centre-most first, then greedy maximin, as `surrogate_cal.chain.multi_fidelity.nested_subset`)
+   at the study's preset; every later run is at the study's preset;
+2. each round: fit the guiding surrogate (``adaptive.surrogate``, a GP by default; the two-level
+   co-kriging on the cheap runs and the full runs so far) per response;
    find the surrogate optimum x* (least predicted chi-square against the targets, SLSQP from
    many starts); the next batch is x* plus ``batch - 1`` points of largest expected improvement
    of the chi-square (Monte Carlo over the surrogates' latent uncertainty, with a distance
@@ -115,18 +120,37 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
     budget = ad.max_points if max_points is None else max_points
     batch = ad.batch or workers or cal.workers or 2
     sname, sspec = surrogate_spec(cal, ad.surrogate)
+    two_level = make_surrogate(sspec, f"calibration.surrogates.{sname}").levels == 2
+    low = (ad.low or cal.multi_fidelity.low) if two_level else None
+    if two_level:
+        presets = raw.get("presets") or {}
+        if low not in presets or low == chosen_preset:
+            raise ConfigError(f"calibration.adaptive.low: {low!r} is {'the study preset' if low == chosen_preset else 'not a preset'}; "
+                              f"allowed: a cheaper preset than {chosen_preset!r} ({', '.join(p for p in presets if p != chosen_preset) or 'none'}); "
+                              "fix: name the cheap preset, or guide with a single-level surrogate (surrogate: gp)")
     study.out.mkdir(parents=True, exist_ok=True)
 
-    def run(X, seeds, label):
+    def run(X, seeds, label, at=study):
         """DEM values (n, responses) at coded X (row i with seeds[i]) for every response, all in
-        one parallel sweep; NaN where a run failed."""
+        one parallel sweep (at the study's preset, or ``at``'s); NaN where a run failed."""
         A = to_actual(np.atleast_2d(X), factors)
         pts = [Point.make(designs[n].experiment, dict(zip(union, map(float, a))), int(sd))
                for n in names for a, sd in zip(A, seeds)]
-        return run_grid(study, pts, (len(names), len(A)), workers, progress, label).T
+        return run_grid(at, pts, (len(names), len(A)), workers, progress, label).T
 
     t0 = time.perf_counter()
     X = np.asarray(make_design(ad.initial, factors).coded, float)
+    low_runs, X_lo, Y_lo = 0, None, None
+    if two_level:  # the start design at the cheap preset, a nested part of it at the study's
+        from dataclasses import replace
+
+        from surrogate_cal.chain.multi_fidelity import nested_subset
+
+        X_lo = X
+        Y_lo = run(X_lo, [ad.seed] * len(X_lo), f"adaptive start ({low})", at=replace(study, preset=low,
+                                                                                       store_at=study.store_path))
+        low_runs = len(names) * len(X_lo)
+        X = X_lo[nested_subset(X_lo, ad.high_initial or max(4, len(X_lo) // 2))]
     if len(X) > budget:
         raise ConfigError(f"calibration.adaptive.initial: {len(X)} points exceed max_points = {budget}; "
                           "fix: a smaller start design or a larger budget")
@@ -134,10 +158,17 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
     runs = len(names) * len(X)
     sampled = len(X)  # design points (the budget counts these; verification runs at x* join X as data)
     rounds, status, verified = [], "budget", None
+
+    def fit(j, n, ok):
+        s = make_surrogate(sspec, f"calibration.surrogates.{sname}")
+        if not two_level:
+            return s.fit(X[ok], Y[ok, j], union)
+        ok_lo = np.isfinite(Y_lo[:, j])
+        return s.fit_levels(X_lo[ok_lo], Y_lo[ok_lo, j], X[ok], Y[ok, j], union)
+
     while True:
         ok = np.all(np.isfinite(Y), axis=1)
-        sur = {n: make_surrogate(sspec, f"calibration.surrogates.{sname}").fit(X[ok], Y[ok, j], union)
-               for j, n in enumerate(names)}
+        sur = {n: fit(j, n, ok) for j, n in enumerate(names)}
         cands = slsqp_multistart({n: s.predict for n, s in sur.items()}, tg, k, starts=20, seed=len(rounds))
         x_star = min(cands, key=lambda c: c.misfit).coded
         ident = identifiability(cands, union)
@@ -181,7 +212,7 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
         rounds.append(info)
     best = rounds[-1]["optimum"] if rounds else dict(zip(union, map(float, to_actual(x_star[None, :], factors)[0])))
     return {"status": status, "tolerance": vs.tolerance, "bands": bands, "verification_settings": vs.model_dump(),
-            "surrogate": sname, "designs": names, "factors": union,
+            "surrogate": sname, "designs": names, "factors": union, "low_preset": low, "low_runs": low_runs,
             "targets": {n: {"value": t.value, "std": t.std} for n, t in targets.items()},
             "points": int(sampled), "dem_runs": runs, "rounds": rounds, "parameters": best, "verified": verified,
             "identifiability": ident,
@@ -235,8 +266,9 @@ def write_adaptive_report(out, res: dict, provenance: dict) -> Path:
     ident = pd.DataFrame(res["identifiability"]).T
     ident.index.name = "parameter"
     body = (f"<h1>Adaptive calibration: {esc(res['status'])}</h1><p>{esc(res['message'])}</p>"
-            f"<p>{res['dem_runs']} DEM runs ({res['points']} points x {len(res['designs'])} tests + verification); "
-            f"surrogate {esc(res['surrogate'])}</p>"
+            f"<p>{res['dem_runs']} DEM runs ({res['points']} points x {len(res['designs'])} tests + verification)"
+            + (f" and {res['low_runs']} at the cheap preset {esc(res['low_preset'])} (the start design)"
+               if res.get("low_runs") else "") + f"; surrogate {esc(res['surrogate'])}</p>"
             f"<img src='{Path(png).name}' alt='relative error at the optimum against the DEM runs used'>"
             f"<h2>Rounds</h2>{table(rounds)}"
             f"<h2>Can the data decide?</h2>{table(ident)}" + provenance_section(provenance))

@@ -74,7 +74,13 @@ class AdaptiveSettings(Model):
     max_points: Int = Field(40, ge=2, description="budget of design points (each runs every test)")
     tolerance: Optional[Real] = Field(None, ge=0, description="relative floor of the verification band (band = max("
                                       "band_sd x std, tolerance x |target|)); null = calibration.verification.tolerance")
-    surrogate: str = Field("gp", description="surrogate name or kind that guides the sampling")
+    surrogate: str = Field("gp", description="surrogate name or kind that guides the sampling; a two-level kind "
+                           "(multi_fidelity) runs the start design at the cheap preset `low` as well")
+    low: Optional[str] = Field(None, description="with a two-level surrogate: the cheap preset the start design runs at "
+                               "(null = calibration.multi_fidelity.low); rounds and verification run at the study's")
+    high_initial: Optional[Int] = Field(None, ge=3, description="with a two-level surrogate: start-design points also "
+                                        "run at the study's preset (a nested, space-filling subset); null = half "
+                                        "the start design, at least 4")
     seed: Int = Field(1, ge=0, description="DEM seed of the sampled points")
     candidates: Int = Field(4096, ge=64, description="Sobol candidates scored per round")
 

@@ -139,7 +139,8 @@ def cmd_adaptive(args) -> int:
                           "report": str(report)}, default=float))
         return 0
     print(f"adaptive ({res['status']}): {res['message']}")
-    print(f"  {res['dem_runs']} DEM runs, {res['points']} points; report {report}")
+    cheap = f" + {res['low_runs']} at {res['low_preset']} (the start design)" if res.get("low_runs") else ""
+    print(f"  {res['dem_runs']} DEM runs{cheap}, {res['points']} points; report {report}")
     for k, v in res["parameters"].items():
         print(f"  {k} = {v:.4g}")
     return 0

@@ -3,6 +3,7 @@ to meet the target within its band) with fewer runs than the 20-run central comp
 improvement points towards the target set."""
 
 import json
+import sqlite3
 
 import numpy as np
 import pytest
@@ -66,3 +67,36 @@ def test_cli_adaptive_json(tmp_path, capsys):
     assert out["status"] == "converged" and set(out["parameters"]) >= {"soil_soil.static_friction"}
     assert (tmp_path / "o" / "adaptive.html").exists() and (tmp_path / "o" / "adaptive.png").exists()
     assert_report_is_clean(tmp_path / "o" / "adaptive.html")
+
+
+def test_a_two_level_guide_runs_the_start_design_at_the_cheap_preset(tmp_path):
+    """adaptive.surrogate of kind multi_fidelity: the start design at the cheap preset, a nested half
+    of it and every later run at the study's; the solution is the full model's (paper = 1.5 fast - 6)."""
+    from helpers.configs import two_fidelity_config
+
+    raw, static_truth = two_fidelity_config()
+    raw["calibration"]["surrogates"] = {"mf": raw["calibration"]["multi_fidelity"]["surrogate"]}
+    raw["calibration"]["adaptive"] = {"initial": {"kind": "latin_hypercube", "n": 8, "seed": 3}, "batch": 2,
+                                      "max_points": 30, "tolerance": 0.01, "surrogate": "mf"}
+    study = Study(raw, "paper", tmp_path)
+    res = adaptive_stage(study, workers=1)
+    assert res["low_preset"] == "fast" and res["low_runs"] == 8  # the 8 start points, one test
+    assert res["status"] == "converged" and res["verified"]["decision"] == "met"
+    assert res["parameters"]["soil_soil.static_friction"] == pytest.approx(static_truth, abs=0.06)
+    by_preset = {}
+    con = sqlite3.connect(str(study.store_path))
+    for preset, n in con.execute("SELECT preset, COUNT(*) FROM runs GROUP BY preset"):
+        by_preset[preset] = n
+    con.close()
+    assert by_preset["fast"] == 8 and by_preset["paper"] == res["dem_runs"]
+    assert res["rounds"][0]["points"] == 4 + 2  # half the start design at the full preset, then a batch of 2
+
+
+def test_a_two_level_guide_refuses_a_low_preset_that_is_not_cheaper(tmp_path):
+    from core.errors import ConfigError
+    from helpers.configs import two_fidelity_config
+
+    raw, _ = two_fidelity_config()
+    raw["calibration"]["adaptive"] = {"surrogate": "multi_fidelity", "low": "paper"}
+    with pytest.raises(ConfigError, match="adaptive.low: 'paper' is the study preset"):
+        adaptive_stage(Study(raw, "paper", tmp_path), workers=1)
