@@ -122,6 +122,12 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
     sname, sspec = surrogate_spec(cal, ad.surrogate)
     two_level = make_surrogate(sspec, f"calibration.surrogates.{sname}").levels == 2
     low = (ad.low or cal.multi_fidelity.low) if two_level else None
+    if not two_level and (ad.low is not None or ad.high_initial is not None):
+        key = "low" if ad.low is not None else "high_initial"
+        raise ConfigError(f"calibration.adaptive.{key}: set, but adaptive.surrogate {sname!r} is a single-level "
+                          "surrogate, which runs nothing at a cheap preset; allowed: low and high_initial with a "
+                          "surrogate of kind multi_fidelity; fix: set adaptive.surrogate: multi_fidelity, or remove "
+                          f"adaptive.{key}")
     if two_level:
         presets = raw.get("presets") or {}
         if low not in presets or low == chosen_preset:

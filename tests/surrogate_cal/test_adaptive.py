@@ -100,3 +100,12 @@ def test_a_two_level_guide_refuses_a_low_preset_that_is_not_cheaper(tmp_path):
     raw["calibration"]["adaptive"] = {"surrogate": "multi_fidelity", "low": "paper"}
     with pytest.raises(ConfigError, match="adaptive.low: 'paper' is the study preset"):
         adaptive_stage(Study(raw, "paper", tmp_path), workers=1)
+
+
+def test_a_cheap_preset_without_a_two_level_guide_is_refused(tmp_path):
+    from core.errors import ConfigError
+
+    raw, _ = adaptive_toy()
+    raw["calibration"]["adaptive"]["low"] = "fast"
+    with pytest.raises(ConfigError, match="adaptive.low: set, but adaptive.surrogate 'gp' is a single-level"):
+        adaptive_stage(Study(raw, None, tmp_path), workers=1)
