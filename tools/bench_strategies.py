@@ -100,6 +100,13 @@ def _low_cost_share(store_path, low: str, high: str) -> float:
     return num / den if den else float("nan")
 
 
+def _cheap_runs_counted(store_path, low: str, high: str, high_runs: int, low_runs: int) -> dict:
+    """The cheap runs of a two-level strategy and what they count for: ``low_runs`` at their
+    measured cost share (`_low_cost_share`) added to the ``high_runs``."""
+    cost = _low_cost_share(store_path, low, high)
+    return {"low_runs": low_runs, "low_cost_share": cost, "dem_runs_equivalent": high_runs + low_runs * cost}
+
+
 def with_draw(raw: dict, draw: int | None) -> dict:
     """``raw`` with the random draws of seed ``draw`` (module docstring); None: as it is."""
     import copy
@@ -179,9 +186,7 @@ def main(argv=None) -> int:
                    "errors": errs, "reached": res["status"] == "converged", "parameters": res["parameters"],
                    "rounds": res["rounds"], "wall_s": time.perf_counter() - t0}
             if res.get("low_runs"):
-                cost = _low_cost_share(study.store_path, args.low, args.preset)
-                row.update({"low_runs": res["low_runs"], "low_cost_share": cost,
-                            "dem_runs_equivalent": res["dem_runs"] + res["low_runs"] * cost})
+                row.update(_cheap_runs_counted(study.store_path, args.low, args.preset, res["dem_runs"], res["low_runs"]))
             rows.append(row)
         elif strat == "multi-fidelity":
             mf = raw_k["calibration"].setdefault("multi_fidelity", {})
@@ -192,10 +197,9 @@ def main(argv=None) -> int:
             decisions = {r["response"]: r["decision"] for d in designs.values() for r in d["verification"]}
             errs = {r["response"]: (r["simulated_mean"] - r["target"]) / r["target"]
                     for d in designs.values() for r in d["verification"]}
-            cost = _low_cost_share(study.store_path, args.low, args.preset)
             runs = res["dem_runs"]
-            rows.append({"strategy": strat, "seed": draw, "dem_runs": runs["high"], "low_runs": runs["low"],
-                         "low_cost_share": cost, "dem_runs_equivalent": runs["high"] + runs["low"] * cost,
+            rows.append({"strategy": strat, "seed": draw, "dem_runs": runs["high"],
+                         **_cheap_runs_counted(study.store_path, args.low, args.preset, runs["high"], runs["low"]),
                          "status": f"{len(res['rounds'])} round(s)", "errors": errs,
                          "reached": all(v == "met" for v in decisions.values()), "decisions": decisions,
                          "parameters": {k: v for d in designs.values() for k, v in d["multi_fidelity_optimum"].items()},

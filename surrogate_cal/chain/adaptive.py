@@ -41,6 +41,7 @@ from core.errors import ConfigError
 from surrogate_cal.chain.calibration import surrogate_spec, target_for
 from surrogate_cal.design.doe import make_design, make_factors, to_actual
 from surrogate_cal.chain.pipeline import run_grid, verify_parameters
+from surrogate_cal.chain.multi_fidelity import cheap_study, nested_subset
 from surrogate_cal.chain.search import identifiability, slsqp_multistart
 from surrogate_cal.chain.verification import band, decision_text
 from surrogate_cal.surrogates import make_surrogate
@@ -128,12 +129,9 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
                           "surrogate, which runs nothing at a cheap preset; allowed: low and high_initial with a "
                           "surrogate of kind multi_fidelity; fix: set adaptive.surrogate: multi_fidelity, or remove "
                           f"adaptive.{key}")
-    if two_level:
-        presets = raw.get("presets") or {}
-        if low not in presets or low == chosen_preset:
-            raise ConfigError(f"calibration.adaptive.low: {low!r} is {'the study preset' if low == chosen_preset else 'not a preset'}; "
-                              f"allowed: a cheaper preset than {chosen_preset!r} ({', '.join(p for p in presets if p != chosen_preset) or 'none'}); "
-                              "fix: name the cheap preset, or guide with a single-level surrogate (surrogate: gp)")
+    low_study = (cheap_study(study, low, "calibration.adaptive.low",
+                             "name a cheaper preset, or guide with a single-level surrogate (surrogate: gp)")
+                 if two_level else None)
     study.out.mkdir(parents=True, exist_ok=True)
 
     def run(X, seeds, label, at=study):
@@ -148,13 +146,8 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
     X = np.asarray(make_design(ad.initial, factors).coded, float)
     low_runs, X_lo, Y_lo = 0, None, None
     if two_level:  # the start design at the cheap preset, a nested part of it at the study's
-        from dataclasses import replace
-
-        from surrogate_cal.chain.multi_fidelity import nested_subset
-
         X_lo = X
-        Y_lo = run(X_lo, [ad.seed] * len(X_lo), f"adaptive start ({low})", at=replace(study, preset=low,
-                                                                                       store_at=study.store_path))
+        Y_lo = run(X_lo, [ad.seed] * len(X_lo), f"adaptive start ({low})", at=low_study)
         low_runs = len(names) * len(X_lo)
         X = X_lo[nested_subset(X_lo, ad.high_initial or max(4, len(X_lo) // 2))]
     if len(X) > budget:
@@ -165,7 +158,7 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
     sampled = len(X)  # design points (the budget counts these; verification runs at x* join X as data)
     rounds, status, verified = [], "budget", None
 
-    def fit(j, n, ok):
+    def fit(j, ok):
         s = make_surrogate(sspec, f"calibration.surrogates.{sname}")
         if not two_level:
             return s.fit(X[ok], Y[ok, j], union)
@@ -174,7 +167,7 @@ def adaptive_stage(study: Study, workers: int | None = None, progress=None,
 
     while True:
         ok = np.all(np.isfinite(Y), axis=1)
-        sur = {n: fit(j, n, ok) for j, n in enumerate(names)}
+        sur = {n: fit(j, ok) for j, n in enumerate(names)}
         cands = slsqp_multistart({n: s.predict for n, s in sur.items()}, tg, k, starts=20, seed=len(rounds))
         x_star = min(cands, key=lambda c: c.misfit).coded
         ident = identifiability(cands, union)

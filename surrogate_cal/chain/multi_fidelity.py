@@ -58,6 +58,19 @@ class MultiFidelitySettings(Model):
                                              "search and verify again while it is not 'met' (0: none)")
 
 
+def cheap_study(study: Study, low: str, key: str, fix: str) -> Study:
+    """The study at the cheap preset ``low``, runs into the same store (the preset is part of each
+    run's config hash); refused by ``key`` unless ``low`` is another preset of the config."""
+    presets = study.raw.get("presets") or {}
+    if low not in presets:
+        raise ConfigError(f"{key}: {low!r} is not a preset; allowed: {', '.join(presets) or '(none)'}; "
+                          "fix: name the cheap preset")
+    if low == study.chosen_preset:
+        raise ConfigError(f"{key}: {low!r} is also the study's preset; allowed: a cheaper preset than "
+                          f"{study.chosen_preset!r}; fix: {fix}")
+    return replace(study, preset=low, store_at=study.store_path)
+
+
 def nested_subset(X: np.ndarray, n: int) -> list[int]:
     """Indices of n rows of the coded design X chosen space-filling: nearest the centre first,
     then repeatedly the row farthest from those chosen (maximin); among rows equally far (in a
@@ -91,14 +104,8 @@ def multi_fidelity_stage(study: Study, workers: int | None = None, progress=None
     cal = study.calibration
     mf = cal.multi_fidelity
     high = study.chosen_preset
-    presets = study.raw.get("presets") or {}
-    if mf.low not in presets:
-        raise ConfigError(f"calibration.multi_fidelity.low: {mf.low!r} is not a preset; allowed: "
-                          f"{', '.join(presets) or '(none)'}; fix: name the cheap preset")
-    if mf.low == high:
-        raise ConfigError(f"calibration.multi_fidelity.low: {mf.low!r} is also the study's preset; allowed: a cheaper "
-                          "preset than --preset; fix: run with --preset at the full fidelity (e.g. paper)")
-    low_study = replace(study, preset=mf.low, store_at=study.store_path)
+    low_study = cheap_study(study, mf.low, "calibration.multi_fidelity.low",
+                            "run with --preset at the full fidelity (e.g. paper)")
     sspec = dict(mf.surrogate)
     if sspec.get("kind") != "multi_fidelity":
         raise ConfigError(f"calibration.multi_fidelity.surrogate.kind: {sspec.get('kind')!r}; allowed: "

@@ -83,10 +83,8 @@ def test_a_two_level_guide_runs_the_start_design_at_the_cheap_preset(tmp_path):
     assert res["low_preset"] == "fast" and res["low_runs"] == 8  # the 8 start points, one test
     assert res["status"] == "converged" and res["verified"]["decision"] == "met"
     assert res["parameters"]["soil_soil.static_friction"] == pytest.approx(static_truth, abs=0.06)
-    by_preset = {}
     con = sqlite3.connect(str(study.store_path))
-    for preset, n in con.execute("SELECT preset, COUNT(*) FROM runs GROUP BY preset"):
-        by_preset[preset] = n
+    by_preset = dict(con.execute("SELECT preset, COUNT(*) FROM runs GROUP BY preset"))
     con.close()
     assert by_preset["fast"] == 8 and by_preset["paper"] == res["dem_runs"]
     assert res["rounds"][0]["points"] == 4 + 2  # half the start design at the full preset, then a batch of 2
@@ -98,7 +96,7 @@ def test_a_two_level_guide_refuses_a_low_preset_that_is_not_cheaper(tmp_path):
 
     raw, _ = two_fidelity_config()
     raw["calibration"]["adaptive"] = {"surrogate": "multi_fidelity", "low": "paper"}
-    with pytest.raises(ConfigError, match="adaptive.low: 'paper' is the study preset"):
+    with pytest.raises(ConfigError, match="adaptive.low: 'paper' is also the study's preset"):
         adaptive_stage(Study(raw, "paper", tmp_path), workers=1)
 
 
