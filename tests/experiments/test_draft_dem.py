@@ -1,7 +1,8 @@
 """The draft test on small DEM cases: no force before the tool meets the soil, a run repeats
 exactly for a seed (from the saved bed, whether it was just made or reused), the draft rises with
 the speed, the outputs are written; and (slow) the known answer: passive earth pressure on a wide
-blade. The tiny bin (tests/data/draft_tiny.yaml) takes about a minute for its three runs here."""
+blade. The tiny bin (tests/data/draft_tiny.yaml, 350 mm long: its comment says why) takes about a
+minute and a half for its three runs here (beside another DEM job)."""
 
 from pathlib import Path
 

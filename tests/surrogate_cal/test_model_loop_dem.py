@@ -21,6 +21,13 @@ On configs/loop.yaml (repose at 200 and 300 g, sliding at 20 and 40 g) unless sa
    stream) happened to scatter 2.1 deg there and gave friction-only 7.24 and the verdict
    "cohesion". `.ci/run` runs this case end to end (diagnose the shipped data, add the effect);
    that synth reproduces the shipped file is its own test (20 more DEM runs).
+   Synthesised again on 2026-12-22 (engine 677407a: the clump turn and the wall contact round
+   differently, so every run is another draw; the 200 g row now scatters 2.5 deg, sd): friction-only
+   chi2/dof 7.20 (16.7 on 2.32 effective dof, p 1.6e-5, soil_soil.static_friction on its upper
+   bound), cohesion first (z 4.00; jkr_cohesion 3.99, cosine 0.96: named as one the data cannot
+   tell from it; cohesion_all 3.37), refitted 0.53 (p 0.71), k 3.79e4 (95 % 2.72e4 .. 4.85e4, the
+   truth 3e4 inside); the verdict "cohesion". 45 min for this case and the synth check, beside
+   other DEM jobs.
 1b. the same truth with 10 readings a row (dem_cohesion_10.csv, DEM seeds 11-20), as the verdict
    above advises: the data decide. Measured: friction-only chi2/dof 5.49 (19.6 on 3.57 effective
    dof, p 2.2e-4; the 300 g heap above everything friction reaches), cohesion first (z 3.93,
