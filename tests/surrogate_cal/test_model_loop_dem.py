@@ -47,7 +47,12 @@ On configs/loop.yaml (repose at 200 and 300 g, sliding at 20 and 40 g) unless sa
    is parallel to adhesion's (cosine 1.00): both are refitted, cohesion_all has the lower AIC and
    is added, and the verdict says the data cannot tell the two apart; the test asks for adhesion
    or one the data cannot tell from it, adhesion refitted, its posterior holding the truth.
-   dem_adhesion.csv is the same truth on loop.yaml.
+   dem_adhesion.csv is the same truth on loop.yaml. Synthesised again on 2026-12-22 (engine
+   677407a): friction-only 72.8 per dof, adhesion z 10.67 first, cohesion_all 10.47; refitted,
+   cohesion_all 0.75 (p 0.55, AIC 8.0) against adhesion 1.61 (p 0.18, AIC 9.8), so cohesion_all
+   was added and the two named as ones the data cannot tell apart; adhesion's posterior 95 %
+   2.09e4 .. 3.18e4 (median 2.52e4) holds the truth. 256 DEM runs, 19 min 40 s beside the
+   default test suite.
 3. no hidden effect (dem_none.csv): no candidate effect is needed (measured 2026-12-18: chi2/dof
    0.45, p 0.76, best adhesion z 0.81; 2026-12-20 with all five candidates: chi2/dof 0.89, p 0.46,
    best cohesion z 1.19, 188 DEM runs, 24 min; 2026-12-21 with six: the same, cohesion_all z 1.16).
