@@ -55,7 +55,9 @@ On configs/loop.yaml (repose at 200 and 300 g, sliding at 20 and 40 g) unless sa
    default test suite.
 3. no hidden effect (dem_none.csv): no candidate effect is needed (measured 2026-12-18: chi2/dof
    0.45, p 0.76, best adhesion z 0.81; 2026-12-20 with all five candidates: chi2/dof 0.89, p 0.46,
-   best cohesion z 1.19, 188 DEM runs, 24 min; 2026-12-21 with six: the same, cohesion_all z 1.16).
+   best cohesion z 1.19, 188 DEM runs, 24 min; 2026-12-21 with six: the same, cohesion_all z 1.16;
+   synthesised again 2026-12-22: chi2/dof 1.82, p 0.13, best rolling_type_c z 1.70, 248 DEM runs,
+   18 min beside the default suite).
 
 Slow (minutes of DEM each): `python -m pytest -m slow tests/surrogate_cal/test_model_loop_dem.py`.
 """
