@@ -28,10 +28,10 @@ from .contact.cohesion import lens_area, wall_area
 from .contact.law import contact_law
 from .contact.models import ROLL_TYPE_A, ROLL_TYPE_C
 from .contact.rolling import type_a_magnitude
-from .jit import inline_kernel, kernel, parallel_kernel
+from .jit import kernel, parallel_kernel
 from .materials import P_COH, P_MU_R
 from .walls.elements import TRIANGLE
-from .integrate_math import omega_from_rows, quat_rows
+from .integrate_math import omega_from_l
 from .walls.geometry import FEATURE_EDGE, closest_point
 
 # error codes (bit flags) reported by kernels; the Python side turns them into SimulationError
@@ -189,34 +189,23 @@ def sphere_pair_forces(
         ms[i] = smr
 
 
-@inline_kernel
+@kernel
 def _wall_contact(
-    cx, cy, cz, nx, ny, nz, dist, s, xs, vs, ws, r, b, xb, mass, w, wvel, wom, wpivot, p,
-    whist, k, tang_code, roll_code, dt,
+    cx, cy, cz, nx, ny, nz, dist, sx, sy, sz, vx, vy, vz, ox, oy, oz, r, bx, by, bz, mass,
+    wvx, wvy, wvz, wox, woy, woz, px, py, pz, p, h0, h1, h2, h3, h4, h5, tang_code, roll_code, dt,
 ):
-    """Force of wall element contact k on sphere s of body b (its history whist[k] updated in place).
+    """Force of a wall element on a sphere (a pure function of the contact's state).
 
     Parameters: contact point c and unit normal n (from the wall to the sphere), distance of the
-    sphere centre from c (m); the sphere's centre, velocity and angular velocity (rows s of xs, vs,
-    ws), its radius r; its body's centre of mass xb[b] and mass (kg); the wall w's velocity field
-    (velocity wvel[w], angular velocity wom[w] about the point wpivot[w]); the interaction row p
-    (dem.materials); whist[k]: the stored tangential displacement (0:3) and type C rolling moment (3:6).
-    Inlined into `body_forces` (at most 30 arguments: a call with more is passed as one packed
-    tuple, which numba cannot inline).
+    sphere centre from c (m); sphere centre s, velocity v, angular velocity o, radius r; its body's
+    centre of mass b and mass (kg); the wall's velocity field (velocity
+    wv, angular velocity wo about the point p); the interaction row p (dem.materials); the stored
+    tangential displacement h0-h2 and type C rolling moment h3-h5.
 
-    Returns (fx, fy, fz, tx, ty, tz, m_roll, rx, ry, rz): force on the sphere, tangential torque
-    about its centre, type A rolling moment, cdt or type C rolling torque on the sphere.
+    Returns (fx, fy, fz, tx, ty, tz, m_roll, rx, ry, rz, h0, ..., h5): force on the sphere,
+    tangential torque about its centre, type A rolling moment, cdt or type C rolling torque on the
+    sphere and the updated history.
     """
-    sx, sy, sz = xs[s, 0], xs[s, 1], xs[s, 2]
-    vx, vy, vz = vs[s, 0], vs[s, 1], vs[s, 2]
-    ox, oy, oz = ws[s, 0], ws[s, 1], ws[s, 2]
-    wvx, wvy, wvz = wvel[w, 0], wvel[w, 1], wvel[w, 2]
-    wox, woy, woz = wom[w, 0], wom[w, 1], wom[w, 2]
-    px, py, pz = wpivot[w, 0], wpivot[w, 1], wpivot[w, 2]
-    hw = whist.shape[1]
-    h3 = h4 = h5 = 0.0
-    if hw > 3:
-        h3, h4, h5 = whist[k, 3], whist[k, 4], whist[k, 5]
     delta = r - dist
     c = r - 0.5 * delta
     # wall velocity at the contact point
@@ -237,21 +226,18 @@ def _wall_contact(
         wrx, wry, wrz = ox, oy, oz
     (fx, fy, fz, ftx, fty, ftz, fel, rx, ry, rz, h0, h1, h2, h3, h4, h5) = contact_law(
         delta, nx, ny, nz, vrx, vry, vrz, wrx, wry, wrz, r, mass, area, 1.4 * mass * r * r, p,
-        whist[k, 0], whist[k, 1], whist[k, 2], h3, h4, h5, tang_code, roll_code, dt,
+        h0, h1, h2, h3, h4, h5, tang_code, roll_code, dt,
     )
-    whist[k, 0], whist[k, 1], whist[k, 2] = h0, h1, h2
-    if hw > 3:
-        whist[k, 3], whist[k, 4], whist[k, 5] = h3, h4, h5
     tx = -c * (ny * ftz - nz * fty)
     ty = -c * (nz * ftx - nx * ftz)
     tz = -c * (nx * fty - ny * ftx)
     m_roll = 0.0
     if roll_code == ROLL_TYPE_A:
-        qx = sx - c * nx - xb[b, 0]
-        qy = sy - c * ny - xb[b, 1]
-        qz = sz - c * nz - xb[b, 2]
+        qx = sx - c * nx - bx
+        qy = sy - c * ny - by
+        qz = sz - c * nz - bz
         m_roll = type_a_magnitude(p[P_MU_R], fel, math.sqrt(qx * qx + qy * qy + qz * qz))
-    return fx, fy, fz, tx, ty, tz, m_roll, rx, ry, rz
+    return fx, fy, fz, tx, ty, tz, m_roll, rx, ry, rz, h0, h1, h2, h3, h4, h5
 
 
 @kernel
@@ -325,8 +311,10 @@ def _capped_rolling(
     px = lx + tx * dt
     py = ly + ty * dt
     pz = lz + tz * dt
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_rows(q0, q1, q2, q3)
-    ox, oy, oz = omega_from_rows(r00, r01, r02, r10, r11, r12, r20, r21, r22, i1, i2, i3, px, py, pz)
+    if clump:
+        ox, oy, oz = omega_from_l(q0, q1, q2, q3, i1, i2, i3, px, py, pz)
+    else:
+        ox, oy, oz = px / i1, py / i1, pz / i1
     if roll_code == ROLL_TYPE_A:
         w = math.sqrt(ox * ox + oy * oy + oz * oz)
         if w <= 0.0 or mroll <= 0.0:
@@ -342,8 +330,11 @@ def _capped_rolling(
     if roll_code != ROLL_TYPE_A and wx * hx + wy * hy + wz * hz <= 0.0:
         return tx - mag * hx, ty - mag * hy, tz - mag * hz
     if along > 0.0:
-        gx, gy, gz = omega_from_rows(r00, r01, r02, r10, r11, r12, r20, r21, r22, i1, i2, i3, hx, hy, hz)
-        hih = hx * gx + hy * gy + hz * gz
+        if clump:
+            gx, gy, gz = omega_from_l(q0, q1, q2, q3, i1, i2, i3, hx, hy, hz)
+            hih = hx * gx + hy * gy + hz * gz
+        else:
+            hih = 1.0 / i1
         cap = along / (dt * hih)
         if mag > cap:
             mag = cap
@@ -453,10 +444,20 @@ def body_forces(
                         err[1] = s
                         err[3] = -(ewall[e] + 1)
                     w = ewall[e]
-                    cfx, cfy, cfz, ctx, cty, ctz, cm, crx, cry, crz = _wall_contact(
-                        cx, cy, cz, nx, ny, nz, dist, s, xs, vs, ws, r, b, xb, bmass[b],
-                        w, wvel, wom, wpivot, table[smat[s], wmat[w]], whist, k, tang_code, roll_code, dt,
+                    h3 = h4 = h5 = 0.0
+                    if hw > 3:
+                        h3, h4, h5 = whist[k, 3], whist[k, 4], whist[k, 5]
+                    (cfx, cfy, cfz, ctx, cty, ctz, cm, crx, cry, crz,
+                     whist[k, 0], whist[k, 1], whist[k, 2], h3, h4, h5) = _wall_contact(
+                        cx, cy, cz, nx, ny, nz, dist, xs[s, 0], xs[s, 1], xs[s, 2],
+                        vs[s, 0], vs[s, 1], vs[s, 2], ws[s, 0], ws[s, 1], ws[s, 2], r,
+                        xb[b, 0], xb[b, 1], xb[b, 2], bmass[b],
+                        wvel[w, 0], wvel[w, 1], wvel[w, 2], wom[w, 0], wom[w, 1], wom[w, 2],
+                        wpivot[w, 0], wpivot[w, 1], wpivot[w, 2], table[smat[s], wmat[w]],
+                        whist[k, 0], whist[k, 1], whist[k, 2], h3, h4, h5, tang_code, roll_code, dt,
                     )
+                    if hw > 3:
+                        whist[k, 3], whist[k, 4], whist[k, 5] = h3, h4, h5
                     wf[k, 0] = cfx
                     wf[k, 1] = cfy
                     wf[k, 2] = cfz

@@ -14,7 +14,7 @@ from __future__ import annotations
 from numba import prange
 
 from .forces import ERR_NAN, ERR_SPEED
-from .integrate_math import omega_from_l, omega_from_rows, quat_rotate_vec, quat_rows, quat_turn
+from .integrate_math import omega_from_l, quat_rotate_vec, quat_turn
 from .jit import parallel_kernel
 
 
@@ -82,14 +82,10 @@ def drift(
             mx, my, mz = omega_from_l(p0, p1, p2, p3, i1, i2, i3, lx, ly, lz)
             q0, q1, q2, q3 = quat_turn(q0, q1, q2, q3, mx * dt, my * dt, mz * dt)
             bq[b, 0], bq[b, 1], bq[b, 2], bq[b, 3] = q0, q1, q2, q3
-            r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_rows(q0, q1, q2, q3)
-            wx, wy, wz = omega_from_rows(r00, r01, r02, r10, r11, r12, r20, r21, r22, i1, i2, i3, lx, ly, lz)
+            wx, wy, wz = omega_from_l(q0, q1, q2, q3, i1, i2, i3, lx, ly, lz)
             wb[b, 0], wb[b, 1], wb[b, 2] = wx, wy, wz
             for s in range(bstart[b], bstart[b + 1]):
-                fx, fy, fz = boff[s, 0], boff[s, 1], boff[s, 2]
-                ox = r00 * fx + r01 * fy + r02 * fz
-                oy = r10 * fx + r11 * fy + r12 * fz
-                oz = r20 * fx + r21 * fy + r22 * fz
+                ox, oy, oz = quat_rotate_vec(q0, q1, q2, q3, boff[s, 0], boff[s, 1], boff[s, 2])
                 xs[s, 0] = xb[b, 0] + ox
                 xs[s, 1] = xb[b, 1] + oy
                 xs[s, 2] = xb[b, 2] + oz

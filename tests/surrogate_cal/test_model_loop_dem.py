@@ -21,13 +21,6 @@ On configs/loop.yaml (repose at 200 and 300 g, sliding at 20 and 40 g) unless sa
    stream) happened to scatter 2.1 deg there and gave friction-only 7.24 and the verdict
    "cohesion". `.ci/run` runs this case end to end (diagnose the shipped data, add the effect);
    that synth reproduces the shipped file is its own test (20 more DEM runs).
-   Synthesised again on 2026-12-22 (engine 677407a: the clump turn and the wall contact round
-   differently, so every run is another draw; the 200 g row now scatters 2.5 deg, sd): friction-only
-   chi2/dof 7.20 (16.7 on 2.32 effective dof, p 1.6e-5, soil_soil.static_friction on its upper
-   bound), cohesion first (z 4.00; jkr_cohesion 3.99, cosine 0.96: named as one the data cannot
-   tell from it; cohesion_all 3.37), refitted 0.53 (p 0.71), k 3.79e4 (95 % 2.72e4 .. 4.85e4, the
-   truth 3e4 inside); the verdict "cohesion". 45 min for this case and the synth check, beside
-   other DEM jobs.
 1b. the same truth with 10 readings a row (dem_cohesion_10.csv, DEM seeds 11-20), as the verdict
    above advises: the data decide. Measured: friction-only chi2/dof 5.49 (19.6 on 3.57 effective
    dof, p 2.2e-4; the 300 g heap above everything friction reaches), cohesion first (z 3.93,
@@ -47,17 +40,10 @@ On configs/loop.yaml (repose at 200 and 300 g, sliding at 20 and 40 g) unless sa
    is parallel to adhesion's (cosine 1.00): both are refitted, cohesion_all has the lower AIC and
    is added, and the verdict says the data cannot tell the two apart; the test asks for adhesion
    or one the data cannot tell from it, adhesion refitted, its posterior holding the truth.
-   dem_adhesion.csv is the same truth on loop.yaml. Synthesised again on 2026-12-22 (engine
-   677407a): friction-only 72.8 per dof, adhesion z 10.67 first, cohesion_all 10.47; refitted,
-   cohesion_all 0.75 (p 0.55, AIC 8.0) against adhesion 1.61 (p 0.18, AIC 9.8), so cohesion_all
-   was added and the two named as ones the data cannot tell apart; adhesion's posterior 95 %
-   2.09e4 .. 3.18e4 (median 2.52e4) holds the truth. 256 DEM runs, 19 min 40 s beside the
-   default test suite.
+   dem_adhesion.csv is the same truth on loop.yaml.
 3. no hidden effect (dem_none.csv): no candidate effect is needed (measured 2026-12-18: chi2/dof
    0.45, p 0.76, best adhesion z 0.81; 2026-12-20 with all five candidates: chi2/dof 0.89, p 0.46,
-   best cohesion z 1.19, 188 DEM runs, 24 min; 2026-12-21 with six: the same, cohesion_all z 1.16;
-   synthesised again 2026-12-22: chi2/dof 1.82, p 0.13, best rolling_type_c z 1.70, 248 DEM runs,
-   18 min beside the default suite).
+   best cohesion z 1.19, 188 DEM runs, 24 min; 2026-12-21 with six: the same, cohesion_all z 1.16).
 
 Slow (minutes of DEM each): `python -m pytest -m slow tests/surrogate_cal/test_model_loop_dem.py`.
 """
